@@ -1,0 +1,46 @@
+"""The one exception hierarchy of ``smartdata``.
+
+Every error names what to change: the file and the problem, or the argument and its allowed values.
+The command line prints ``str(error)`` on one line and exits with status 2 (1 for internal bugs).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+
+class SmartDataError(Exception):
+    """Base class of every error this package raises on purpose."""
+
+
+class InputFileError(SmartDataError):
+    """A file is missing, unreadable or does not hold what its format promises."""
+
+    def __init__(self, path: str | Path, problem: str) -> None:
+        self.path = str(path)
+        self.problem = problem
+        super().__init__(f"{self.path}: {problem}")
+
+
+class UnknownCityError(SmartDataError):
+    """A city name or code that is not one of the six Argoverse 2 cities (or SIM)."""
+
+
+class ConfigError(SmartDataError):
+    """A pipeline setting or command-line argument with a value we cannot use."""
+
+
+class SourceError(SmartDataError):
+    """A data source (OSM, Overpass, tiles) failed in a way that retrying will not fix."""
+
+
+class NetworkError(SourceError):
+    """A network source is unreachable or kept failing after the allowed retries."""
+
+
+class AuthError(SourceError):
+    """A server refused our credentials (HTTP 401/403). The token never appears in the message."""
+
+
+class CacheMissError(SourceError):
+    """Cache-only mode was asked for and the item is not in the cache."""

@@ -1,0 +1,1 @@
+"""Geometry: rigid transforms, polylines, and the ego region of interest."""
