@@ -1,0 +1,142 @@
+"""The OpenLane-V2 evaluation of lane centerlines: DET_l, TOP_ll and (with traffic-element scores) OLS.
+
+Evaluates exactly the GT frames; every GT frame needs a prediction entry; prediction frames not in the
+GT are ignored (and counted). Per threshold τ ∈ {1, 2, 3} m the same greedy matches feed DET_l and
+TOP_ll. OLS = ¼ · [DET_l + DET_t + √TOP_ll + √TOP_lt], reported only when DET_t and TOP_lt are supplied
+(this project does not detect traffic elements).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import EvaluationInputError
+from .det import average_precision, mean_float32
+from .distance import relaxed_distances
+from .frame_data import LaneSet
+from .matching import match_frame
+from .top import frame_vertex_aps
+
+THRESHOLDS_M = (1.0, 2.0, 3.0)
+
+
+@dataclass
+class EvaluationResult:
+    DET_l: float
+    TOP_ll: float
+    DET_l_per_threshold: dict[str, float]
+    TOP_ll_per_threshold: dict[str, float]
+    matches: dict[str, list[list[int | None]]]  # per threshold, per frame (GT order), per prediction
+    tp_per_threshold: dict[str, int]
+    n_frames: int
+    n_gt: int
+    n_pred: int
+    ignored_pred_frames: int = 0
+    OLS: float | None = None
+    by_group: dict[str, "EvaluationResult"] = field(default_factory=dict)
+
+    def to_json(self, with_matches: bool = False) -> dict:
+        d = {
+            "DET_l": self.DET_l,
+            "TOP_ll": self.TOP_ll,
+            "DET_l_per_threshold": self.DET_l_per_threshold,
+            "TOP_ll_per_threshold": self.TOP_ll_per_threshold,
+            "tp_per_threshold": self.tp_per_threshold,
+            "n_frames": self.n_frames,
+            "n_gt": self.n_gt,
+            "n_pred": self.n_pred,
+            "ignored_pred_frames": self.ignored_pred_frames,
+        }
+        if self.OLS is not None:
+            d["OLS"] = self.OLS
+        if with_matches:
+            d["matches"] = self.matches
+        if self.by_group:
+            d["by"] = {k: v.to_json() for k, v in self.by_group.items()}
+        return d
+
+
+def ols(det_l: float, top_ll: float, det_t: float, top_lt: float) -> float:
+    return 0.25 * (det_l + det_t + math.sqrt(max(top_ll, 0.0)) + math.sqrt(max(top_lt, 0.0)))
+
+
+def evaluate(
+    gt: dict[str, LaneSet],
+    pred: dict[str, LaneSet],
+    thresholds_m: tuple[float, ...] = THRESHOLDS_M,
+    det_t: float | None = None,
+    top_lt: float | None = None,
+    by: str | None = None,
+) -> EvaluationResult:
+    missing = [k for k in gt if k not in pred]
+    if missing:
+        raise EvaluationInputError(
+            f"{len(missing)} ground-truth frame(s) have no prediction entry, e.g. {missing[0]!r}: "
+            "predict every GT frame (an empty lane list is fine) or evaluate on a matching split"
+        )
+    keys = list(gt)
+    pairs = [(gt[k], pred[k]) for k in keys]
+    result = _evaluate_pairs(pairs, thresholds_m)
+    result.ignored_pred_frames = sum(1 for k in pred if k not in gt)
+    if (det_t is None) != (top_lt is None):
+        raise EvaluationInputError("OLS needs both DET_t and TOP_lt (or neither)")
+    if det_t is not None:
+        result.OLS = ols(result.DET_l, result.TOP_ll, det_t, top_lt)
+    if by:
+        groups: dict[str, list[int]] = {}
+        for i, k in enumerate(keys):
+            value = (gt[k].meta or {}).get(by)
+            if value is None:
+                raise EvaluationInputError(f"frame {k!r} has no {by!r} field to group by")
+            groups.setdefault(str(value), []).append(i)
+        for g, idx in sorted(groups.items()):
+            result.by_group[g] = _evaluate_pairs([pairs[i] for i in idx], thresholds_m)
+    return result
+
+
+def _evaluate_pairs(pairs: list[tuple[LaneSet, LaneSet]], thresholds_m: tuple[float, ...]) -> EvaluationResult:
+    dists = relaxed_distances(pairs, max_threshold_m=max(thresholds_m))
+    n_gt = sum(len(g) for g, _ in pairs)
+    n_pred = sum(len(p) for _, p in pairs)
+    confidence = np.concatenate([p.confidence for _, p in pairs]) if n_pred else np.zeros(0)
+    det: dict[str, float] = {}
+    top: dict[str, float] = {}
+    matches: dict[str, list] = {}
+    tps: dict[str, int] = {}
+    all_vertex_aps: list[np.ndarray] = []
+    aps = []
+    for tau in thresholds_m:
+        key = str(float(tau))
+        per_frame = [match_frame(d, p.confidence, tau) for d, (_, p) in zip(dists, pairs)]
+        is_tp = np.concatenate(per_frame) >= 0 if n_pred else np.zeros(0, dtype=bool)
+        ap = average_precision(confidence, is_tp, n_gt)
+        aps.append(ap)
+        det[key] = float(ap)
+        tps[key] = int(is_tp.sum())
+        matches[key] = [[int(x) if x >= 0 else None for x in m] for m in per_frame]
+        vertex = []
+        for (g, p), m in zip(pairs, per_frame):
+            if len(g) == 0:
+                continue
+            matched_pred_of_gt = np.full(len(g), -1, dtype=np.int64)
+            hit = np.nonzero(m >= 0)[0]
+            matched_pred_of_gt[m[hit]] = hit
+            vertex.append(frame_vertex_aps(g.topology_lclc, p.topology_lclc, matched_pred_of_gt))
+        v = np.concatenate(vertex) if vertex else np.zeros(0)
+        all_vertex_aps.append(v)
+        top[key] = float(v.mean()) if len(v) else 0.0
+    pooled = np.concatenate(all_vertex_aps)
+    return EvaluationResult(
+        DET_l=float(mean_float32(aps)),
+        TOP_ll=float(pooled.mean()) if len(pooled) else 0.0,
+        DET_l_per_threshold=det,
+        TOP_ll_per_threshold=top,
+        matches=matches,
+        tp_per_threshold=tps,
+        n_frames=len(pairs),
+        n_gt=n_gt,
+        n_pred=n_pred,
+    )
