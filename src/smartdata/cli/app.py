@@ -6,6 +6,8 @@ import sys
 
 import typer
 
+from smartmodel.errors import SmartModelError
+
 from ..errors import SmartDataError
 from . import av2_cmd
 from .common import STATE
@@ -38,7 +40,7 @@ def _register_optional() -> None:
                 continue
             raise
         app.add_typer(module.app, name=name)
-    for mod in ("smartdata.cli.eval_cmd", "smartmodel.cli"):
+    for mod in ("smartmodel.cli",):
         try:
             module = importlib.import_module(mod)
         except ModuleNotFoundError as exc:
@@ -56,7 +58,7 @@ def main(argv: list[str] | None = None) -> None:
     debug = "--debug" in (argv if argv is not None else sys.argv[1:])
     try:
         app(args=argv, standalone_mode=False)
-    except SmartDataError as exc:
+    except (SmartDataError, SmartModelError) as exc:
         if debug:
             raise
         print(f"error: {exc}".replace("\n", " "), file=sys.stderr)

@@ -16,41 +16,45 @@ from .frame_data import LaneSet
 from .frechet import frechet_batch
 
 
-def relaxation_factor(gt_points: list[np.ndarray]) -> np.ndarray:
-    """``[N]`` float64: max(0.5, 1 − 0.005 · distance of the lane's closest point to the ego)."""
-    if not gt_points:
-        return np.zeros(0)
-    e = np.array([float(np.min(np.linalg.norm(p.astype(np.float32), axis=1))) for p in gt_points], dtype=np.float64)
-    return np.maximum(0.5, 1.0 - 0.005 * e)
-
-
 def _stack_by_length(points: list[np.ndarray]) -> dict[int, tuple[np.ndarray, np.ndarray]]:
+    """Lanes grouped by point count: ``{n: (indices [K], float32 points [K, n, 3])}``."""
+    lengths = {len(p) for p in points}
+    if len(lengths) == 1:  # the usual case: every lane has 11 points
+        return {lengths.pop(): (np.arange(len(points)), np.stack(points))}
     groups: dict[int, list[int]] = defaultdict(list)
     for i, p in enumerate(points):
         groups[len(p)].append(i)
-    return {n: (np.array(idx), np.stack([points[i] for i in idx]).astype(np.float64)) for n, idx in groups.items()}
+    return {n: (np.array(idx), np.stack([points[i] for i in idx])) for n, idx in groups.items()}
+
+
+def _relaxation_of_stacks(stacks: dict[int, tuple[np.ndarray, np.ndarray]], n: int) -> np.ndarray:
+    r = np.zeros(n)
+    for idx, pts in stacks.values():
+        e = np.linalg.norm(pts.astype(np.float32), axis=-1).min(axis=1).astype(np.float64)
+        r[idx] = np.maximum(0.5, 1.0 - 0.005 * e)
+    return r
 
 
 def relaxed_distances(pairs: list[tuple[LaneSet, LaneSet]], max_threshold_m: float = 3.0) -> list[np.ndarray]:
     """For each (gt, pred) frame pair, the ``[N, M]`` matrix of D (inf where provably ≥ the threshold)."""
     out: list[np.ndarray] = []
     jobs: dict[tuple[int, int], list] = defaultdict(list)  # (n_gt_pts, n_pred_pts) → [(frame, gi, pj)]
-    gt_stacks, pr_stacks, factors = [], [], []
+    factors = []
     for f, (gt, pred) in enumerate(pairs):
         n, m = len(gt), len(pred)
         out.append(np.full((n, m), np.inf))
-        r = relaxation_factor(gt.points)
-        factors.append(r)
-        gs, ps = _stack_by_length(gt.points), _stack_by_length(pred.points)
-        gt_stacks.append(gs)
-        pr_stacks.append(ps)
         if n == 0 or m == 0:
+            factors.append(np.zeros(n))
             continue
+        gs, ps = _stack_by_length(gt.points), _stack_by_length(pred.points)
+        r = _relaxation_of_stacks(gs, n)
+        factors.append(r)
         for ng, (gi, ga) in gs.items():
+            ga = ga.astype(np.float64)
             for mp, (pj, pa) in ps.items():
-                first = np.linalg.norm(ga[:, None, 0, :] - pa[None, :, 0, :], axis=-1)
-                last = np.linalg.norm(ga[:, None, -1, :] - pa[None, :, -1, :], axis=-1)
-                bound = np.maximum(first, last) * r[gi][:, None]
+                pa = pa.astype(np.float64)
+                ends = ga[:, None, [0, -1], :] - pa[None, :, [0, -1], :]  # [n, m, 2, 3]
+                bound = np.sqrt(ends[..., 0] ** 2 + ends[..., 1] ** 2 + ends[..., 2] ** 2).max(-1) * r[gi][:, None]
                 ii, jj = np.nonzero(bound < max_threshold_m)
                 if len(ii):
                     jobs[(ng, mp)].append((f, gi[ii], pj[jj], ga[ii], pa[jj]))

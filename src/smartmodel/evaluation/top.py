@@ -29,7 +29,7 @@ def score_matrix(gt_adj: np.ndarray, pred_scores: np.ndarray, matched_pred_of_gt
 
 def vertex_ap_rows(scores: np.ndarray, truth: np.ndarray) -> np.ndarray:
     """AP of every row of ``scores`` against the 0/1 rows of ``truth`` → ``[N]`` float64."""
-    n = scores.shape[0]
+    n = scores.shape[1]
     predicted = scores > 0.5
     n_true = truth.sum(axis=1)
     n_pred = predicted.sum(axis=1)
@@ -49,4 +49,4 @@ def frame_vertex_aps(gt_adj: np.ndarray, pred_scores: np.ndarray, matched_pred_o
     """The 2N vertex APs of one frame: N rows (successors) then N columns (predecessors)."""
     s = score_matrix(gt_adj, pred_scores, matched_pred_of_gt)
     a = gt_adj.astype(np.int64)
-    return np.concatenate([vertex_ap_rows(s, a), vertex_ap_rows(s.T.copy(), a.T.copy())])
+    return vertex_ap_rows(np.concatenate([s, s.T]), np.concatenate([a, a.T]))
