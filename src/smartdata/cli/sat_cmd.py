@@ -1,0 +1,50 @@
+"""``smart sat crop``: georegistered BEV satellite crops for one pose or a frames file."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Optional
+
+import typer
+
+from ..av2.frames import load_frames_json
+from ..errors import ConfigError
+from ..raster.bev_grid import BEVGrid
+from ..raster.satellite_crop import SatelliteCropper, write_rgb_png
+from ..tiles.provider import open_tile_provider
+
+app = typer.Typer(help="Satellite crops in the ego frame.", no_args_is_help=True)
+
+
+@app.command("crop")
+def crop_cmd(
+    source: str = typer.Option(..., "--source", help="mapbox, an XYZ URL template, an .mbtiles file or a tile folder."),
+    out: Path = typer.Option(..., "--out", help="PNG path (one pose) or folder (--frames)."),
+    lat: Optional[float] = typer.Option(None, "--lat"),
+    lon: Optional[float] = typer.Option(None, "--lon"),
+    heading_enu_deg: Optional[float] = typer.Option(None, "--heading-enu-deg", help="Degrees counter-clockwise from true east."),
+    frames: Optional[Path] = typer.Option(None, "--frames", help="Frames from `smart av2 frames --json`."),
+    res_m_per_px: float = typer.Option(0.2, "--res-m-per-px"),
+    zoom: int = typer.Option(20, "--zoom"),
+    cache_dir: Path = typer.Option(Path("cache"), "--cache-dir", help="Root of the tile cache (cache/tiles/<source>/…)."),
+    cache_only: bool = typer.Option(False, "--cache-only", help="Never touch the network."),
+    workers: int = typer.Option(8, "--workers", help="Concurrent tile downloads."),
+    rate_limit_rps: float = typer.Option(20.0, "--rate-limit-rps", help="Tile requests per second, at most."),
+) -> None:
+    """Write the BEV crop(s) as RGB PNG: row 0 = front, column 0 = left (500 x 250 at the defaults)."""
+    provider = open_tile_provider(source, cache_dir, cache_only, workers, rate_limit_rps)
+    cropper = SatelliteCropper(provider, zoom, BEVGrid(res_m_per_px))
+    if frames is not None:
+        poses = [(f.frame_id, f.lat_deg, f.lon_deg, f.heading_enu_rad) for f in load_frames_json(frames)]
+        provider.prefetch(t for _, la, lo, h in poses for t in cropper.tiles_for(la, lo, h))
+        out.mkdir(parents=True, exist_ok=True)
+        for fid, la, lo, h in poses:
+            write_rgb_png(out / f"{fid}.png", cropper.crop(la, lo, h))
+        typer.echo(f"{len(poses)} crops written to {out}", err=True)
+        return
+    if lat is None or lon is None or heading_enu_deg is None:
+        raise ConfigError("give --lat, --lon and --heading-enu-deg, or --frames FRAMES.json")
+    h = math.radians(heading_enu_deg)
+    provider.prefetch(cropper.tiles_for(lat, lon, h))
+    write_rgb_png(out, cropper.crop(lat, lon, h))

@@ -1,0 +1,1 @@
+"""BEV rasters: the grid convention of DESIGN.md and georegistered satellite crops."""

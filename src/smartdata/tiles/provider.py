@@ -1,0 +1,67 @@
+"""Opening a tile source by name and reading tile bytes through the cache.
+
+SOURCE is ``mapbox`` (``mapbox[:tileset][@2x]``), an XYZ URL template (``http…{z}/{x}/{y}…``), an
+``.mbtiles`` file or a tile folder. HTTP sources go through ``TileFetcher`` and ``TileCache``; local
+sources are read directly.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable, Iterable
+
+from ..errors import ConfigError, InputFileError
+from ..retry_policy import RetryPolicy
+from .cache import TileCache
+from .http_fetcher import FetchReport, TileFetcher
+from .sources import FolderSource, MBTilesSource, XYZTemplateSource, mapbox_source
+from .tile_math import TileId
+
+
+@dataclass
+class TileProvider:
+    name: str  # cache folder name / provenance, never a secret
+    label: str  # for manifests and logs: a redacted description
+    tile_size_px: int
+    ext: str  # jpg, png, webp
+    read: Callable[[TileId], bytes]
+    fetcher: TileFetcher | None = None
+
+    def prefetch(self, tiles: Iterable[TileId], on_done: Callable[[int], None] | None = None) -> FetchReport | None:
+        return self.fetcher.prefetch(tiles, on_done) if self.fetcher else None
+
+
+def open_tile_provider(
+    spec: str,
+    cache_root: str | Path = "cache",
+    cache_only: bool = False,
+    workers: int = 8,
+    rate_limit_rps: float = 20.0,
+    tile_size_px: int | None = None,
+    policy: RetryPolicy | None = None,
+    timeout_s: float = 15.0,
+    sleep=None,
+) -> TileProvider:
+    if spec == "mapbox" or spec.startswith("mapbox:") or spec.startswith("mapbox@"):
+        rest = spec[len("mapbox"):].lstrip(":")
+        hires = rest.endswith("@2x") or spec.endswith("@2x")
+        tileset = rest.replace("@2x", "") or "mapbox.satellite"
+        source = mapbox_source(tileset=tileset, hires=hires)
+    elif spec.startswith(("http://", "https://")):
+        source = XYZTemplateSource(spec, tile_size_px=tile_size_px or 256)
+    else:
+        p = Path(spec)
+        if p.suffix == ".mbtiles":
+            src = MBTilesSource(p, tile_size_px or 256)
+            return TileProvider(src.name, f"mbtiles:{p.name}", src.tile_size_px, src.ext, src.read)
+        if p.is_dir():
+            src = FolderSource(p, tile_size_px or 256)
+            return TileProvider(src.name, f"folder:{p.name}", src.tile_size_px, src.ext, src.read)
+        if not p.exists() and ("{z}" not in spec):
+            raise InputFileError(p, "tile source not found: give mapbox, an http(s) XYZ template, an .mbtiles file or a tile folder")
+        raise ConfigError(f"unknown tile source {spec!r}: give mapbox, an http(s) XYZ template, an .mbtiles file or a tile folder")
+    cache = TileCache(cache_root, source.name, source.ext)
+    kwargs = {"sleep": sleep} if sleep is not None else {}
+    fetcher = TileFetcher(source, cache, workers=workers, rate_limit_rps=rate_limit_rps, policy=policy, cache_only=cache_only, timeout_s=timeout_s, **kwargs)
+    return TileProvider(source.name, f"xyz:{source.display_template}", source.tile_size_px, source.ext, fetcher.get, fetcher)
