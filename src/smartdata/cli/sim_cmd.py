@@ -1,0 +1,28 @@
+"""``smart sim``: simulated worlds and simulated imagery (always labelled simulated)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import List, Optional
+
+import typer
+
+from ..sim.imagery import render_imagery_for_maps
+from .common import emit_json
+
+app = typer.Typer(help="Simulated worlds and imagery (labelled simulated).", no_args_is_help=True)
+
+
+@app.command("imagery")
+def imagery_cmd(
+    hdmap: List[Path] = typer.Option(..., "--hdmap", help="AV2 log_map_archive_*.json (repeat for several maps of one city)."),
+    city: str = typer.Option(..., "--city", help="AV2 city code or name (ATX, PIT, …)."),
+    out: Path = typer.Option(..., "--out", help="Tile folder <z>/<x>/<y>.jpg, or a path ending in .mbtiles."),
+    seed: int = typer.Option(0, "--seed"),
+    zoom: int = typer.Option(20, "--zoom"),
+    offset_m: Optional[str] = typer.Option(None, "--offset-m", help="Georegistration offset 'dx,dy' in metres (default: drawn from the seed, 0–2 m)."),
+) -> None:
+    """Render simulated aerial tiles for real AV2 maps."""
+    off = tuple(float(v) for v in offset_m.split(",")) if offset_m else None
+    fmt = "mbtiles" if str(out).endswith(".mbtiles") else "folder"
+    emit_json(render_imagery_for_maps(hdmap, city, out, seed, zoom, off, fmt))

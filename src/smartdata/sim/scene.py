@@ -1,0 +1,222 @@
+"""What the aerial renderer draws, built once from an HD map in city coordinates (metres).
+
+Layers: asphalt (drivable areas ∪ lane polygons), sidewalks and curbs (a band around the asphalt),
+lane markings from the boundary mark types (solid, dashed, double; white and yellow), crosswalk stripes,
+buildings with heights, trees (some over the lanes), parked and moving cars. Placement is random but
+deterministic for a seed, and nothing solid is put on the road except cars and overhanging canopy.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import shapely
+from shapely.geometry import LineString, Polygon, box
+from shapely.ops import substring, unary_union
+
+from ..av2.hd_map import HDMap
+
+MARK_WIDTH_M = 0.15
+DOUBLE_GAP_M = 0.12
+DASH_M, GAP_M = 3.0, 9.0  # US practice: 10 ft lines, 30 ft gaps
+
+
+@dataclass
+class Marking:
+    polygon: Polygon
+    color: str  # "white" or "yellow"
+
+
+@dataclass
+class Building:
+    polygon: Polygon
+    height_m: float
+    color: tuple[int, int, int]
+
+
+@dataclass
+class Tree:
+    x_m: float
+    y_m: float
+    radius_m: float
+
+
+@dataclass
+class Car:
+    polygon: Polygon
+    heading_rad: float
+    color: tuple[int, int, int]
+
+
+@dataclass
+class Scene:
+    asphalt: shapely.Geometry
+    sidewalk: shapely.Geometry
+    bike_paint: shapely.Geometry
+    markings: list[Marking] = field(default_factory=list)
+    crosswalks: list[Polygon] = field(default_factory=list)
+    buildings: list[Building] = field(default_factory=list)
+    trees: list[Tree] = field(default_factory=list)
+    cars: list[Car] = field(default_factory=list)
+    bounds_m: tuple[float, float, float, float] = (0, 0, 0, 0)
+
+
+def _mark_parts(mark_type: str) -> list[tuple[str, bool, float]]:
+    """(color, dashed, lateral offset) per painted line of an AV2 mark type."""
+    t = mark_type.upper()
+    if t in ("NONE", "UNKNOWN", ""):
+        return []
+    color = "yellow" if "YELLOW" in t else "white"
+    if t.startswith("DOUBLE_SOLID"):
+        return [(color, False, -DOUBLE_GAP_M), (color, False, DOUBLE_GAP_M)]
+    if t.startswith("DOUBLE_DASH"):
+        return [(color, True, -DOUBLE_GAP_M), (color, True, DOUBLE_GAP_M)]
+    if t.startswith("SOLID_DASH"):
+        return [(color, False, -DOUBLE_GAP_M), (color, True, DOUBLE_GAP_M)]
+    if t.startswith("DASH_SOLID"):
+        return [(color, True, -DOUBLE_GAP_M), (color, False, DOUBLE_GAP_M)]
+    if t.startswith("DASHED"):
+        return [(color, True, 0.0)]
+    return [(color, False, 0.0)]
+
+
+def _dashes(line: LineString, phase_m: float) -> list[LineString]:
+    out, s = [], -phase_m
+    while s < line.length:
+        a, b = max(s, 0.0), min(s + DASH_M, line.length)
+        if b - a > 0.2:
+            out.append(substring(line, a, b))
+        s += DASH_M + GAP_M
+    return out
+
+
+def build_markings(hd_map: HDMap) -> list[Marking]:
+    seen: set[tuple] = set()
+    out: list[Marking] = []
+    for ls in hd_map.lane_segments.values():
+        for pts, mark in ((ls.left_boundary, ls.left_mark_type), (ls.right_boundary, ls.right_mark_type)):
+            key = tuple(np.round(pts[:, :2], 1).ravel()), mark
+            rkey = tuple(np.round(pts[::-1, :2], 1).ravel()), mark
+            if key in seen or rkey in seen:
+                continue
+            seen.add(key)
+            line = LineString(pts[:, :2])
+            if line.length < 0.3:
+                continue
+            for color, dashed, offset in _mark_parts(mark):
+                base = line.offset_curve(offset) if offset else line
+                if base.is_empty or base.geom_type != "LineString":
+                    continue
+                pieces = _dashes(base, phase_m=(ls.id % 7) * 1.3) if dashed else [base]
+                for p in pieces:
+                    out.append(Marking(p.buffer(MARK_WIDTH_M / 2, cap_style="flat"), color))
+    return out
+
+
+def lane_polygon(ls) -> Polygon:
+    ring = np.concatenate([ls.left_boundary[:, :2], ls.right_boundary[::-1, :2]])
+    poly = Polygon(ring)
+    return poly if poly.is_valid else poly.buffer(0)
+
+
+def build_scene(hd_map: HDMap, seed: int, density: float = 1.0) -> Scene:
+    rng = np.random.default_rng(seed)
+    lanes = [lane_polygon(ls) for ls in hd_map.lane_segments.values()]
+    areas = [Polygon(a.boundary[:, :2]).buffer(0) for a in hd_map.drivable_areas.values() if len(a.boundary) >= 3]
+    asphalt = unary_union(lanes + areas).buffer(0.05)
+    bike = unary_union([lane_polygon(ls) for ls in hd_map.lane_segments.values() if ls.lane_type == "BIKE" and ls.id % 3 == 0] or [Polygon()])
+    sidewalk = asphalt.buffer(3.0, join_style="mitre", mitre_limit=3).difference(asphalt)
+    x0, y0, x1, y1 = asphalt.bounds if not asphalt.is_empty else (0, 0, 1, 1)
+    x0, y0, x1, y1 = x0 - 40, y0 - 40, x1 + 40, y1 + 40
+    scene = Scene(asphalt, sidewalk, bike, build_markings(hd_map), bounds_m=(x0, y0, x1, y1))
+    for pc in hd_map.pedestrian_crossings.values():
+        scene.crosswalks.extend(_crosswalk_stripes(pc.edge1[:, :2], pc.edge2[:, :2]))
+    keepout = asphalt.buffer(5.0)
+    area = (x1 - x0) * (y1 - y0)
+    tree_zone = asphalt.buffer(4.5).difference(asphalt.buffer(2.0))
+    # buildings: rejection sampling in the free space, aligned with the nearest lane direction
+    placed: list[Polygon] = []
+    tree_like = shapely.STRtree(lanes) if lanes else None
+    for _ in range(int(area / 600 * density)):
+        cx, cy = rng.uniform(x0, x1), rng.uniform(y0, y1)
+        w, l = rng.uniform(8, 26), rng.uniform(8, 30)
+        ang = _nearest_lane_angle(hd_map, tree_like, lanes, cx, cy, rng)
+        poly = shapely.affinity.rotate(box(cx - l / 2, cy - w / 2, cx + l / 2, cy + w / 2), ang, use_radians=True)
+        if poly.intersects(keepout) or any(poly.buffer(2.0).intersects(p) for p in placed[-200:]):
+            continue
+        placed.append(poly)
+        tone = rng.choice([[150, 150, 150], [170, 160, 150], [140, 100, 90], [190, 190, 185], [110, 110, 120], [160, 130, 100]])
+        scene.buildings.append(Building(poly, float(rng.uniform(4, 25)), tuple(int(v) for v in tone + rng.integers(-12, 12, 3))))
+    occupied = unary_union(placed) if placed else Polygon()
+    for _ in range(int(area / 250 * density)):
+        cx, cy = rng.uniform(x0, x1), rng.uniform(y0, y1)
+        r = float(rng.uniform(1.8, 5.0))
+        pt = shapely.Point(cx, cy)
+        if pt.within(asphalt.buffer(1.0)) or pt.buffer(r * 0.6).intersects(occupied):
+            continue
+        scene.trees.append(Tree(cx, cy, r))
+    # canopy over some lanes: trees rooted in the verge whose crown reaches the road
+    if not tree_zone.is_empty:
+        for _ in range(int(tree_zone.area / 120 * density)):
+            cx, cy = rng.uniform(x0, x1), rng.uniform(y0, y1)
+            if shapely.Point(cx, cy).within(tree_zone) and not shapely.Point(cx, cy).within(occupied):
+                scene.trees.append(Tree(cx, cy, float(rng.uniform(3.5, 6.0))))
+    scene.cars = _cars(hd_map, rng, density)
+    return scene
+
+
+def _nearest_lane_angle(hd_map, tree, lanes, cx, cy, rng) -> float:
+    if tree is None:
+        return float(rng.uniform(0, math.pi))
+    i = tree.nearest(shapely.Point(cx, cy))
+    ls = list(hd_map.lane_segments.values())[int(i)]
+    d = ls.right_boundary[-1, :2] - ls.right_boundary[0, :2]
+    return float(math.atan2(d[1], d[0]))
+
+
+def _crosswalk_stripes(e1: np.ndarray, e2: np.ndarray) -> list[Polygon]:
+    """Continental crosswalk: bars joining the two edges, 0.6 m wide every 1.2 m."""
+    a, b = LineString(e1), LineString(e2)
+    n = max(1, int(min(a.length, b.length) / 1.2))
+    out = []
+    for k in range(n):
+        s0, s1 = (k + 0.25) / n, (k + 0.75) / n
+        p = [a.interpolate(s0, normalized=True), a.interpolate(s1, normalized=True), b.interpolate(s1, normalized=True), b.interpolate(s0, normalized=True)]
+        poly = Polygon([(q.x, q.y) for q in p])
+        if poly.is_valid and poly.area > 0.05:
+            out.append(poly)
+    return out
+
+
+CAR_COLORS = [(235, 235, 235), (30, 30, 35), (150, 150, 155), (120, 20, 25), (25, 45, 110), (200, 200, 190), (60, 60, 70), (170, 140, 80)]
+
+
+def _cars(hd_map: HDMap, rng, density: float) -> list[Car]:
+    cars = []
+    for ls in hd_map.lane_segments.values():
+        if ls.lane_type != "VEHICLE":
+            continue
+        c = ls.centerline()[:, :2]
+        line = LineString(c)
+        if line.length < 6:
+            continue
+        parked = not ls.is_intersection and ls.right_neighbor_id is None and ls.right_mark_type.startswith("SOLID") and rng.random() < 0.35 * density
+        n = int(line.length // 7) if parked else int(rng.random() < 0.25 * density)
+        right = LineString(ls.right_boundary[:, :2])
+        for k in range(n):
+            if parked and rng.random() < 0.35:
+                continue
+            s = (k + 0.5) * 7 if parked else rng.uniform(2, line.length - 2)
+            p = (right if parked else line).interpolate(min(s, (right if parked else line).length))
+            q = line.interpolate(min(s + 0.5, line.length))
+            p0 = line.interpolate(max(s - 0.5, 0))
+            heading = math.atan2(q.y - p0.y, q.x - p0.x)
+            cx, cy = p.x, p.y
+            if parked:  # 1.1 m to the left of the right boundary, i.e. inside the lane
+                cx -= 1.1 * math.sin(heading)
+                cy += 1.1 * math.cos(heading)
+            body = shapely.affinity.rotate(box(cx - 2.3, cy - 0.92, cx + 2.3, cy + 0.92), heading, origin=(cx, cy), use_radians=True)
+            cars.append(Car(body, heading, CAR_COLORS[int(rng.integers(len(CAR_COLORS)))]))
+    return cars
