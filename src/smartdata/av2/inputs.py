@@ -56,14 +56,24 @@ def input_at(folder: Path) -> AV2Input | None:
     return None
 
 
-def discover_inputs(path: str | Path) -> list[AV2Input]:
-    """Every scenario and sensor log at or under ``path``, sorted by folder path."""
+def discover_inputs(path: str | Path, errors: list[tuple[Path, str]] | None = None) -> list[AV2Input]:
+    """Every scenario and sensor log at or under ``path``, sorted by folder path.
+
+    A broken input folder (no map, two scenario files) raises, unless ``errors`` is given: then it is
+    appended there as (folder, message) and the walk goes on.
+    """
     root = Path(path)
     if not root.exists():
         raise InputFileError(root, "folder not found")
     if root.is_file():
         root = root.parent
-    found = input_at(root)
+    try:
+        found = input_at(root)
+    except InputFileError as exc:
+        if errors is None:
+            raise
+        errors.append((root, str(exc)))
+        return []
     if found is not None:
         return [found]
     out: list[AV2Input] = []
@@ -72,10 +82,17 @@ def discover_inputs(path: str | Path) -> list[AV2Input]:
         here = Path(dirpath)
         if here == root:
             continue
-        item = input_at(here)
+        try:
+            item = input_at(here)
+        except InputFileError as exc:
+            if errors is None:
+                raise
+            errors.append((here, str(exc)))
+            dirnames.clear()
+            continue
         if item is not None:
             out.append(item)
             dirnames.clear()  # a scenario or log folder holds no further inputs
-    if not out:
+    if not out and not errors:
         raise InputFileError(root, "no AV2 scenario (scenario_*.parquet) or sensor log (city_SE3_egovehicle.feather) found")
     return out

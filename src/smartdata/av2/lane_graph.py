@@ -87,6 +87,8 @@ class _Chain:
     segment_arcs: tuple[tuple[float, float], ...]  # arc range of each segment on the chain
     lane_type: str
     is_intersection: bool
+    center_xy: np.ndarray  # [2] centre of the vertices' bounding box (city frame), for culling
+    radius_m: float  # every vertex lies within this distance of center_xy
 
 
 def build_chains(hd_map: HDMap, config: LaneGraphConfig) -> tuple[list[_Chain], dict[int, list[int]]]:
@@ -139,7 +141,10 @@ def build_chains(hd_map: HDMap, config: LaneGraphConfig) -> tuple[list[_Chain], 
             arcs.append((offset, offset + seg_len))
             offset += seg_len
         first = kept[seq[0]]
-        chains.append(_Chain(tuple(seq), np.concatenate(parts), tuple(arcs), first.lane_type, first.is_intersection))
+        line = np.concatenate(parts)
+        center = 0.5 * (line[:, :2].min(axis=0) + line[:, :2].max(axis=0))
+        radius = float(np.max(np.hypot(*(line[:, :2] - center).T)))
+        chains.append(_Chain(tuple(seq), line, tuple(arcs), first.lane_type, first.is_intersection, center, radius))
     head_of = {c.segment_ids[0]: i for i, c in enumerate(chains)}
     chain_succ = {
         i: sorted({head_of[s] for s in succ[c.segment_ids[-1]] if s in head_of}) for i, c in enumerate(chains)
@@ -154,10 +159,15 @@ def lane_graph_for_frame(
     config = config or LaneGraphConfig()
     chains, chain_succ = _chains if _chains is not None else build_chains(hd_map, config)
     ego_SE3_city = city_SE3_ego.inverse()
+    ego_xy = city_SE3_ego.translation_m[:2]
+    r = config.region
+    reach_m = float(np.hypot(max(abs(r.x_min_m), abs(r.x_max_m)), max(abs(r.y_min_m), abs(r.y_max_m)))) + 1.0
     lanes: list[Lane] = []
     starts_chain: list[int | None] = []  # chain index if the lane begins at its chain's start
     ends_chain: list[int | None] = []
     for ci, chain in enumerate(chains):
+        if np.hypot(*(chain.center_xy - ego_xy)) - chain.radius_m > reach_m:
+            continue  # cannot reach the region
         pts = ego_SE3_city.transform_points(chain.centerline_city)
         total = float(cumulative_length_m(pts)[-1])
         for piece, a, b in clip_to_region_with_arcs(pts, config.region):

@@ -52,30 +52,25 @@ def resample_by_arc_length(points: np.ndarray, num_points: int) -> np.ndarray:
     return out
 
 
-def _clip_segment(p0: np.ndarray, p1: np.ndarray, region: EgoRegion) -> tuple[float, float] | None:
-    """Liang–Barsky: parameter interval [t0, t1] of segment p0→p1 inside the box, or None."""
-    d = p1[:2] - p0[:2]
-    t0, t1 = 0.0, 1.0
-    for p, q in (
-        (-d[0], p0[0] - region.x_min_m),
-        (d[0], region.x_max_m - p0[0]),
-        (-d[1], p0[1] - region.y_min_m),
-        (d[1], region.y_max_m - p0[1]),
-    ):
-        if p == 0.0:
-            if q < 0.0:
-                return None
-            continue
-        r = q / p
-        if p < 0.0:
-            if r > t1:
-                return None
-            t0 = max(t0, r)
-        else:
-            if r < t0:
-                return None
-            t1 = min(t1, r)
-    return (t0, t1)
+def _clip_intervals(p0: np.ndarray, d: np.ndarray, region: EgoRegion) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Liang–Barsky for all segments at once: (t0 [S], t1 [S], inside [S]) of p0 + t·d within the box."""
+    t0 = np.zeros(len(p0))
+    t1 = np.ones(len(p0))
+    ok = np.ones(len(p0), dtype=bool)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        for pk, qk in (
+            (-d[:, 0], p0[:, 0] - region.x_min_m),
+            (d[:, 0], region.x_max_m - p0[:, 0]),
+            (-d[:, 1], p0[:, 1] - region.y_min_m),
+            (d[:, 1], region.y_max_m - p0[:, 1]),
+        ):
+            parallel = pk == 0.0
+            ok &= ~(parallel & (qk < 0.0))
+            r = qk / np.where(parallel, 1.0, pk)
+            t0 = np.where(~parallel & (pk < 0.0), np.maximum(t0, r), t0)
+            t1 = np.where(~parallel & (pk > 0.0), np.minimum(t1, r), t1)
+    ok &= t0 <= t1
+    return t0, t1, ok
 
 
 def clip_to_region_with_arcs(
@@ -89,44 +84,41 @@ def clip_to_region_with_arcs(
     pts = np.asarray(points, dtype=np.float64)
     if len(pts) < 2:
         return []
+    x, y = pts[:, 0], pts[:, 1]
+    if x.min() >= region.x_min_m and x.max() <= region.x_max_m and y.min() >= region.y_min_m and y.max() <= region.y_max_m:
+        total = float(cumulative_length_m(pts)[-1])
+        return [(pts.copy(), 0.0, total)] if total >= min_length_m else []
+    if x.max() < region.x_min_m or x.min() > region.x_max_m or y.max() < region.y_min_m or y.min() > region.y_max_m:
+        return []
     cum = cumulative_length_m(pts)
-    pieces: list[tuple[list[np.ndarray], float, float]] = []
-    current: list[np.ndarray] = []
-    s_start = 0.0
-    s_end = 0.0
-
-    def close() -> None:
-        nonlocal current
-        if current:
-            pieces.append((current, s_start, s_end))
-            current = []
-
-    for i in range(len(pts) - 1):
-        p0, p1 = pts[i], pts[i + 1]
-        interval = _clip_segment(p0, p1, region)
-        if interval is None:
-            close()
-            continue
-        t0, t1 = interval
-        seg_len = cum[i + 1] - cum[i]
-        if t0 > 0.0:
-            close()
-        if not current:
-            current = [p0 + (p1 - p0) * t0]
-            s_start = cum[i] + t0 * seg_len
-        current.append(p0 + (p1 - p0) * t1)
-        s_end = cum[i] + t1 * seg_len
-        if t1 < 1.0:
-            close()
-    close()
+    p0, d = pts[:-1], np.diff(pts, axis=0)
+    t0, t1, ok = _clip_intervals(p0, d, region)
+    idx = np.nonzero(ok)[0]
+    if len(idx) == 0:
+        return []
+    # a new piece starts where the previous segment was not inside up to its end or this one starts late
+    prev_ok = np.concatenate([[False], ok[:-1]])
+    prev_full_end = np.concatenate([[False], t1[:-1] >= 1.0])
+    starts = ~(prev_ok & prev_full_end & (t0 <= 0.0))
     out = []
-    for verts, a, b in pieces:
-        piece = np.array(verts)
-        # drop repeated vertices produced by segments that end exactly on the boundary
+    seg_len = cum[1:] - cum[:-1]
+    group_starts = [i for i in idx if starts[i]]
+    for gi, g in enumerate(group_starts):
+        segs = [g]
+        k = g + 1
+        while k < len(ok) and ok[k] and not starts[k]:
+            segs.append(k)
+            k += 1
+        segs = np.array(segs)
+        first = p0[segs[0]] + d[segs[0]] * t0[segs[0]]
+        ends = p0[segs] + d[segs] * t1[segs][:, None]
+        piece = np.vstack([first[None, :], ends])
         keep = np.concatenate([[True], np.any(np.abs(np.diff(piece, axis=0)) > 0, axis=1)])
         piece = piece[keep]
+        a = float(cum[segs[0]] + t0[segs[0]] * seg_len[segs[0]])
+        b = float(cum[segs[-1]] + t1[segs[-1]] * seg_len[segs[-1]])
         if len(piece) >= 2 and b - a >= min_length_m:
-            out.append((piece, float(a), float(b)))
+            out.append((piece, a, b))
     return out
 
 

@@ -17,6 +17,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 import shapely
+import shapely.prepared
 
 from ..atomic import atomic_write_bytes
 from ..geo.georef import CityGeoref
@@ -180,6 +181,23 @@ def tiles_covering_city_bounds(georef: CityGeoref, bounds_m, zoom: int, tile_siz
     return int(gx.min() // tile_size_px), int(gy.min() // tile_size_px), int(gx.max() // tile_size_px), int(gy.max() // tile_size_px)
 
 
+def needed_tiles(scene: Scene, georef: CityGeoref, cfg: RenderConfig) -> set[tuple[int, int]]:
+    """(x, y) of the tiles that touch the scene's zone (the roads and their surroundings)."""
+    t = cfg.tile_size_px
+    tx0, ty0, tx1, ty1 = tiles_covering_city_bounds(georef, scene.bounds_m, cfg.zoom, t)
+    xs, ys = np.meshgrid(np.arange(tx0, tx1 + 2), np.arange(ty0, ty1 + 2))
+    lon, lat = global_px_to_lonlat(xs * t, ys * t, cfg.zoom, t)
+    cx, cy = georef.wgs84_to_city(lat, lon)
+    zone = shapely.prepared.prep(scene.zone if scene.zone is not None else shapely.box(*scene.bounds_m))
+    out = set()
+    for j in range(ys.shape[0] - 1):
+        for i in range(xs.shape[1] - 1):
+            quad = shapely.Polygon([(cx[j, i], cy[j, i]), (cx[j, i + 1], cy[j, i + 1]), (cx[j + 1, i + 1], cy[j + 1, i + 1]), (cx[j + 1, i], cy[j + 1, i])])
+            if zone.intersects(quad):
+                out.add((tx0 + i, ty0 + j))
+    return out
+
+
 def render_tiles(scene: Scene, georef: CityGeoref, cfg: RenderConfig, out: str | Path, fmt: str = "folder") -> int:
     """Render every tile over the scene's bounds to ``out`` (folder ``<z>/<x>/<y>.jpg`` or an .mbtiles file)."""
     t = cfg.tile_size_px
@@ -188,14 +206,17 @@ def render_tiles(scene: Scene, georef: CityGeoref, cfg: RenderConfig, out: str |
     mb: dict[TileId, bytes] = {}
     count = 0
     step = cfg.block_tiles
+    needed = needed_tiles(scene, georef, cfg)
     for by in range(ty0, ty1 + 1, step):
         for bx in range(tx0, tx1 + 1, step):
+            if not any((bx + i, by + j) in needed for i in range(step) for j in range(step)):
+                continue
             img = render_block(scene, georef, cfg, bx * t, by * t, step * t)
             bgr = cv2.cvtColor(img, cv2.COLOR_RGB2BGR)
             for j in range(step):
                 for i in range(step):
                     x, y = bx + i, by + j
-                    if x > tx1 or y > ty1:
+                    if (x, y) not in needed:
                         continue
                     tile = bgr[j * t : (j + 1) * t, i * t : (i + 1) * t]
                     data = cv2.imencode(".jpg", tile, [cv2.IMWRITE_JPEG_QUALITY, cfg.jpeg_quality])[1].tobytes()

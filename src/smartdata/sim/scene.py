@@ -13,11 +13,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import shapely
+import shapely.prepared
 from shapely.geometry import LineString, Polygon, box
 from shapely.ops import substring, unary_union
 
 from ..av2.hd_map import HDMap
 
+ZONE_M = 70.0  # imagery is rendered this far around the roads (a crop reaches 56 m from its ego)
 MARK_WIDTH_M = 0.15
 DOUBLE_GAP_M = 0.12
 DASH_M, GAP_M = 3.0, 9.0  # US practice: 10 ft lines, 30 ft gaps
@@ -61,6 +63,7 @@ class Scene:
     trees: list[Tree] = field(default_factory=list)
     cars: list[Car] = field(default_factory=list)
     bounds_m: tuple[float, float, float, float] = (0, 0, 0, 0)
+    zone: shapely.Geometry = None  # where anything is drawn: the roads and ZONE_M around them
 
 
 def _mark_parts(mark_type: str) -> list[tuple[str, bool, float]]:
@@ -134,13 +137,12 @@ def build_scene(hd_map: HDMap, seed: int, density: float = 1.0) -> Scene:
     for pc in hd_map.pedestrian_crossings.values():
         scene.crosswalks.extend(_crosswalk_stripes(pc.edge1[:, :2], pc.edge2[:, :2]))
     keepout = asphalt.buffer(5.0)
-    area = (x1 - x0) * (y1 - y0)
+    scene.zone = asphalt.buffer(ZONE_M).simplify(2.0)
     tree_zone = asphalt.buffer(4.5).difference(asphalt.buffer(2.0))
-    # buildings: rejection sampling in the free space, aligned with the nearest lane direction
+    # buildings: rejection sampling in the free space near the roads, aligned with the nearest lane
     placed: list[Polygon] = []
     tree_like = shapely.STRtree(lanes) if lanes else None
-    for _ in range(int(area / 600 * density)):
-        cx, cy = rng.uniform(x0, x1), rng.uniform(y0, y1)
+    for cx, cy in _points_in(scene.zone, rng, per_m2=density / 600):
         w, l = rng.uniform(8, 26), rng.uniform(8, 30)
         ang = _nearest_lane_angle(hd_map, tree_like, lanes, cx, cy, rng)
         poly = shapely.affinity.rotate(box(cx - l / 2, cy - w / 2, cx + l / 2, cy + w / 2), ang, use_radians=True)
@@ -150,8 +152,7 @@ def build_scene(hd_map: HDMap, seed: int, density: float = 1.0) -> Scene:
         tone = rng.choice([[150, 150, 150], [170, 160, 150], [140, 100, 90], [190, 190, 185], [110, 110, 120], [160, 130, 100]])
         scene.buildings.append(Building(poly, float(rng.uniform(4, 25)), tuple(int(v) for v in tone + rng.integers(-12, 12, 3))))
     occupied = unary_union(placed) if placed else Polygon()
-    for _ in range(int(area / 250 * density)):
-        cx, cy = rng.uniform(x0, x1), rng.uniform(y0, y1)
+    for cx, cy in _points_in(scene.zone, rng, per_m2=density / 250):
         r = float(rng.uniform(1.8, 5.0))
         pt = shapely.Point(cx, cy)
         if pt.within(asphalt.buffer(1.0)) or pt.buffer(r * 0.6).intersects(occupied):
@@ -159,12 +160,30 @@ def build_scene(hd_map: HDMap, seed: int, density: float = 1.0) -> Scene:
         scene.trees.append(Tree(cx, cy, r))
     # canopy over some lanes: trees rooted in the verge whose crown reaches the road
     if not tree_zone.is_empty:
-        for _ in range(int(tree_zone.area / 120 * density)):
-            cx, cy = rng.uniform(x0, x1), rng.uniform(y0, y1)
-            if shapely.Point(cx, cy).within(tree_zone) and not shapely.Point(cx, cy).within(occupied):
+        for cx, cy in _points_in(tree_zone, rng, per_m2=density / 120):
+            if not shapely.Point(cx, cy).within(occupied):
                 scene.trees.append(Tree(cx, cy, float(rng.uniform(3.5, 6.0))))
     scene.cars = _cars(hd_map, rng, density)
     return scene
+
+
+def _points_in(zone, rng, per_m2: float):
+    """Uniform random points inside a (multi)polygon, about ``per_m2`` per square metre."""
+    out = []
+    for g in getattr(zone, "geoms", [zone]):
+        if g.is_empty:
+            continue
+        x0, y0, x1, y1 = g.bounds
+        n = rng.poisson(g.area * per_m2)
+        prepared = shapely.prepared.prep(g)
+        tries = 0
+        while n > 0 and tries < 20 * (n + 10):
+            tries += 1
+            p = (float(rng.uniform(x0, x1)), float(rng.uniform(y0, y1)))
+            if prepared.contains(shapely.Point(p)):
+                out.append(p)
+                n -= 1
+    return out
 
 
 def _nearest_lane_angle(hd_map, tree, lanes, cx, cy, rng) -> float:

@@ -1,0 +1,106 @@
+"""``smart dataset``: build, split, info, show, gt."""
+
+from __future__ import annotations
+
+import json
+from collections import Counter
+from pathlib import Path
+from typing import List, Optional
+
+import typer
+from rich.console import Console
+
+from ..atomic import atomic_write_json
+from ..dataset.build import build_dataset
+from ..dataset.gt_export import ground_truth_json
+from ..dataset.pipeline_config import load_pipeline
+from ..dataset.preview import write_preview
+from ..dataset.splits import footprints_from_path, geo_disjoint_split
+from ..dataset.summary import print_summary
+from ..errors import ConfigError
+from ..shards.reader import DatasetReader
+
+app = typer.Typer(help="Datasets of Parquet shards: build, split, inspect.", no_args_is_help=True)
+
+
+@app.command("build")
+def build_cmd(
+    pipeline: Path = typer.Argument(..., help="Pipeline TOML (pipelines/sample.toml is the embedded default)."),
+    out: Optional[Path] = typer.Option(None, "--out", help="Dataset folder (default out/<name>)."),
+    workers: Optional[int] = typer.Option(None, "--workers", help="Worker processes (default: one per core)."),
+    executor: str = typer.Option("local", "--executor", help="local (process pool) or ray."),
+    overwrite: bool = typer.Option(False, "--overwrite", help="Replace an existing dataset."),
+    strict: bool = typer.Option(False, "--strict", help="Stop at the first bad input instead of skipping it."),
+    preview: bool = typer.Option(True, "--preview/--no-preview", help="Write preview.png of one frame."),
+) -> None:
+    """Plan, prefetch, build shards and the manifest; resumable."""
+    cfg = load_pipeline(pipeline)
+    out = out or Path("out") / cfg.name
+    console = Console(stderr=True)
+    result = build_dataset(cfg, out, workers, executor, overwrite, strict, console)
+    reader = DatasetReader(out)
+    cities = Counter(r["city"] for r in reader.iter_rows(columns=["city", "frame_id"]))
+    print_summary(result.manifest, console, cities)
+    if preview and result.manifest["counts"]["frames"]:
+        ids = reader.frame_ids()
+        best = max(reader.iter_rows(columns=None, frame_ids=set(ids[:: max(1, len(ids) // 20)])), key=lambda r: len(r["lane_points"]))
+        write_preview(best, out / "preview.png")
+        console.print(f"preview of {best['frame_id']}: {out / 'preview.png'}")
+    console.print(f"dataset: {out} ({result.manifest['counts']['frames']} frames in {result.seconds:.1f} s)")
+
+
+@app.command("split")
+def split_cmd(
+    dirs: List[Path] = typer.Argument(..., help="Dataset folders and/or frames JSON lists (smart av2 frames --json)."),
+    out: Path = typer.Option(..., "--out", help="SPLITS.json to write."),
+    geo_disjoint: bool = typer.Option(False, "--geo-disjoint", help="Split by geographic cells (required)."),
+    cell_m: float = typer.Option(200.0, "--cell-m"),
+    val: float = typer.Option(0.15, "--val"),
+    test: float = typer.Option(0.0, "--test"),
+    seed: int = typer.Option(0, "--seed"),
+    buffer_m: float = typer.Option(0.0, "--buffer-m", help="Minimum gap between train and val/test footprints."),
+) -> None:
+    """Geo-disjoint train/val/test splits; prints the leakage report."""
+    if not geo_disjoint:
+        raise ConfigError("only geo-disjoint splits are offered: pass --geo-disjoint")
+    frames = [f for d in dirs for f in footprints_from_path(d)]
+    dup = [k for k, n in Counter(f.frame_id for f in frames).items() if n > 1]
+    if dup:
+        raise ConfigError(f"frame id {dup[0]!r} appears in more than one input; frame ids must be unique across datasets")
+    res = geo_disjoint_split(frames, cell_m, val, test, seed, buffer_m)
+    atomic_write_json(out, res.splits)
+    for d in dirs:
+        if d.is_dir():
+            own = {f.frame_id for f in frames if f.dataset == str(d)}
+            atomic_write_json(d / "splits.json", {k: [i for i in v if i in own] for k, v in res.splits.items()})
+    typer.echo(json.dumps({"splits": str(out), **res.report()}, indent=1))
+
+
+@app.command("info")
+def info_cmd(folder: Path = typer.Argument(...), as_json: bool = typer.Option(False, "--json")) -> None:
+    """Counts, sizes, cities, sources and skipped inputs of a dataset."""
+    reader = DatasetReader(folder)
+    cities = Counter(r["city"] for r in reader.iter_rows(columns=["city", "frame_id"]))
+    if as_json:
+        typer.echo(json.dumps({"counts": reader.manifest["counts"], "cities": cities, "sources": reader.manifest["sources"], "skipped": reader.manifest["skipped"]}))
+        return
+    print_summary(reader.manifest, Console(), cities)
+
+
+@app.command("show")
+def show_cmd(folder: Path = typer.Argument(...), frame_id: str = typer.Argument(...), out: Path = typer.Option(..., "--out")) -> None:
+    """PNG of one frame: satellite crop, SD polylines, ground-truth lanes with direction arrows."""
+    write_preview(DatasetReader(folder).row(frame_id), out)
+
+
+@app.command("gt")
+def gt_cmd(
+    folder: Path = typer.Argument(...),
+    out: Path = typer.Option(..., "--out"),
+    split: Optional[str] = typer.Option(None, "--split", help="train / val / test (default: every frame)."),
+    splits: Optional[Path] = typer.Option(None, "--splits", help="Splits file (default <dataset>/splits.json)."),
+) -> None:
+    """The dataset's ground truth in the evaluator's JSON form."""
+    gt = ground_truth_json(folder, split, splits)
+    atomic_write_json(out, gt)
+    typer.echo(f"{len(gt)} frames → {out}", err=True)

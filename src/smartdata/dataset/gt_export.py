@@ -1,0 +1,40 @@
+"""A dataset's ground truth in the evaluator's JSON form (optionally one split)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from ..errors import ConfigError, InputFileError
+from ..shards.reader import DatasetReader
+
+
+def split_ids(dataset_dir: Path, split: str | None, splits_file: str | Path | None) -> set[str] | None:
+    if split is None:
+        return None
+    path = Path(splits_file) if splits_file else dataset_dir / "splits.json"
+    if not path.is_file():
+        raise InputFileError(path, f"no splits file; run `smart dataset split {dataset_dir} --geo-disjoint --out {path}` or pass --splits")
+    splits = json.loads(path.read_text())
+    if split not in splits:
+        raise ConfigError(f"{path} has no split {split!r} (it has {sorted(splits)})")
+    return set(splits[split])
+
+
+def ground_truth_json(dataset_dir: str | Path, split: str | None = None, splits_file: str | Path | None = None) -> dict:
+    d = Path(dataset_dir)
+    keep = split_ids(d, split, splits_file)
+    out = {}
+    cols = ["frame_id", "city", "lane_points", "lane_succ", "lane_type"]
+    for row in DatasetReader(d).iter_rows(columns=cols, frame_ids=keep):
+        n = len(row["lane_points"])
+        topo = [[0] * n for _ in range(n)]
+        for i, succ in enumerate(row["lane_succ"]):
+            for j in succ:
+                topo[i][j] = 1
+        out[row["frame_id"]] = {
+            "city": row["city"],
+            "lane_centerline": [{"id": i, "points": pts, "lane_type": t} for i, (pts, t) in enumerate(zip(row["lane_points"], row["lane_type"]))],
+            "topology_lclc": topo,
+        }
+    return out

@@ -1,0 +1,46 @@
+"""Reading a dataset folder: the manifest, streaming rows shard by shard, row group by row group."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Iterator
+
+import pyarrow.parquet as pq
+
+from ..errors import InputFileError
+
+MANIFEST = "manifest.json"
+
+
+class DatasetReader:
+    def __init__(self, folder: str | Path) -> None:
+        self.folder = Path(folder)
+        path = self.folder / MANIFEST
+        if not path.is_file():
+            raise InputFileError(path, "no manifest.json: not a dataset folder (build one with `smart dataset build`)")
+        try:
+            self.manifest = json.loads(path.read_text())
+        except ValueError as exc:
+            raise InputFileError(path, f"malformed manifest ({exc})") from None
+
+    @property
+    def shard_paths(self) -> list[Path]:
+        return [self.folder / s["path"] for s in self.manifest.get("shards", [])]
+
+    def iter_rows(self, columns: list[str] | None = None, frame_ids: set[str] | None = None) -> Iterator[dict]:
+        """Rows as dicts, streaming one row group at a time (memory bounded by the row-group size)."""
+        for shard in self.shard_paths:
+            pf = pq.ParquetFile(shard)
+            for g in range(pf.num_row_groups):
+                for row in pf.read_row_group(g, columns=columns).to_pylist():
+                    if frame_ids is None or row["frame_id"] in frame_ids:
+                        yield row
+
+    def row(self, frame_id: str) -> dict:
+        for r in self.iter_rows(frame_ids={frame_id}):
+            return r
+        raise InputFileError(self.folder, f"frame {frame_id!r} is not in this dataset")
+
+    def frame_ids(self) -> list[str]:
+        return [r["frame_id"] for r in self.iter_rows(columns=["frame_id"])]

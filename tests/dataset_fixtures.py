@@ -1,0 +1,48 @@
+"""Pipelines over copies of the real SD++ scenarios, with a session-wide cache of simulated imagery."""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+from .conftest import sdpp_scenarios
+
+
+def copy_scenarios(dst: Path, which: list[int] | None = None) -> Path:
+    dst.mkdir(parents=True, exist_ok=True)
+    for i, s in enumerate(sdpp_scenarios()):
+        if which is None or i in which:
+            shutil.copytree(s, dst / s.name)
+    return dst
+
+
+def write_pipeline(path: Path, roots: list[Path], cache_root: Path, imagery: str = "simulated", inputs_per_task: int = 1, extra: str = "") -> Path:
+    roots_toml = ", ".join(f'"{r}"' for r in roots)
+    path.write_text(
+        f"""
+[dataset]
+name = "test"
+cache_root = "{cache_root}"
+[inputs]
+roots = [{roots_toml}]
+[sampling]
+rate_hz = 1.0
+[sd]
+source = "per-input"
+[imagery]
+source = "{imagery}"
+zoom = 20
+res_m_per_px = 0.2
+[output]
+inputs_per_task = {inputs_per_task}
+row_group_rows = 8
+{extra}
+"""
+    )
+    return path
+
+
+def smart(*args, **kw):
+    return subprocess.run([sys.executable, "-m", "smartdata.cli", *map(str, args)], capture_output=True, text=True, **kw)
