@@ -1,0 +1,1 @@
+"""Baselines every learned model must beat."""
