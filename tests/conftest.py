@@ -30,3 +30,9 @@ def _one_thread():
     except ImportError:  # pragma: no cover
         pass
     yield
+
+
+@pytest.fixture(scope="session")
+def sim_cache(tmp_path_factory):
+    """One cache root for the whole session, so simulated imagery of the samples is rendered once."""
+    return tmp_path_factory.mktemp("cache")

@@ -23,11 +23,6 @@ from .dataset_fixtures import copy_scenarios, smart, write_pipeline
 
 
 @pytest.fixture(scope="session")
-def sim_cache(tmp_path_factory):
-    return tmp_path_factory.mktemp("cache")
-
-
-@pytest.fixture(scope="session")
 def scenarios(tmp_path_factory):
     return copy_scenarios(tmp_path_factory.mktemp("scen"))
 

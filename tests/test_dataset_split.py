@@ -11,10 +11,10 @@ from .dataset_fixtures import copy_scenarios, smart, write_pipeline
 
 
 @pytest.fixture(scope="module")
-def sample_ds(tmp_path_factory):
+def sample_ds(tmp_path_factory, sim_cache):
     d = tmp_path_factory.mktemp("split")
     root = copy_scenarios(d / "in")
-    pipe = write_pipeline(d / "p.toml", [root], d / "cache", inputs_per_task=4)
+    pipe = write_pipeline(d / "p.toml", [root], sim_cache, inputs_per_task=4)
     r = smart("dataset", "build", pipe, "--out", d / "ds", "--workers", "2")
     assert r.returncode == 0, r.stderr
     return d / "ds"

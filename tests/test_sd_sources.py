@@ -160,5 +160,5 @@ def test_cli_crop_point_empty_and_errors(tmp_path):
     for bad in (tmp_path / "none.osm.pbf",):
         r = smart("sd", "crop", bad, "--lat", "1", "--lon", "1", "--heading-enu-deg", "0")
         assert r.returncode == 2 and "none.osm.pbf" in r.stderr and len(r.stderr.strip().splitlines()) == 1
-    r = smart("sd", "crop", "overpass:" + closed_port_url(), "--lat", "1", "--lon", "1", "--heading-enu-deg", "0", "--cache-dir", tmp_path)
+    r = smart("sd", "crop", "overpass:" + closed_port_url(), "--lat", "1", "--lon", "1", "--heading-enu-deg", "0", "--cache-dir", tmp_path, "--max-attempts", "2")
     assert r.returncode == 2 and "Overpass" in r.stderr and len(r.stderr.strip().splitlines()) == 1

@@ -30,6 +30,7 @@ def crop_cmd(
     highways: str = typer.Option("drivable", "--highways", help="'drivable', 'all', or a comma list of highway values."),
     cache_dir: Path = typer.Option(Path("cache/overpass"), "--cache-dir", help="Overpass response cache."),
     cache_only: bool = typer.Option(False, "--cache-only", help="Never touch the network (Overpass)."),
+    max_attempts: int = typer.Option(6, "--max-attempts", help="Overpass: tries per query before giving up."),
     as_json: bool = typer.Option(False, "--json", help="One JSON list on stdout."),
 ) -> None:
     """OSM roads in the ego frame, clipped to the region, with road class, lanes and one-way."""
@@ -42,7 +43,7 @@ def crop_cmd(
     values = None if highways == "all" else DRIVABLE_HIGHWAYS if highways == "drivable" else frozenset(h.strip() for h in highways.split(","))
     lats = np.array([i[1] for i in items])
     lons = np.array([i[2] for i in items])
-    roads = load_roads_for_points(source, lats, lons, margin_m, cache_dir, cache_only)
+    roads = load_roads_for_points(source, lats, lons, margin_m, cache_dir, cache_only, max_attempts)
     index = RegionalSDIndex(roads, values)
     crops = [index.crop(la, lo, h, fid, margin_m=margin_m) for fid, la, lo, h in items]
     if as_json:
