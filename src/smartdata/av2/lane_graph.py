@@ -89,6 +89,8 @@ class _Chain:
     is_intersection: bool
     center_xy: np.ndarray  # [2] centre of the vertices' bounding box (city frame), for culling
     radius_m: float  # every vertex lies within this distance of center_xy
+    length_m: float  # arc length (a rigid transform keeps it)
+    resampled_city: np.ndarray  # [num_points, 3]: resampling commutes with the rigid transform to the ego
 
 
 def build_chains(hd_map: HDMap, config: LaneGraphConfig) -> tuple[list[_Chain], dict[int, list[int]]]:
@@ -144,7 +146,10 @@ def build_chains(hd_map: HDMap, config: LaneGraphConfig) -> tuple[list[_Chain], 
         line = np.concatenate(parts)
         center = 0.5 * (line[:, :2].min(axis=0) + line[:, :2].max(axis=0))
         radius = float(np.max(np.hypot(*(line[:, :2] - center).T)))
-        chains.append(_Chain(tuple(seq), line, tuple(arcs), first.lane_type, first.is_intersection, center, radius))
+        chains.append(
+            _Chain(tuple(seq), line, tuple(arcs), first.lane_type, first.is_intersection, center, radius,
+                   float(cumulative_length_m(line)[-1]), resample_by_arc_length(line, config.num_points))
+        )
     head_of = {c.segment_ids[0]: i for i, c in enumerate(chains)}
     chain_succ = {
         i: sorted({head_of[s] for s in succ[c.segment_ids[-1]] if s in head_of}) for i, c in enumerate(chains)
@@ -169,7 +174,16 @@ def lane_graph_for_frame(
         if np.hypot(*(chain.center_xy - ego_xy)) - chain.radius_m > reach_m:
             continue  # cannot reach the region
         pts = ego_SE3_city.transform_points(chain.centerline_city)
-        total = float(cumulative_length_m(pts)[-1])
+        x, y = pts[:, 0], pts[:, 1]
+        if x.min() >= r.x_min_m and x.max() <= r.x_max_m and y.min() >= r.y_min_m and y.max() <= r.y_max_m:
+            if chain.length_m < config.min_lane_length_m:
+                continue
+            # wholly inside: the lane is the chain; its resampling is the transformed city resampling
+            lanes.append(Lane(ego_SE3_city.transform_points(chain.resampled_city), pts, chain.lane_type, chain.is_intersection, chain.segment_ids))
+            starts_chain.append(ci)
+            ends_chain.append(ci)
+            continue
+        total = chain.length_m
         for piece, a, b in clip_to_region_with_arcs(pts, config.region):
             if b - a < config.min_lane_length_m:
                 continue
