@@ -110,6 +110,10 @@ def sample_frames(item: AV2Input, sampling: SamplingConfig, hd_map: HDMap | None
 
 def _scenario_frames(sc: Scenario, hd_map: HDMap, sampling: SamplingConfig) -> list[Frame]:
     try:
+        if sc.city_name.upper() == "SIM":
+            from ..geo.sim_world import ensure_sim_city
+
+            ensure_sim_city(sc.path)
         city = city_from_any(sc.city_name).code
     except Exception as exc:
         raise InputFileError(sc.path, str(exc)) from None

@@ -26,3 +26,22 @@ def imagery_cmd(
     off = tuple(float(v) for v in offset_m.split(",")) if offset_m else None
     fmt = "mbtiles" if str(out).endswith(".mbtiles") else "folder"
     emit_json(render_imagery_for_maps(hdmap, city, out, seed, zoom, off, fmt))
+
+
+@app.command("city")
+def city_cmd(
+    seed: int = typer.Option(0, "--seed"),
+    size_m: float = typer.Option(2000.0, "--size-m", help="World side length in metres."),
+    out: Path = typer.Option(..., "--out"),
+    lat0: Optional[float] = typer.Option(None, "--lat0", help="Latitude of the world centre (default near the AV2 Austin origin)."),
+    lon0: Optional[float] = typer.Option(None, "--lon0"),
+    scenarios: int = typer.Option(100, "--scenarios", help="AV2-format scenarios to write (11 s each)."),
+    mbtiles: bool = typer.Option(False, "--mbtiles", help="Write the imagery as tiles.mbtiles instead of a folder."),
+) -> None:
+    """A procedural city: HD map, AV2 scenarios, OSM extract, aerial tiles, world.json (all simulated)."""
+    from ..sim.world import DEFAULT_LAT0, DEFAULT_LON0, WorldParams, make_world
+
+    params = WorldParams(seed, size_m, lat0 if lat0 is not None else DEFAULT_LAT0, lon0 if lon0 is not None else DEFAULT_LON0,
+                         scenarios, tiles_format="mbtiles" if mbtiles else "folder")
+    world = make_world(params, out)
+    emit_json({"world": str(out), "counts": world["counts"], "timing_s": world["timing_s"], "label": world["label"]})

@@ -119,8 +119,31 @@ def _network_imagery(cfg: PipelineConfig, inputs: list[AV2Input], console: Conso
             report = provider.prefetch(tiles, on_done=lambda n: bar.advance(t, n))
         if report is not None and report.failed:
             console.print(f"[yellow]{len(report.failed)} tiles could not be fetched; their frames will be skipped[/yellow]")
-    label = provider.label
-    return ImageryPlan({}, {}, simulated=False, default_spec=im.source, default_label=label)
+    simulated = _is_simulated_tiles(im.source)
+    label = f"{SIMULATED_LABEL}:{provider.label}" if simulated else provider.label
+    return ImageryPlan({}, {}, simulated=simulated, default_spec=im.source, default_label=label)
+
+
+def _is_simulated_tiles(spec: str) -> bool:
+    """Tiles rendered by this project: a folder with imagery.json, or inside a simulated world."""
+    from ..geo.sim_world import find_world_file
+
+    p = Path(spec)
+    if not p.exists():
+        return False
+    for meta in (p / "imagery.json", p.with_suffix(".json")):
+        if meta.is_file():
+            try:
+                return bool(json.loads(meta.read_text()).get("simulated"))
+            except ValueError:
+                return False
+    world = find_world_file(p.parent if p.is_file() else p)
+    if world is not None:
+        try:
+            return bool(json.loads(world.read_text()).get("simulated"))
+        except ValueError:
+            return False
+    return False
 
 
 def _prefetch_overpass(cfg: PipelineConfig, inputs: list[AV2Input]) -> None:

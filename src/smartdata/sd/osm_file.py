@@ -2,7 +2,7 @@
 
 One streaming pass with a node-location table; only ways with a ``highway`` tag reach Python. A way with
 any node whose location is missing (a clipped extract) is reported in ``RoadSet.skipped`` and never
-silently truncated.
+silently truncated. The header's bounding box, when the file declares one, is the extract's coverage.
 """
 
 from __future__ import annotations
@@ -33,6 +33,10 @@ def read_osm_file(path: str | Path, highway_values: frozenset[str] | None = None
     records: list[RoadRecord] = []
     skipped: list[SkippedWay] = []
     try:
+        reader = osmium.io.Reader(str(p), osmium.osm.osm_entity_bits.NOTHING)
+        box = reader.header().box()
+        reader.close()
+        bounds = (box.bottom_left.lon, box.bottom_left.lat, box.top_right.lon, box.top_right.lat) if box.valid() else None
         fp = (
             osmium.FileProcessor(str(p), osmium.osm.NODE | osmium.osm.WAY)
             .with_locations()
@@ -60,4 +64,4 @@ def read_osm_file(path: str | Path, highway_values: frozenset[str] | None = None
             records.append(RoadRecord(int(way.id), np.array(coords, dtype=np.float64), tags))
     except RuntimeError as exc:
         raise InputFileError(p, f"corrupt or truncated OSM file ({exc})") from None
-    return RoadSet(records, skipped, str(p))
+    return RoadSet(records, skipped, str(p), bounds)

@@ -59,14 +59,16 @@ class RegionalSDIndex:
             for r, a, b in zip(records, offsets[:-1], offsets[1:]):
                 self.roads.append(_Road(r.way_id, xy[a:b], RoadAttributes.from_tags(r.tags)))
         self._tree = shapely.STRtree([shapely.LineString(r.xy_m) for r in self.roads])
-        if records:
+        if isinstance(roads, RoadSet) and roads.bounds_lonlat is not None:
+            self.extent_lonlat = roads.bounds_lonlat
+        elif records:
             ext = np.concatenate([r.lonlat_deg for r in (roads.records if isinstance(roads, RoadSet) else records)])
             self.extent_lonlat = (float(ext[:, 0].min()), float(ext[:, 1].min()), float(ext[:, 0].max()), float(ext[:, 1].max()))
         else:
             self.extent_lonlat = None
 
     def covers(self, lat_deg: float, lon_deg: float, radius_m: float = 56.0) -> bool:
-        """Whether a disc around the point lies inside the extent of the source's roads (all highway ways)."""
+        """Whether a disc around the point lies inside the extract: its declared box, else the extent of its roads."""
         if self.extent_lonlat is None:
             return False
         dlat = radius_m / 111_000.0

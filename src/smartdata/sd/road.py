@@ -33,6 +33,7 @@ class RoadSet:
     records: list[RoadRecord]
     skipped: list[SkippedWay]
     source: str
+    bounds_lonlat: tuple[float, float, float, float] | None = None  # the extract's declared box, when it has one
 
     def __len__(self) -> int:
         return len(self.records)
