@@ -6,7 +6,7 @@ PIP := $(VENV)/bin/pip
 SMART := $(VENV)/bin/smart
 STAMP := $(VENV)/.installed
 
-.PHONY: install dataset test bench clean
+.PHONY: install dataset test bench demo clean
 
 $(STAMP): pyproject.toml
 	test -d $(VENV) || $(PYTHON) -m venv $(VENV)
@@ -23,6 +23,19 @@ dataset: $(STAMP)
 
 test: $(STAMP)
 	$(PY) -m pytest tests
+
+DEMO := out/demo
+demo: dataset
+	mkdir -p $(DEMO)
+	$(SMART) dataset split out/sample --geo-disjoint --cell-m 200 --val 0.25 --out out/sample/splits.json
+	$(SMART) train pipelines/train_tiny.toml --data out/sample --out $(DEMO)/run
+	$(SMART) predict $(DEMO)/run --data out/sample --split val --out $(DEMO)/pred_smart.json
+	$(SMART) baseline sd out/sample --split val --out $(DEMO)/pred_sd.json
+	$(SMART) dataset gt out/sample --split val --out $(DEMO)/gt.json
+	$(SMART) eval --gt $(DEMO)/gt.json --pred $(DEMO)/pred_smart.json --json > $(DEMO)/eval_smart.json
+	$(SMART) eval --gt $(DEMO)/gt.json --pred $(DEMO)/pred_sd.json --json > $(DEMO)/eval_sd.json
+	$(PY) -m smartmodel.demo $(DEMO)
+	@echo "report: $(DEMO)/report.md"
 
 bench: $(STAMP)
 	for b in benchmarks/bench_*.py; do $(PY) $$b || exit 1; done

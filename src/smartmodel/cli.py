@@ -37,5 +37,106 @@ def eval_cmd(
         print_table(result)
 
 
+def train_cmd(
+    pipeline: Path = typer.Argument(..., help="Training TOML (pipelines/train_tiny.toml)."),
+    data: Path = typer.Option(..., "--data", help="Dataset folder (with splits.json for train/val splits)."),
+    out: Optional[Path] = typer.Option(None, "--out", help="Run folder (default runs/<pipeline name>)."),
+    max_steps: Optional[int] = typer.Option(None, "--max-steps"),
+    resume: bool = typer.Option(False, "--resume", help="Continue from <out>/last.pt."),
+    splits: Optional[Path] = typer.Option(None, "--splits"),
+    modality: Optional[str] = typer.Option(None, "--modality", help="Override the model's modality: both, sd or sat."),
+) -> None:
+    """Train SMART from shards (DDP under torchrun)."""
+    from dataclasses import replace
+
+    from .training import load_train_config, train
+
+    cfg = load_train_config(pipeline, max_steps=max_steps)
+    if modality:
+        cfg = replace(cfg, overrides={**cfg.overrides, "modality": modality})
+    out = out or Path("runs") / pipeline.stem
+    result = train(cfg, data, out, resume=resume, splits_file=str(splits) if splits else None)
+    typer.echo(f"run: {out} (step {result.get('step')}, loss {result.get('loss', float('nan')):.4f})", err=True)
+
+
+def predict_cmd(
+    ckpt: Path = typer.Argument(..., help="Checkpoint (.pt) or run folder."),
+    data: Path = typer.Option(..., "--data"),
+    out: Path = typer.Option(..., "--out", help="Predictions JSON (the evaluator's form)."),
+    split: Optional[str] = typer.Option(None, "--split"),
+    splits: Optional[Path] = typer.Option(None, "--splits"),
+    batch_size: int = typer.Option(8, "--batch-size"),
+) -> None:
+    """Predict lane graphs for a dataset split."""
+    import torch
+
+    from smartdata.atomic import atomic_write_json
+
+    from .data import ShardDataset, collate
+    from .training import load_model
+
+    model, mcfg, post = load_model(ckpt)
+    ds = ShardDataset(data, split, (mcfg.image_h, mcfg.image_w), mcfg.sd_max_polylines, splits)
+    preds, buf = {}, []
+    with torch.no_grad():
+        for s in ds:
+            buf.append(s)
+            if len(buf) == batch_size:
+                b = collate(buf)
+                preds.update(post(model(b), b["frame_ids"]))
+                buf = []
+        if buf:
+            b = collate(buf)
+            preds.update(post(model(b), b["frame_ids"]))
+    atomic_write_json(out, preds)
+    typer.echo(f"{len(preds)} frames → {out}", err=True)
+
+
+def show_pred_cmd(
+    pred: Path = typer.Argument(..., help="Predictions JSON."),
+    data: Path = typer.Option(..., "--data"),
+    frame_id: str = typer.Option(..., "--frame-id"),
+    out: Path = typer.Option(..., "--out"),
+    min_score: float = typer.Option(0.3, "--min-score"),
+) -> None:
+    """PNG: ground truth (cyan) and predicted lanes (magenta) over the satellite crop."""
+    import json
+
+    from smartdata.dataset.preview import write_preview
+    from smartdata.shards.reader import DatasetReader
+
+    p = json.loads(pred.read_text())
+    if frame_id not in p:
+        from .errors import DataError
+
+        raise DataError(f"{pred}: no prediction for frame {frame_id!r}")
+    lanes = [l["points"] for l in p[frame_id]["lane_centerline"] if l["confidence"] >= min_score]
+    write_preview(DatasetReader(data).row(frame_id), out, extra_lanes=lanes)
+
+
+priors_app = typer.Typer(help="Prior features for online models.", no_args_is_help=True)
+
+
+@priors_app.command("export")
+def priors_export_cmd(
+    ckpt: Path = typer.Argument(...),
+    data: Path = typer.Option(..., "--data"),
+    out: Path = typer.Option(..., "--out"),
+    split: Optional[str] = typer.Option(None, "--split"),
+) -> None:
+    """Fused BEV prior features per frame (float16, keyed by frame id)."""
+    from .data import ShardDataset
+    from .priors import export_priors
+    from .training import load_model
+
+    _, mcfg, _ = load_model(ckpt)
+    index = export_priors(ckpt, iter(ShardDataset(data, split, (mcfg.image_h, mcfg.image_w), mcfg.sd_max_polylines)), out)
+    typer.echo(f"{len(index['frames'])} frames → {out}", err=True)
+
+
 def register(app: typer.Typer) -> None:
     app.command("eval")(eval_cmd)
+    app.command("train")(train_cmd)
+    app.command("predict")(predict_cmd)
+    app.command("show-pred")(show_pred_cmd)
+    app.add_typer(priors_app, name="priors")

@@ -18,6 +18,7 @@ import cv2
 import numpy as np
 import shapely
 import shapely.prepared
+from shapely.ops import unary_union
 
 from ..atomic import atomic_write_bytes
 from ..geo.georef import CityGeoref
@@ -109,17 +110,19 @@ def _tex(block: _Block, base_rgb, amp: float, seed: int, cells=(64, 16, 4), gain
 def render_block(scene: Scene, georef: CityGeoref, cfg: RenderConfig, gx0: int, gy0: int, size: int, trees_index=None) -> np.ndarray:
     b = _Block(georef, cfg, gx0, gy0, size)
     s = cfg.seed
-    sel = lambda geoms: [g for g in geoms if g.intersects(b.city_box)]  # noqa: E731
+    near = b.city_box.buffer(5)
+    q = lambda name, area=b.city_box: scene.query(name, area)  # noqa: E731
     # ground: grass with soil patches
     soil = value_noise(gx0, gy0, size, size, 256, s, 11)[..., None]
     grass = _tex(b, (92, 118, 66), 26, s + 1, (128, 32, 8), (0.5, 0.3, 0.2))
     dirt = _tex(b, (132, 118, 92), 18, s + 2)
     img = (grass * (1 - soil * 0.7) + dirt * soil * 0.7).astype(np.float32)
     # sidewalks and curbs
-    if scene.sidewalk.intersects(b.city_box):
-        _blend(img, b.mask([scene.sidewalk.intersection(b.city_box.buffer(5))]), _tex(b, (178, 176, 170), 14, s + 3))
+    walks = q("sidewalk", near)
+    if walks:
+        _blend(img, b.mask([w.intersection(near) for w in walks]), _tex(b, (178, 176, 170), 14, s + 3))
     # buildings: shadows, then roofs (one colour fill per roof, one shared texture)
-    blds = [bd for bd in scene.buildings if bd.polygon.intersects(b.city_box.buffer(30))]
+    blds = q("buildings", b.city_box.buffer(30))
     if blds:
         shadows = [shapely.union(bd.polygon, shapely.affinity.translate(bd.polygon, *(SUN_DIR * bd.height_m * 0.6))).convex_hull for bd in blds]
         _darken(img, b.mask(shadows), 0.45)
@@ -130,25 +133,28 @@ def render_block(scene: Scene, georef: CityGeoref, cfg: RenderConfig, gx0: int, 
         _blend(img, b.mask([bd.polygon for bd in blds]), roof_rgb * grain)
         _darken(img, b.mask([bd.polygon.exterior.buffer(0.3) for bd in blds]), 0.2)
     # asphalt with colour variation and patches
-    if scene.asphalt.intersects(b.city_box):
-        area = scene.asphalt.intersection(b.city_box.buffer(5))
+    parts = q("asphalt", near)
+    if parts:
+        area = unary_union([p.intersection(near) for p in parts])
         patches = value_noise(gx0, gy0, size, size, 128, s, 21)[..., None]
         asph = _tex(b, (88, 89, 92), 20, s + 5, (32, 8, 2), (0.3, 0.4, 0.3)) * (0.85 + 0.3 * patches)
         _blend(img, b.mask([area]), asph)
         _blend(img, b.mask([area.exterior.buffer(0.12)] if area.geom_type == "Polygon" else [g.exterior.buffer(0.12) for g in getattr(area, "geoms", [])]), np.array([200, 198, 192], np.float32))
-    if not scene.bike_paint.is_empty and scene.bike_paint.intersects(b.city_box):
-        _blend(img, (b.mask([scene.bike_paint]) * 0.6).astype(np.uint8), np.array([70, 140, 85], np.float32))
+    bikes = q("bike", near)
+    if bikes:
+        _blend(img, (b.mask(bikes) * 0.6).astype(np.uint8), np.array([70, 140, 85], np.float32))
     # markings with wear
     wear = np.clip(0.35 + value_noise(gx0, gy0, size, size, 8, s, 31) * 0.9, 0, 1)
+    marks = q("markings")
     for color, rgb in (("white", (236, 236, 230)), ("yellow", (228, 186, 62))):
-        polys = sel([mk.polygon for mk in scene.markings if mk.color == color])
+        polys = [mk.polygon for mk in marks if mk.color == color]
         if polys:
             _blend(img, (b.mask(polys) * wear).astype(np.uint8), np.array(rgb, np.float32))
-    cw = sel(scene.crosswalks)
+    cw = q("crosswalks")
     if cw:
         _blend(img, (b.mask(cw) * wear).astype(np.uint8), np.array([232, 232, 226], np.float32))
     # cars with shadows
-    cars = [c for c in scene.cars if c.polygon.intersects(b.city_box)]
+    cars = q("cars")
     if cars:
         _darken(img, b.mask([shapely.affinity.translate(c.polygon, *(SUN_DIR * 1.2)) for c in cars]), 0.5)
         car_rgb = np.zeros_like(img)
@@ -161,7 +167,7 @@ def render_block(scene: Scene, georef: CityGeoref, cfg: RenderConfig, gx0: int, 
             screens.append(shapely.affinity.rotate(shapely.box(cx + 0.4, cy - 0.75, cx + 1.3, cy + 0.75), c.heading_rad, origin=(cx, cy), use_radians=True))
         _blend(img, b.mask(screens), np.array([40, 48, 58], np.float32))
     # trees: shadows, then canopy
-    trees = [t for t in scene.trees if b.city_box.buffer(t.radius_m + 8).contains(shapely.Point(t.x_m, t.y_m))]
+    trees = q("trees")
     if trees:
         _darken(img, b.mask([shapely.Point(t.x_m + SUN_DIR[0] * 6, t.y_m + SUN_DIR[1] * 6).buffer(t.radius_m, quad_segs=6) for t in trees]), 0.4)
         crown = b.mask([shapely.Point(t.x_m, t.y_m).buffer(t.radius_m, quad_segs=6) for t in trees])

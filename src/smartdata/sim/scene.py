@@ -64,6 +64,35 @@ class Scene:
     cars: list[Car] = field(default_factory=list)
     bounds_m: tuple[float, float, float, float] = (0, 0, 0, 0)
     zone: shapely.Geometry = None  # where anything is drawn: the roads and ZONE_M around them
+    index: dict = field(default_factory=dict)  # layer → (STRtree, items), for per-block queries
+
+    def build_index(self, cell_m: float = 150.0) -> None:
+        """Cut the big area layers into cells and index every layer, so a render block touches only its part."""
+        def cells(geom):
+            if geom is None or geom.is_empty:
+                return []
+            x0, y0, x1, y1 = geom.bounds
+            out = []
+            for gx in np.arange(x0, x1 + cell_m, cell_m):
+                for gy in np.arange(y0, y1 + cell_m, cell_m):
+                    part = geom.intersection(box(gx, gy, gx + cell_m, gy + cell_m))
+                    if not part.is_empty:
+                        out.append(part)
+            return out
+
+        layers = {
+            "asphalt": cells(self.asphalt), "sidewalk": cells(self.sidewalk), "bike": cells(self.bike_paint),
+            "markings": self.markings, "crosswalks": self.crosswalks, "buildings": self.buildings, "trees": self.trees, "cars": self.cars,
+        }
+        for name, items in layers.items():
+            geoms = [getattr(i, "polygon", None) or (shapely.Point(i.x_m, i.y_m).buffer(i.radius_m + 8) if isinstance(i, Tree) else i) for i in items]
+            self.index[name] = (shapely.STRtree(geoms) if geoms else None, items)
+
+    def query(self, name: str, area) -> list:
+        tree, items = self.index.get(name, (None, []))
+        if tree is None:
+            return []
+        return [items[i] for i in sorted(tree.query(area, predicate="intersects"))]
 
 
 def _mark_parts(mark_type: str) -> list[tuple[str, bool, float]]:
@@ -136,34 +165,45 @@ def build_scene(hd_map: HDMap, seed: int, density: float = 1.0) -> Scene:
     scene = Scene(asphalt, sidewalk, bike, build_markings(hd_map), bounds_m=(x0, y0, x1, y1))
     for pc in hd_map.pedestrian_crossings.values():
         scene.crosswalks.extend(_crosswalk_stripes(pc.edge1[:, :2], pc.edge2[:, :2]))
-    keepout = asphalt.buffer(5.0)
+    keepout = shapely.prepared.prep(asphalt.buffer(5.0))
+    near_road = shapely.prepared.prep(asphalt.buffer(1.0))
     scene.zone = asphalt.buffer(ZONE_M).simplify(2.0)
     tree_zone = asphalt.buffer(4.5).difference(asphalt.buffer(2.0))
+    segments = list(hd_map.lane_segments.values())
     # buildings: rejection sampling in the free space near the roads, aligned with the nearest lane
     placed: list[Polygon] = []
-    tree_like = shapely.STRtree(lanes) if lanes else None
+    placed_grid: dict[tuple[int, int], list[Polygon]] = {}  # 50 m buckets: only nearby buildings are compared
+    lane_tree = shapely.STRtree(lanes) if lanes else None
     for cx, cy in _points_in(scene.zone, rng, per_m2=density / 600):
         w, l = rng.uniform(8, 26), rng.uniform(8, 30)
-        ang = _nearest_lane_angle(hd_map, tree_like, lanes, cx, cy, rng)
+        ang = _nearest_lane_angle(segments, lane_tree, cx, cy, rng)
         poly = shapely.affinity.rotate(box(cx - l / 2, cy - w / 2, cx + l / 2, cy + w / 2), ang, use_radians=True)
-        if poly.intersects(keepout) or any(poly.buffer(2.0).intersects(p) for p in placed[-200:]):
+        cell = (int(cx // 50), int(cy // 50))
+        nearby = [p for dx in (-1, 0, 1) for dy in (-1, 0, 1) for p in placed_grid.get((cell[0] + dx, cell[1] + dy), [])]
+        if keepout.intersects(poly) or any(poly.buffer(2.0).intersects(p) for p in nearby):
             continue
         placed.append(poly)
+        placed_grid.setdefault(cell, []).append(poly)
         tone = rng.choice([[150, 150, 150], [170, 160, 150], [140, 100, 90], [190, 190, 185], [110, 110, 120], [160, 130, 100]])
         scene.buildings.append(Building(poly, float(rng.uniform(4, 25)), tuple(int(v) for v in tone + rng.integers(-12, 12, 3))))
-    occupied = unary_union(placed) if placed else Polygon()
+    occupied = shapely.STRtree(placed) if placed else None
+
+    def free(pt, r: float) -> bool:
+        return occupied is None or not len(occupied.query(pt.buffer(r), predicate="intersects"))
+
     for cx, cy in _points_in(scene.zone, rng, per_m2=density / 250):
         r = float(rng.uniform(1.8, 5.0))
         pt = shapely.Point(cx, cy)
-        if pt.within(asphalt.buffer(1.0)) or pt.buffer(r * 0.6).intersects(occupied):
+        if near_road.contains(pt) or not free(pt, r * 0.6):
             continue
         scene.trees.append(Tree(cx, cy, r))
     # canopy over some lanes: trees rooted in the verge whose crown reaches the road
     if not tree_zone.is_empty:
         for cx, cy in _points_in(tree_zone, rng, per_m2=density / 120):
-            if not shapely.Point(cx, cy).within(occupied):
+            if free(shapely.Point(cx, cy), 0.01):
                 scene.trees.append(Tree(cx, cy, float(rng.uniform(3.5, 6.0))))
     scene.cars = _cars(hd_map, rng, density)
+    scene.build_index()
     return scene
 
 
@@ -186,11 +226,10 @@ def _points_in(zone, rng, per_m2: float):
     return out
 
 
-def _nearest_lane_angle(hd_map, tree, lanes, cx, cy, rng) -> float:
+def _nearest_lane_angle(segments, tree, cx, cy, rng) -> float:
     if tree is None:
         return float(rng.uniform(0, math.pi))
-    i = tree.nearest(shapely.Point(cx, cy))
-    ls = list(hd_map.lane_segments.values())[int(i)]
+    ls = segments[int(tree.nearest(shapely.Point(cx, cy)))]
     d = ls.right_boundary[-1, :2] - ls.right_boundary[0, :2]
     return float(math.atan2(d[1], d[0]))
 

@@ -1,0 +1,1 @@
+"""The SMART model, one module per component; ``build(cfg) -> (model, criterion, postprocess)``."""

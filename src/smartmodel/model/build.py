@@ -1,0 +1,12 @@
+"""``build(cfg) -> (model, criterion, postprocess)``, as in DETR."""
+
+from __future__ import annotations
+
+from ..config import ModelConfig
+from .criterion import SetCriterion
+from .postprocess import to_predictions
+from .smart import SMART
+
+
+def build(cfg: ModelConfig):
+    return SMART(cfg), SetCriterion(cfg.w_cls, cfg.w_pts, cfg.w_topo), to_predictions

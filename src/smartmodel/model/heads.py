@@ -1,0 +1,97 @@
+"""Prediction heads: lane score, 11 × 3 points, pairwise topology (decomposed), and the TopoNet-style GCN.
+
+* class: MLP → logit ``[B, Q]``;
+* points: MLP → ``[B, Q, 11, 3]`` in normalised ego coordinates (sigmoid; x over [−50, 50], y over
+  [−25, 25] with a 5 m margin, z over [−5, 5] m), as offsets (in logit space) from the query's BEV
+  reference point;
+* topology: logit_ij = MLP(ReLU(W_a a_i + W_b b_j)) — the first layer of the pair classifier is split
+  into a "from" and a "to" projection and added by broadcasting (``[B, Q, 1, C] + [B, 1, Q, C]``), never
+  materialising the concatenated ``[B, Q, Q, 2D]`` pair tensor;
+* GCN (simplified, after TopoNet): q ← q + ReLU(W_s Â q + W_p Âᵀ q) with Â the row-normalised predicted
+  successor probabilities.
+"""
+
+from __future__ import annotations
+
+import math
+
+import torch
+from torch import nn
+
+# normalisation range: the region plus a 5 m margin, so points on the region's edge stay reachable by a sigmoid
+RANGE_LO = torch.tensor([-55.0, -30.0, -5.0])
+RANGE_HI = torch.tensor([55.0, 30.0, 5.0])
+
+
+def mlp(d_in: int, d_hidden: int, d_out: int, layers: int = 3) -> nn.Sequential:
+    mods, d = [], d_in
+    for _ in range(layers - 1):
+        mods += [nn.Linear(d, d_hidden), nn.ReLU()]
+        d = d_hidden
+    mods.append(nn.Linear(d, d_out))
+    return nn.Sequential(*mods)
+
+
+class TopologyHead(nn.Module):
+    def __init__(self, d_model: int, hidden: int) -> None:
+        super().__init__()
+        self.w_a = nn.Linear(d_model, hidden)
+        self.w_b = nn.Linear(d_model, hidden, bias=False)
+        self.rest = nn.Sequential(nn.ReLU(), nn.Linear(hidden, hidden), nn.ReLU(), nn.Linear(hidden, 1))
+
+    def forward(self, q: torch.Tensor) -> torch.Tensor:
+        a = self.w_a(q).unsqueeze(2)  # [B, Q, 1, C]
+        b = self.w_b(q).unsqueeze(1)  # [B, 1, Q, C]
+        return self.rest(a + b).squeeze(-1)  # [B, Q, Q]
+
+
+class SimpleGCN(nn.Module):
+    def __init__(self, d_model: int) -> None:
+        super().__init__()
+        self.succ = nn.Linear(d_model, d_model)
+        self.pred = nn.Linear(d_model, d_model)
+
+    def forward(self, q: torch.Tensor, topo_logits: torch.Tensor) -> torch.Tensor:
+        a = topo_logits.sigmoid()
+        a = a / a.sum(-1, keepdim=True).clamp_min(1e-6)
+        return q + torch.relu(self.succ(a @ q) + self.pred(a.transpose(1, 2) @ q))
+
+
+class LaneHeads(nn.Module):
+    def __init__(self, d_model: int, num_points: int, gcn_layers: int) -> None:
+        super().__init__()
+        self.num_points = num_points
+        self.topo_first = TopologyHead(d_model, d_model)
+        self.gcn = nn.ModuleList(SimpleGCN(d_model) for _ in range(gcn_layers))
+        self.cls = mlp(d_model, d_model, 1)
+        self.pts = mlp(d_model, d_model, num_points * 3)
+        self.topo = TopologyHead(d_model, d_model)
+        prior = -math.log((1 - 0.01) / 0.01)  # focal-loss prior: start at p = 0.01 for lanes and edges
+        for head in (self.cls[-1], self.topo.rest[-1], self.topo_first.rest[-1]):
+            nn.init.constant_(head.bias, prior)
+
+    def forward(self, q: torch.Tensor, ref: torch.Tensor | None = None) -> dict:
+        t = self.topo_first(q)
+        for g in self.gcn:
+            q = g(q, t)
+        b, nq, _ = q.shape
+        raw = self.pts(q).view(b, nq, self.num_points, 3)
+        if ref is not None:  # points as offsets from the query's BEV reference, in logit space
+            # BEV reference (column u, row v) ∈ [0, 1]² → ego x = 50 − 100 v, y = 25 − 50 u → normalised x01, y01
+            x01 = (50 - 100 * ref[..., 1] - RANGE_LO[0]) / (RANGE_HI[0] - RANGE_LO[0])
+            y01 = (25 - 50 * ref[..., 0] - RANGE_LO[1]) / (RANGE_HI[1] - RANGE_LO[1])
+            ref_xy = torch.stack([x01, y01], dim=-1).clamp(1e-3, 1 - 1e-3)
+            base = torch.cat([torch.logit(ref_xy), torch.zeros_like(ref_xy[..., :1])], dim=-1)  # [B, Q, 3]
+            raw = raw + base[:, :, None, :]
+        pts = raw.sigmoid()
+        return {"pred_logits": self.cls(q).squeeze(-1), "pred_points": pts, "pred_topology": self.topo(q), "queries": q}
+
+
+def normalise_points(points_m: torch.Tensor) -> torch.Tensor:
+    lo, hi = RANGE_LO.to(points_m), RANGE_HI.to(points_m)
+    return ((points_m - lo) / (hi - lo)).clamp(0, 1)
+
+
+def denormalise_points(points01: torch.Tensor) -> torch.Tensor:
+    lo, hi = RANGE_LO.to(points01), RANGE_HI.to(points01)
+    return points01 * (hi - lo) + lo

@@ -1,0 +1,28 @@
+"""From model outputs to the evaluator's JSON form: scores σ(logit), metric points, topology σ(logit)."""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+
+from .heads import denormalise_points
+
+
+@torch.no_grad()
+def to_predictions(outputs: dict, frame_ids: list[str], max_lanes: int | None = None, min_score: float = 0.0) -> dict:
+    scores = outputs["pred_logits"].sigmoid().cpu()
+    pts = denormalise_points(outputs["pred_points"]).cpu()
+    topo = outputs["pred_topology"].sigmoid().cpu()
+    out = {}
+    for b, fid in enumerate(frame_ids):
+        order = torch.argsort(scores[b], descending=True)
+        order = order[scores[b][order] >= min_score][:max_lanes]
+        idx = order.numpy()
+        out[fid] = {
+            "lane_centerline": [
+                {"id": int(k), "points": np.round(pts[b, i].numpy().astype(np.float64), 3).tolist(), "confidence": float(scores[b, i])}
+                for k, i in enumerate(idx)
+            ],
+            "topology_lclc": np.round(topo[b][np.ix_(idx, idx)].numpy().astype(np.float64), 4).tolist(),
+        }
+    return out

@@ -1,0 +1,113 @@
+"""Prior features for online models: export per frame, and a stable ``SmartPrior`` module.
+
+Export: ``PRIORS/part-XXXXX.npz`` (float16 BEV features ``[D, H, W]`` keyed by frame id) and
+``PRIORS/index.json`` (frame id → part, the model configuration, the feature layout).
+
+``SmartPrior`` (stable API, version 1), wrapping a trained SMART checkpoint, frozen by default:
+
+* ``bev_queries(batch) -> [B, H·W, D]``: replaces an online model's BEV queries (as for TopoNet);
+* ``memory(batch) -> (tokens [B, H·W, D], pos [B, H·W, D])``: keys/values for cross-attention from an
+  online model's queries (as for TopoMLP);
+* ``from_export(path, frame_ids) -> [B, D, H, W]``: the exported features, without running the model.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import torch
+from torch import nn
+
+from .data import collate
+from .model.positional import bev_grid_positions, sinusoidal
+from .training import load_model
+
+API_VERSION = 1
+
+
+class SmartPrior(nn.Module):
+    def __init__(self, checkpoint: str | Path, freeze: bool = True) -> None:
+        super().__init__()
+        self.model, self.config, _ = load_model(checkpoint)
+        self.frozen = freeze
+        if freeze:
+            self.model.requires_grad_(False)
+            self.model.eval()
+
+    @property
+    def feature_shape(self) -> tuple[int, int, int]:
+        return (self.config.d_model, self.config.bev_h, self.config.bev_w)
+
+    def bev_features(self, batch: dict) -> torch.Tensor:
+        with torch.set_grad_enabled(not self.frozen):
+            return self.model.bev_features(batch)  # [B, D, H, W]
+
+    def bev_queries(self, batch: dict) -> torch.Tensor:
+        return self.bev_features(batch).flatten(2).transpose(1, 2)  # [B, H·W, D]
+
+    def memory(self, batch: dict) -> tuple[torch.Tensor, torch.Tensor]:
+        tokens = self.bev_queries(batch)
+        pos = sinusoidal(bev_grid_positions(self.config.bev_h, self.config.bev_w, tokens.device) * 2 - 1, tokens.shape[-1] // 4)
+        return tokens, pos.unsqueeze(0).expand(tokens.shape[0], -1, -1)
+
+    @staticmethod
+    def from_export(path: str | Path, frame_ids: list[str]) -> torch.Tensor:
+        root = Path(path)
+        index = json.loads((root / "index.json").read_text())
+        cache: dict[str, np.lib.npyio.NpzFile] = {}
+        out = []
+        for fid in frame_ids:
+            part = index["frames"][fid]
+            if part not in cache:
+                cache[part] = np.load(root / part)
+            out.append(torch.from_numpy(cache[part][fid].astype(np.float32)))
+        return torch.stack(out)
+
+
+def export_priors(checkpoint: str | Path, samples_iter, out: str | Path, frames_per_part: int = 256, batch_size: int = 4) -> dict:
+    from smartdata.atomic import atomic_write_json
+
+    prior = SmartPrior(checkpoint)
+    root = Path(out)
+    root.mkdir(parents=True, exist_ok=True)
+    index = {"api_version": API_VERSION, "dtype": "float16", "layout": "[D, H, W]: H along x (row 0 = front), W along y (column 0 = left)",
+             "model_config": prior.config.to_json(), "frames": {}}
+    part: dict[str, np.ndarray] = {}
+    n_part = 0
+    buf: list[dict] = []
+
+    def flush_batch() -> None:
+        if not buf:
+            return
+        batch = collate(buf)
+        feats = prior.bev_features(batch).cpu().numpy().astype(np.float16)
+        for fid, f in zip(batch["frame_ids"], feats):
+            part[fid] = f
+        buf.clear()
+
+    def flush_part() -> None:
+        nonlocal n_part, part
+        if not part:
+            return
+        name = f"part-{n_part:05d}.npz"
+        tmp = root / f".tmp-{name}"
+        with open(tmp, "wb") as fh:
+            np.savez(fh, **part)
+        tmp.replace(root / name)
+        for fid in part:
+            index["frames"][fid] = name
+        n_part += 1
+        part = {}
+
+    for s in samples_iter:
+        buf.append(s)
+        if len(buf) == batch_size:
+            flush_batch()
+        if len(part) >= frames_per_part:
+            flush_part()
+    flush_batch()
+    flush_part()
+    atomic_write_json(root / "index.json", index)
+    return index
