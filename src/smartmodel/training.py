@@ -148,10 +148,13 @@ def train(tcfg: TrainConfig, data_dir: str | Path, out: str | Path, resume: bool
         raise DataError(f"{data_dir}: no frames in split {tcfg.split!r}")
     val = []
     if tcfg.val_split:
-        try:
+        splits_path = Path(splits_file) if splits_file else Path(data_dir) / "splits.json"
+        if splits_path.is_file():
             val = load_samples(data_dir, tcfg.val_split, (mcfg.image_h, mcfg.image_w), mcfg.sd_max_polylines, splits_file)[: tcfg.max_val_frames]
-        except Exception:
-            val = []
+        if not val and rank == 0:
+            import sys
+
+            print(f"no {tcfg.val_split!r} frames ({splits_path}): training without validation", file=sys.stderr)
     opt, sched = make_optimizer(model, tcfg)
     step = 0
     last = out / "last.pt"
