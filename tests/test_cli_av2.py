@@ -7,7 +7,6 @@ import sys
 
 import pyarrow as pa
 import pyarrow.parquet as pq
-import pytest
 
 from .conftest import AV2, FORECAST_DIR, SENSOR_DIR
 

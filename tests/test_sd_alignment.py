@@ -20,7 +20,7 @@ from smartdata.av2.lane_graph import lane_graph_for_frame
 from smartdata.sd.osm_file import read_osm_file
 from smartdata.sd.regional_index import RegionalSDIndex
 
-from .conftest import AV2_SDPP, sdpp_scenarios
+from .conftest import sdpp_scenarios
 
 
 def _median_distance(item, heading_error_rad=0.0):

@@ -70,7 +70,6 @@ def test_real_readers_consume_the_world(world, tmp_path):
 
 def _marking_hits(world, shift_m, bright=180):
     """Fraction of points on solid painted HD boundaries whose imagery pixel is bright paint."""
-    w = json.loads((world / "world.json").read_text())
     from smartdata.geo.sim_world import ensure_sim_city
 
     ensure_sim_city(world)

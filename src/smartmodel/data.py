@@ -10,7 +10,6 @@ DDP ranks and DataLoader workers see disjoint parts of the data. Each sample:
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import cv2
@@ -20,7 +19,7 @@ import torch
 from torch.utils.data import IterableDataset, get_worker_info
 
 from smartdata.dataset.gt_export import split_ids
-from smartdata.sd.attributes import ROAD_CLASSES, road_class_index
+from smartdata.sd.attributes import road_class_index
 from smartdata.sd.encoding import attribute_vector, encode_sd
 from smartdata.shards.reader import DatasetReader
 

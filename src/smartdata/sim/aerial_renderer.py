@@ -10,7 +10,6 @@ shadows (some over the lanes); then a slight optical blur and JPEG compression p
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from pathlib import Path
 

@@ -8,7 +8,6 @@ label ``simulated``, the seed, the zoom and the georegistration offset that was 
 from __future__ import annotations
 
 import math
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np

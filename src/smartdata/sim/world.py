@@ -19,7 +19,6 @@ and 10 % carry a wrong count (±1); one-way streets carry ``oneway=yes``.
 from __future__ import annotations
 
 import json
-import math
 import shutil
 import time
 from dataclasses import asdict, dataclass

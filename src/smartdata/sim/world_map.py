@@ -15,7 +15,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from shapely.geometry import MultiPoint, Polygon
-from shapely.ops import unary_union
 
 from ..geometry.polyline import cumulative_length_m, interpolate_at_fractions
 from .road_network import RoadNetwork, Street
@@ -137,7 +136,6 @@ class _Builder:
         w = self._width(s)
         median = 3.2 if (s.pocket_at_a or s.pocket_at_b) else 0.0
         two_way_center = "DOUBLE_SOLID_YELLOW" if (s.major or median) else "DASHED_YELLOW"
-        outline_left, outline_right = [], []
         for direction in ("fwd", "bwd") if not s.oneway else ("fwd",):
             n = s.lanes_fwd if direction == "fwd" else s.lanes_bwd
             base = dense if direction == "fwd" else dense[::-1]
@@ -159,16 +157,14 @@ class _Builder:
                 self.runs.append(_LaneRun(segs, "vehicle", k, to_node, from_node, _heading(center, True), _heading(center, False)))
                 if pocket and k == 0:
                     self._pocket(base, off, length, w, segs, to_node, from_node)
-            if s.bike:
-                off = -(n * w + BIKE_W / 2) if s.oneway is False else -(n * w / 2 + BIKE_W / 2)
-                if not s.oneway:
-                    off = -(median / 2 + n * w + BIKE_W / 2)
+            if s.bike:  # the outermost lane on the right of its direction
+                off = -(n * w / 2 + BIKE_W / 2) if s.oneway else -(median / 2 + n * w + BIKE_W / 2)
                 center = offset_polyline(base, off)
                 segs = self._new_segments(center, BIKE_W, "BIKE", "SOLID_WHITE", "NONE")
                 self.runs.append(_LaneRun(segs, "bike", 99, to_node, from_node, _heading(center, True), _heading(center, False)))
         half = self._half_width(s)
         left_edge = offset_polyline(dense, half)
-        right_edge = offset_polyline(dense, -half if not s.oneway else -half)
+        right_edge = offset_polyline(dense, -half)
         self.areas.append(Polygon(np.concatenate([left_edge, right_edge[::-1]])).buffer(0))
         for node, at_start in ((s.a, True), (s.b, False)):
             if len(self.net.streets_at(node)) >= 3:
