@@ -85,7 +85,8 @@ def test_kill_9_then_resume_gives_the_same_rows(tmp_path, reference, sim_cache, 
     proc.wait()
     done = len(list((out / "_progress").glob("task-*.json")))
     assert 2 <= done < 8 and not (out / "manifest.json").exists()
-    assert not [p for p in out.rglob("*.parquet") if p.name.startswith(".tmp")] or True  # temp files may remain, never as shards
+    for shard in (out / "shards").glob("part-*.parquet"):  # whatever the kill left under a shard's name is complete
+        assert pq.ParquetFile(shard).metadata.num_rows > 0
     r = smart("dataset", "build", pipe, "--out", out, "--workers", "1")
     assert r.returncode == 0, r.stderr
     assert "resuming" in r.stderr
