@@ -9,6 +9,7 @@ from __future__ import annotations
 import json
 import re
 from dataclasses import dataclass, field, replace
+from functools import cached_property
 from pathlib import Path
 
 import numpy as np
@@ -88,18 +89,18 @@ class HDMap:
 
     def bounds_city_m(self) -> tuple[float, float, float, float]:
         """(x_min, y_min, x_max, y_max) over every boundary vertex."""
-        pts = np.concatenate(
-            [ls.left_boundary[:, :2] for ls in self.lane_segments.values()]
-            + [ls.right_boundary[:, :2] for ls in self.lane_segments.values()]
-        )
+        pts = self._boundary_vertices
         return float(pts[:, 0].min()), float(pts[:, 1].min()), float(pts[:, 0].max()), float(pts[:, 1].max())
+
+    @cached_property
+    def _boundary_vertices(self) -> np.ndarray:
+        return np.concatenate(
+            [ls.left_boundary for ls in self.lane_segments.values()] + [ls.right_boundary for ls in self.lane_segments.values()]
+        )
 
     def ground_height_m(self, x_m: float, y_m: float, k: int = 8) -> float:
         """Median z of the ``k`` lane-boundary vertices nearest to (x, y): the road height there."""
-        pts = np.concatenate(
-            [ls.left_boundary for ls in self.lane_segments.values()]
-            + [ls.right_boundary for ls in self.lane_segments.values()]
-        )
+        pts = self._boundary_vertices
         d = np.hypot(pts[:, 0] - x_m, pts[:, 1] - y_m)
         idx = np.argsort(d)[:k]
         return float(np.median(pts[idx, 2]))

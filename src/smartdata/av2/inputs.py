@@ -67,29 +67,18 @@ def discover_inputs(path: str | Path, errors: list[tuple[Path, str]] | None = No
         raise InputFileError(root, "folder not found")
     if root.is_file():
         root = root.parent
-    try:
-        found = input_at(root)
-    except InputFileError as exc:
-        if errors is None:
-            raise
-        errors.append((root, str(exc)))
-        return []
-    if found is not None:
-        return [found]
     out: list[AV2Input] = []
-    for dirpath, dirnames, _ in os.walk(root):
+    for dirpath, dirnames, _ in os.walk(root):  # the root itself first
         dirnames.sort()
         here = Path(dirpath)
-        if here == root:
-            continue
         try:
             item = input_at(here)
         except InputFileError as exc:
             if errors is None:
                 raise
             errors.append((here, str(exc)))
+            item = None
             dirnames.clear()
-            continue
         if item is not None:
             out.append(item)
             dirnames.clear()  # a scenario or log folder holds no further inputs

@@ -10,7 +10,6 @@ from smartmodel.errors import SmartModelError
 
 from ..errors import SmartDataError
 from . import av2_cmd
-from .common import STATE
 
 app = typer.Typer(help="smart: map priors for lane-graph perception (SMART).", no_args_is_help=True, pretty_exceptions_enable=False)
 app.add_typer(av2_cmd.app, name="av2")
@@ -18,39 +17,21 @@ app.add_typer(av2_cmd.app, name="av2")
 
 @app.callback()
 def _root(debug: bool = typer.Option(False, "--debug", help="Show tracebacks.")) -> None:
-    STATE["debug"] = debug
+    """(--debug is read by ``main`` before typer runs, so that it also covers errors raised while parsing.)"""
 
 
-def _register_optional() -> None:
-    """Sub-commands of other modules register themselves here (kept in one place)."""
-    import importlib
+def _register() -> None:
+    """Every sub-command group, in one place (smartmodel's commands import torch only when they run)."""
+    from smartmodel.cli import register
 
-    for mod, name in (
-        ("smartdata.cli.sd_cmd", "sd"),
-        ("smartdata.cli.sat_cmd", "sat"),
-        ("smartdata.cli.tiles_cmd", "tiles"),
-        ("smartdata.cli.sim_cmd", "sim"),
-        ("smartdata.cli.dataset_cmd", "dataset"),
-        ("smartdata.cli.baseline_cmd", "baseline"),
-    ):
-        try:
-            module = importlib.import_module(mod)
-        except ModuleNotFoundError as exc:
-            if exc.name == mod:
-                continue
-            raise
+    from . import baseline_cmd, dataset_cmd, sat_cmd, sd_cmd, sim_cmd, tiles_cmd
+
+    for module, name in ((sd_cmd, "sd"), (sat_cmd, "sat"), (tiles_cmd, "tiles"), (sim_cmd, "sim"), (dataset_cmd, "dataset"), (baseline_cmd, "baseline")):
         app.add_typer(module.app, name=name)
-    for mod in ("smartmodel.cli",):
-        try:
-            module = importlib.import_module(mod)
-        except ModuleNotFoundError as exc:
-            if exc.name == mod:
-                continue
-            raise
-        module.register(app)
+    register(app)
 
 
-_register_optional()
+_register()
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -11,7 +11,7 @@ import typer
 
 from ..av2.frames import load_frames_json
 from ..errors import ConfigError
-from ..sd.attributes import DRIVABLE_HIGHWAYS
+from ..sd.attributes import highway_filter
 from ..sd.regional_index import RegionalSDIndex
 from ..sd.source import load_roads_for_points
 from .common import emit_json
@@ -40,7 +40,7 @@ def crop_cmd(
         items = [(f"{lat:.7f}_{lon:.7f}", lat, lon, math.radians(heading_enu_deg))]
     else:
         raise ConfigError("give --lat, --lon and --heading-enu-deg, or --frames FRAMES.json")
-    values = None if highways == "all" else DRIVABLE_HIGHWAYS if highways == "drivable" else frozenset(h.strip() for h in highways.split(","))
+    values = highway_filter(highways)
     lats = np.array([i[1] for i in items])
     lons = np.array([i[2] for i in items])
     roads = load_roads_for_points(source, lats, lons, margin_m, cache_dir, cache_only, max_attempts)

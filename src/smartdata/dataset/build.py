@@ -92,7 +92,18 @@ def _sim_imagery(cfg: PipelineConfig, inputs: list[AV2Input], console: Console) 
     return ImageryPlan(specs, labels, simulated=True)
 
 
-def _network_imagery(cfg: PipelineConfig, inputs: list[AV2Input], console: Console) -> ImageryPlan:
+def _plan_frames(cfg: PipelineConfig, inputs: list[AV2Input]) -> list:
+    """Every sampled frame of every readable input (unreadable ones are reported by their tasks)."""
+    frames = []
+    for item in inputs:
+        try:
+            frames.extend(sample_frames(item, SamplingConfig(cfg.rate_hz, cfg.drop_still_m)))
+        except SmartDataError:
+            continue
+    return frames
+
+
+def _network_imagery(cfg: PipelineConfig, frames: list, console: Console) -> ImageryPlan:
     from ..raster.bev_grid import BEVGrid
     from ..raster.satellite_crop import SatelliteCropper
     from ..tiles.provider import open_tile_provider
@@ -104,16 +115,8 @@ def _network_imagery(cfg: PipelineConfig, inputs: list[AV2Input], console: Conso
     provider = open_tile_provider(im.source, cfg.cache_root, im.cache_only, im.workers, im.rate_limit_rps, policy=policy, timeout_s=im.timeout_s)
     if provider.fetcher is not None:
         cropper = SatelliteCropper(provider, im.zoom, BEVGrid(im.res_m_per_px))
-        tiles: set = set()
-        frames = 0
-        for item in inputs:
-            try:
-                for f in sample_frames(item, SamplingConfig(cfg.rate_hz, cfg.drop_still_m)):
-                    tiles.update(cropper.tiles_for(f.lat_deg, f.lon_deg, f.heading_enu_rad))
-                    frames += 1
-            except SmartDataError:
-                continue  # reported by its task
-        console.print(f"prefetching {len(tiles)} unique tiles for {frames} frames ({provider.label})")
+        tiles = {t for f in frames for t in cropper.tiles_for(f.lat_deg, f.lon_deg, f.heading_enu_rad)}
+        console.print(f"prefetching {len(tiles)} unique tiles for {len(frames)} frames ({provider.label})")
         with Progress(TextColumn("tiles"), BarColumn(), MofNCompleteColumn(), TimeRemainingColumn(), console=console, transient=True) as bar:
             t = bar.add_task("tiles", total=len(tiles))
             report = provider.prefetch(tiles, on_done=lambda n: bar.advance(t, n))
@@ -146,20 +149,14 @@ def _is_simulated_tiles(spec: str) -> bool:
     return False
 
 
-def _prefetch_overpass(cfg: PipelineConfig, inputs: list[AV2Input]) -> None:
+def _prefetch_overpass(cfg: PipelineConfig, frames: list) -> None:
     import numpy as np
 
     from ..sd.source import load_roads_for_points
 
-    lat, lon = [], []
-    for item in inputs:
-        try:
-            for f in sample_frames(item, SamplingConfig(cfg.rate_hz, cfg.drop_still_m)):
-                lat.append(f.lat_deg)
-                lon.append(f.lon_deg)
-        except SmartDataError:
-            continue
-    load_roads_for_points(cfg.sd.source, np.array(lat), np.array(lon), cfg.sd.margin_m, Path(cfg.cache_root) / "overpass", cfg.sd.cache_only)
+    lat = np.array([f.lat_deg for f in frames])
+    lon = np.array([f.lon_deg for f in frames])
+    load_roads_for_points(cfg.sd.source, lat, lon, cfg.sd.margin_m, Path(cfg.cache_root) / "overpass", cfg.sd.cache_only)
 
 
 def _prepare_out_dir(out: Path, cfg: PipelineConfig, overwrite: bool) -> dict | None:
@@ -214,12 +211,14 @@ def build_dataset(cfg: PipelineConfig, out: str | Path, workers: int | None = No
             root_errors.append({"input": root, "frame_id": None, "reason": str(exc)})
         root_errors.extend({"input": str(f), "frame_id": None, "reason": msg} for f, msg in folder_errors)
     inputs.sort(key=lambda i: str(i.folder))
+    needs_plan = cfg.imagery.source != "simulated" or cfg.sd.source.startswith("overpass")
+    frames = _plan_frames(cfg, inputs) if needs_plan else []
     if cfg.imagery.source == "simulated":
         imagery = _sim_imagery(cfg, inputs, console)
     else:
-        imagery = _network_imagery(cfg, inputs, console)
+        imagery = _network_imagery(cfg, frames, console)
     if cfg.sd.source.startswith("overpass"):
-        _prefetch_overpass(cfg, inputs)
+        _prefetch_overpass(cfg, frames)
     n = cfg.inputs_per_task
     specs = [TaskSpec(k, tuple(inputs[i : i + n]), cfg, imagery, str(out), strict) for k, i in enumerate(range(0, len(inputs), n))]
     atomic_write_json(out / PLAN_FILE, {"fingerprint": cfg.fingerprint(), "tasks": len(specs), "inputs": [str(i.folder) for i in inputs]})

@@ -21,7 +21,7 @@ from ..errors import SmartDataError
 from ..geometry.region import DEFAULT_REGION
 from ..raster.bev_grid import BEVGrid
 from ..raster.satellite_crop import SatelliteCropper, encode_rgb_jpeg
-from ..sd.attributes import DRIVABLE_HIGHWAYS
+from ..sd.attributes import highway_filter
 from ..sd.osm_file import is_osm_file, read_osm_file
 from ..sd.regional_index import RegionalSDIndex
 from ..sd.source import load_roads_for_points
@@ -73,11 +73,6 @@ class TaskRecord:
 _WORKER: dict = {}  # per-process caches: SD indexes and croppers
 
 
-def _highways(cfg: PipelineConfig):
-    h = cfg.sd.highways
-    return None if h == "all" else DRIVABLE_HIGHWAYS if h == "drivable" else frozenset(x.strip() for x in h.split(","))
-
-
 def _sd_index(cfg: PipelineConfig, item: AV2Input, frames) -> RegionalSDIndex:
     src = cfg.sd.source
     if src == "per-input":
@@ -94,11 +89,11 @@ def _sd_index(cfg: PipelineConfig, item: AV2Input, frames) -> RegionalSDIndex:
             if len([k for k in _WORKER if isinstance(k, tuple) and k[0] == "file"]) > 8:
                 for k in [k for k in _WORKER if isinstance(k, tuple) and k[0] == "file"]:
                     del _WORKER[k]
-            _WORKER[key] = RegionalSDIndex(read_osm_file(key[1]), _highways(cfg))
+            _WORKER[key] = RegionalSDIndex(read_osm_file(key[1]), highway_filter(cfg.sd.highways))
         return _WORKER[key]
     roads = load_roads_for_points(src, np.array([f.lat_deg for f in frames]), np.array([f.lon_deg for f in frames]), cfg.sd.margin_m,
                                   Path(cfg.cache_root) / "overpass", cache_only=True)
-    return RegionalSDIndex(roads, _highways(cfg))
+    return RegionalSDIndex(roads, highway_filter(cfg.sd.highways))
 
 
 def _cropper(cfg: PipelineConfig, spec: str) -> SatelliteCropper:

@@ -127,3 +127,12 @@ class RoadAttributes:
 def directed_polyline(record: RoadRecord) -> np.ndarray:
     """The way's polyline in travel direction: reversed for ``oneway=-1``."""
     return record.lonlat_deg[::-1].copy() if oneway_direction(record.tags) == -1 else record.lonlat_deg
+
+
+def highway_filter(spec: str) -> frozenset[str] | None:
+    """``"drivable"`` → the drivable highway values, ``"all"`` → None (no filter), else a comma list."""
+    if spec == "all":
+        return None
+    if spec == "drivable":
+        return DRIVABLE_HIGHWAYS
+    return frozenset(v.strip() for v in spec.split(",") if v.strip())
