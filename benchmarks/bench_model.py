@@ -26,6 +26,9 @@ def batch_for(cfg, b: int, device):
         "sd_points": torch.rand(b, cfg.sd_max_polylines, 11, 2, generator=g) * 2 - 1,
         "sd_attrs": torch.rand(b, cfg.sd_max_polylines, 13, generator=g),
         "sd_mask": torch.rand(b, cfg.sd_max_polylines, generator=g) > 0.5,
+        "proposals": torch.rand(b, 64, 11, 3, generator=g),
+        "proposal_mask": torch.rand(b, 64, generator=g) > 0.3,
+        "proposal_conf": torch.rand(b, 64, generator=g),
     }
     batch = {k: v.to(device) for k, v in batch.items()}
     batch["targets"] = [{"points": torch.rand(30, 11, 3, generator=g).to(device), "topology": (torch.rand(30, 30, generator=g) > 0.9).float().to(device)} for _ in range(b)]

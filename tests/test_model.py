@@ -24,6 +24,9 @@ def synthetic_batch(b=2, lanes=3, seed=0, cfg=None):
         "sd_points": torch.rand(b, cfg.sd_max_polylines, 11, 2, generator=g) * 2 - 1,
         "sd_attrs": torch.rand(b, cfg.sd_max_polylines, 13, generator=g),
         "sd_mask": torch.rand(b, cfg.sd_max_polylines, generator=g) > 0.6,
+        "proposals": torch.rand(b, 64, 11, 3, generator=g),
+        "proposal_mask": torch.rand(b, 64, generator=g) > 0.5,
+        "proposal_conf": torch.rand(b, 64, generator=g),
     }
     batch["targets"] = [{"points": torch.rand(lanes, 11, 3, generator=g), "topology": (torch.rand(lanes, lanes, generator=g) > 0.6).float()} for _ in range(b)]
     return batch
@@ -91,7 +94,8 @@ def _samples(n=6, cfg=None):
     for k in range(n):
         b = synthetic_batch(1, lanes=3, seed=k, cfg=cfg)
         out.append({"frame_id": f"f{k}", "city": "SIM", "image": b["image"][0], "sd_points": b["sd_points"][0], "sd_attrs": b["sd_attrs"][0],
-                    "sd_mask": b["sd_mask"][0], "target": b["targets"][0]})
+                    "sd_mask": b["sd_mask"][0], "proposals": b["proposals"][0], "proposal_mask": b["proposal_mask"][0],
+                    "proposal_conf": b["proposal_conf"][0], "target": b["targets"][0]})
     return out
 
 

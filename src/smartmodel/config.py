@@ -1,10 +1,15 @@
 """Named model configurations (a small registry) and overrides; TOML files only name one and override fields.
 
-| name | backbone | D | BEV grid | queries | SD layers | decoder layers | use |
-| --- | --- | --- | --- | --- | --- | --- | --- |
-| smart_paper | ResNet-50 | 256 | 200 × 100 | 200 | 3 | 6 | the paper's sizes |
-| smart_small | ResNet-18 | 128 | 100 × 50 | 100 | 2 | 3 | CPU experiments |
-| smart_tiny | ResNet-18 (half width) | 64 | 50 × 25 | 48 | 1 | 2 | tests, trains on 2 CPU cores in minutes |
+| name | backbone | D | BEV grid | queries (SD proposals) | SD layers | decoder layers | SD field | use |
+| --- | --- | --- | --- | --- | --- | --- | --- | --- |
+| smart_paper | ResNet-50 | 256 | 200 × 100 | 200 (0) | 3 | 6 | no | the paper's sizes |
+| smart_small | ResNet-18 (half width) | 128 | 50 × 25 | 100 (64) | 2 | 3 | yes | CPU experiments (≈ 4–5 frames/s on one core) |
+| smart_tiny | ResNet-18 (quarter width) | 64 | 50 × 25 | 48 (32) | 1 | 2 | yes | tests, trains on 2 CPU cores in minutes |
+
+All use the decoder's iterative reference refinement and auxiliary per-layer losses (``refine_reference``,
+``aux_loss``). Two additions beyond the paper are on for the CPU sizes and can be switched on for
+``smart_paper`` by overrides: ``sd_field`` (the explicit SD geometry of each BEV cell) and ``num_proposals``
+(decoder queries seeded with the SD baseline's lane guesses, refined by the model).
 """
 
 from __future__ import annotations
@@ -31,12 +36,18 @@ class ModelConfig:
     decoder_layers: int = 6
     deform_points: int = 4
     gcn_layers: int = 1
+    topo_dim: int = 256  # hidden width of the pairwise topology head
     num_points: int = 11
     image_h: int = 500  # satellite crop fed to the backbone (resized from the shard's JPEG)
     image_w: int = 250
     modality: str = "both"  # both | sd | sat  (the paper's ablation)
     ffn_dim: int = 512
     dropout: float = 0.1
+    sd_field: bool = False  # add the explicit SD geometry of each BEV cell (SDField) to the BEV queries; beyond the paper
+    num_proposals: int = 0  # query slots seeded with SD-baseline lane proposals (SD modality only); beyond the paper
+    refine_reference: bool = True  # decoder layers sample around the previous layer's lane (Deformable DETR refinement)
+    aux_loss: bool = True
+    quality_cls: bool = True  # lane scores trained to the match quality exp(−d / 2 m) (quality focal loss), not 0/1  # losses on every decoder layer's prediction, not only the last
     # loss weights
     w_cls: float = 2.0
     w_pts: float = 5.0
@@ -56,11 +67,12 @@ class ModelConfig:
 
 REGISTRY: dict[str, ModelConfig] = {
     "smart_paper": ModelConfig("smart_paper"),
-    "smart_small": ModelConfig("smart_small", backbone="resnet18", d_model=128, n_heads=4, bev_h=100, bev_w=50, num_queries=100,
-                               sd_layers=2, decoder_layers=3, ffn_dim=256, image_h=250, image_w=125),
+    "smart_small": ModelConfig("smart_small", backbone="resnet18", backbone_width=32, d_model=128, n_heads=4, bev_h=50, bev_w=25,
+                               num_queries=100, sd_layers=2, decoder_layers=3, ffn_dim=256, topo_dim=64, image_h=250, image_w=125,
+                               sd_field=True, num_proposals=64),
     "smart_tiny": ModelConfig("smart_tiny", backbone="resnet18", backbone_width=16, d_model=64, n_heads=4, bev_h=50, bev_w=25,
-                              num_queries=48, sd_layers=1, decoder_layers=2, deform_points=4, ffn_dim=128, image_h=200, image_w=100,
-                              dropout=0.0),
+                              num_queries=48, sd_layers=1, decoder_layers=2, deform_points=4, ffn_dim=128, topo_dim=64, image_h=200,
+                              image_w=100, dropout=0.0, sd_field=True, num_proposals=32),
 }
 
 

@@ -5,6 +5,8 @@ DDP ranks and DataLoader workers see disjoint parts of the data. Each sample:
 
     image [3, H, W] float in [0, 1] (the BEV crop resized to the model's input size)
     sd_points [M, 11, 2] (normalised by the region half-extents), sd_attrs [M, 13], sd_mask [M]
+    proposals [K, 11, 3] (normalised like the targets), proposal_mask [K], proposal_conf [K]: the SD baseline's
+        lanes for the frame (K = 64, highest confidence first), which the model may use as query seeds
     target: {"points": [G, 11, 3] normalised to [0, 1], "topology": [G, G]}, plus frame_id and city
 """
 
@@ -23,10 +25,12 @@ from smartdata.sd.attributes import road_class_index
 from smartdata.sd.encoding import attribute_vector, encode_sd
 from smartdata.shards.reader import DatasetReader
 
+from .baselines.sd_baseline import sd_baseline_frame
 from .errors import DataError
 from .model.heads import normalise_points
 
 HALF_EXTENT = np.array([50.0, 25.0], dtype=np.float32)
+MAX_PROPOSALS = 64  # SD-baseline lane proposals kept per frame (highest confidence first)
 COLUMNS = ["frame_id", "city", "sat_jpeg", "sd_points", "sd_highway", "sd_lanes", "sd_oneway", "lane_points", "lane_succ"]
 
 
@@ -44,8 +48,19 @@ def encode_row(row: dict, image_hw: tuple[int, int], max_polylines: int, num_poi
     for i, succ in enumerate(row["lane_succ"]):
         for j in succ:
             topo[i, j] = 1.0
+    guess = sorted(sd_baseline_frame(row["sd_points"], row["sd_highway"], row["sd_lanes"], row["sd_oneway"])["lane_centerline"],
+                   key=lambda lane: -lane["confidence"])[:MAX_PROPOSALS]
+    proposals = torch.full((MAX_PROPOSALS, num_points, 3), 0.5)
+    prop_mask = torch.zeros(MAX_PROPOSALS, dtype=torch.bool)
+    prop_conf = torch.zeros(MAX_PROPOSALS)
+    for k, lane in enumerate(guess):
+        proposals[k] = normalise_points(torch.tensor(lane["points"], dtype=torch.float32))
+        prop_mask[k], prop_conf[k] = True, lane["confidence"]
     return {
         "frame_id": row["frame_id"],
+        "proposals": proposals,
+        "proposal_mask": prop_mask,
+        "proposal_conf": prop_conf,
         "city": row.get("city", ""),
         "image": torch.from_numpy(img).permute(2, 0, 1).float() / 255.0,
         "sd_points": torch.from_numpy(enc.points / HALF_EXTENT),
@@ -55,8 +70,24 @@ def encode_row(row: dict, image_hw: tuple[int, int], max_polylines: int, num_poi
     }
 
 
+def rotate_180(sample: dict) -> dict:
+    """The same scene turned half a turn about the ego (x → −x, y → −y): the crop rotated, SD, proposal and lane
+    points negated (in [0, 1] after normalisation: 1 − v for x and y), order and topology unchanged. Right-hand
+    traffic stays right-hand, so this is a valid training augmentation (a mirror image would not be)."""
+    pts = sample["target"]["points"].clone()
+    pts[..., :2] = 1.0 - pts[..., :2]
+    prop = sample["proposals"].clone()
+    prop[..., :2] = 1.0 - prop[..., :2]
+    return {**sample,
+            "image": torch.flip(sample["image"], dims=(1, 2)),
+            "sd_points": -sample["sd_points"] * sample["sd_mask"][:, None, None],
+            "proposals": prop,
+            "target": {"points": pts, "topology": sample["target"]["topology"]}}
+
+
 def collate(samples: list[dict]) -> dict:
-    batch = {k: torch.stack([s[k] for s in samples]) for k in ("image", "sd_points", "sd_attrs", "sd_mask")}
+    batch = {k: torch.stack([s[k] for s in samples])
+             for k in ("image", "sd_points", "sd_attrs", "sd_mask", "proposals", "proposal_mask", "proposal_conf")}
     batch["targets"] = [s["target"] for s in samples]
     batch["frame_ids"] = [s["frame_id"] for s in samples]
     batch["cities"] = [s["city"] for s in samples]

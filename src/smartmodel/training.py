@@ -21,7 +21,7 @@ import numpy as np
 import torch
 
 from .config import get_config
-from .data import collate, load_samples
+from .data import collate, load_samples, rotate_180
 from .errors import DataError, ModelConfigError
 from .model.build import build
 from .model.heads import denormalise_points
@@ -45,7 +45,9 @@ class TrainConfig:
     split: str | None = "train"  # None: every frame
     val_split: str | None = "val"
     max_val_frames: int = 200
+    rot180_prob: float = 0.0  # augmentation: each training sample turned half a turn with this probability
     stop_at: int | None = None  # end this run early (the schedule still spans max_steps); resume later
+    max_minutes: float = 0.0  # wall-clock budget of this run (0: none); reaching it checkpoints and stops like stop_at
 
 
 def load_train_config(path: str | Path, **cli) -> TrainConfig:
@@ -183,7 +185,8 @@ def train(tcfg: TrainConfig, data_dir: str | Path, out: str | Path, resume: bool
         while step < end:
             idx = batch_indices(step, len(samples), tcfg.batch_size * world, tcfg.seed)
             idx = idx[rank::world]
-            batch = collate([samples[i] for i in idx])
+            flips = np.random.default_rng((tcfg.seed, step)).random(len(idx)) < tcfg.rot180_prob
+            batch = collate([rotate_180(samples[i]) if f else samples[i] for i, f in zip(idx, flips)])
             torch.manual_seed(tcfg.seed + step)
             outputs = model(batch)
             losses = criterion(outputs, batch["targets"])
@@ -203,13 +206,22 @@ def train(tcfg: TrainConfig, data_dir: str | Path, out: str | Path, resume: bool
             if log is not None and (step % tcfg.log_every == 0 or step == 1 or step == tcfg.max_steps):
                 log.write(json.dumps(rec) + "\n")
                 log.flush()
-            if rank == 0 and (step % tcfg.ckpt_every == 0 or step == end):
+            out_of_time = bool(tcfg.max_minutes) and (time.perf_counter() - t0) / 60.0 >= tcfg.max_minutes
+            if world > 1 and tcfg.max_minutes:  # every rank stops at the same step
+                flag = torch.tensor([float(out_of_time)])
+                torch.distributed.all_reduce(flag, op=torch.distributed.ReduceOp.MAX)
+                out_of_time = bool(flag.item())
+            if rank == 0 and (step % tcfg.ckpt_every == 0 or step == end or out_of_time):
                 save_checkpoint(last, model, opt, sched, step, mcfg, tcfg)
             if rank == 0 and val and ((tcfg.val_every and step % tcfg.val_every == 0) or step == tcfg.max_steps):
                 v = evaluate_samples(model.module if hasattr(model, "module") else model, val, postprocess)
                 log.write(json.dumps({"step": step, "val": v}) + "\n")
                 log.flush()
                 last_result["val"] = v
+            if out_of_time:
+                if log is not None:
+                    log.write(json.dumps({"step": step, "stopped": f"max_minutes {tcfg.max_minutes} reached"}) + "\n")
+                break
     finally:
         if bar is not None:
             bar.stop()

@@ -1,6 +1,6 @@
 """BEV fusion: a learnable BEV query map that attends first to the SD tokens, then to the satellite features.
 
-Queries ``[B, H·W, D]`` (+ sinusoidal positions of the cell centres). Per layer: cross-attention to SD
+Queries ``[B, H·W, D]`` (+ sinusoidal positions of the cell centres, + the SD geometry field when enabled). Per layer: cross-attention to SD
 tokens (keys padded by the SD mask), deformable attention into the satellite feature pyramid around
 each cell's own location (the crop is aligned with the BEV grid, so a cell's reference point is its
 normalised image position), then an FFN. ``modality`` switches either source off (the ablation).
@@ -28,10 +28,13 @@ class BEVFusion(nn.Module):
         self.norm1, self.norm2, self.norm3 = nn.LayerNorm(d_model), nn.LayerNorm(d_model), nn.LayerNorm(d_model)
         self.ffn = nn.Sequential(nn.Linear(d_model, ffn_dim), nn.ReLU(), nn.Dropout(dropout), nn.Linear(ffn_dim, d_model))
 
-    def forward(self, sd_tokens: torch.Tensor | None, sd_mask: torch.Tensor | None, sat_feats: list[torch.Tensor] | None) -> torch.Tensor:
+    def forward(self, sd_tokens: torch.Tensor | None, sd_mask: torch.Tensor | None, sat_feats: list[torch.Tensor] | None,
+                sd_field: torch.Tensor | None = None) -> torch.Tensor:
         b = (sd_tokens if sd_tokens is not None else sat_feats[0]).shape[0]
         pos = self.pos(sinusoidal(self.ref * 2 - 1, 16))  # [H·W, D]
         q = (self.query + pos).unsqueeze(0).expand(b, -1, -1)  # [B, H·W, D]
+        if sd_field is not None:  # the explicit SD geometry of each cell (SDField), when enabled
+            q = q + sd_field
         if sd_tokens is not None and self.modality in ("both", "sd"):
             pad = ~sd_mask
             pad[pad.all(dim=1), 0] = False

@@ -9,4 +9,4 @@ from .smart import SMART
 
 
 def build(cfg: ModelConfig):
-    return SMART(cfg), SetCriterion(cfg.w_cls, cfg.w_pts, cfg.w_topo), to_predictions
+    return SMART(cfg), SetCriterion(cfg.w_cls, cfg.w_pts, cfg.w_topo, cfg.aux_loss, cfg.quality_cls), to_predictions

@@ -1,7 +1,14 @@
-"""Training losses after matching: focal loss for lane scores, L1 for points, focal loss for topology.
+"""Training losses after matching: quality focal loss for lane scores, L1 for points, focal loss for topology.
 
-L = w_cls · FL(logits, y) / N + w_pts · Σ_matched mean|P − G|₁ / N + w_topo · FL(T, A*) / max(1, #pairs)
-where y marks matched queries, A*_{ik} = A[m(i), m(k)] for matched pairs (0 elsewhere), and N = max(1, #GT).
+L = w_cls · QFL(logits, y) / N + w_pts · Σ_matched mean|P − G|₁ / N + w_topo · FL(T, A*) / N
+where y is the *quality* of each matched query's lane, y = exp(−d / 2 m) with d the largest point-to-point
+distance (metres) to its GT lane, and 0 for unmatched queries; QFL(x, y) = |y − σ(x)|² · BCE(x, y) (Li et al.,
+Generalized Focal Loss). DET_l is an AP over Fréchet thresholds of 1–3 m ranked by confidence, so the score
+must say how *close* a lane is, not only that a GT lane was assigned to it (``quality_cls=False`` falls
+back to the binary focal loss of DETR-style models). A*_{ik} = A[m(i), m(k)] for matched pairs (0 elsewhere)
+and N = max(1, #GT).
+With ``aux_loss`` the same loss, matched anew, is added for every earlier decoder layer's prediction
+(``outputs["aux"]``, scores and points only), as in DETR; the reported components are those of the last layer.
 """
 
 from __future__ import annotations
@@ -10,7 +17,19 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
+from .heads import denormalise_points
 from .matcher import hungarian_match
+
+
+def quality_focal(logits: torch.Tensor, quality: torch.Tensor, beta: float = 2.0) -> torch.Tensor:
+    ce = F.binary_cross_entropy_with_logits(logits, quality, reduction="none")
+    return ((quality - logits.sigmoid()).abs() ** beta * ce).sum()
+
+
+def match_quality(pred01: torch.Tensor, gt01: torch.Tensor, scale_m: float = 2.0) -> torch.Tensor:
+    """``[K, P, 3]`` matched normalised lanes → quality exp(−max_k ‖p_k − g_k‖ / scale) ∈ (0, 1], no gradient."""
+    d = (denormalise_points(pred01.detach()) - denormalise_points(gt01)).norm(dim=-1).amax(dim=-1)
+    return torch.exp(-d / scale_m)
 
 
 def sigmoid_focal(logits: torch.Tensor, targets: torch.Tensor, alpha: float = 0.25, gamma: float = 2.0) -> torch.Tensor:
@@ -22,26 +41,34 @@ def sigmoid_focal(logits: torch.Tensor, targets: torch.Tensor, alpha: float = 0.
 
 
 class SetCriterion(nn.Module):
-    def __init__(self, w_cls: float, w_pts: float, w_topo: float) -> None:
+    def __init__(self, w_cls: float, w_pts: float, w_topo: float, aux_loss: bool = True, quality_cls: bool = True) -> None:
         super().__init__()
-        self.w_cls, self.w_pts, self.w_topo = w_cls, w_pts, w_topo
+        self.w_cls, self.w_pts, self.w_topo, self.aux_loss, self.quality_cls = w_cls, w_pts, w_topo, aux_loss, quality_cls
 
     def forward(self, outputs: dict, targets: list[dict]) -> dict:
-        logits, points, topo = outputs["pred_logits"], outputs["pred_points"], outputs["pred_topology"]
+        losses = self.layer_loss(outputs, targets)
+        if self.aux_loss:
+            for aux in outputs.get("aux", []):
+                losses["loss"] = losses["loss"] + self.layer_loss(aux, targets)["loss"]
+        return losses
+
+    def layer_loss(self, outputs: dict, targets: list[dict]) -> dict:
+        logits, points, topo = outputs["pred_logits"], outputs["pred_points"], outputs.get("pred_topology")
         gts = [t["points"] for t in targets]
         matches = hungarian_match(logits, points, gts, self.w_cls, self.w_pts)
         n_gt = max(1, sum(len(g) for g in gts))
         cls_t = torch.zeros_like(logits)
-        topo_t = torch.zeros_like(topo)
+        topo_t = torch.zeros_like(topo) if topo is not None else None
         l_pts = logits.new_zeros(())
         for b, (qi, gj) in enumerate(matches):
             if len(qi) == 0:
                 continue
-            cls_t[b, qi] = 1.0
+            cls_t[b, qi] = match_quality(points[b, qi], gts[b][gj]) if self.quality_cls else 1.0
             l_pts = l_pts + (points[b, qi] - gts[b][gj]).abs().mean(dim=(1, 2)).sum()
-            adj = targets[b]["topology"].to(topo)
-            topo_t[b][qi[:, None], qi[None, :]] = adj[gj[:, None], gj[None, :]]
-        l_cls = sigmoid_focal(logits, cls_t) / n_gt
-        l_topo = sigmoid_focal(topo, topo_t) / n_gt
+            if topo is not None:
+                adj = targets[b]["topology"].to(topo)
+                topo_t[b][qi[:, None], qi[None, :]] = adj[gj[:, None], gj[None, :]]
+        l_cls = (quality_focal(logits, cls_t) if self.quality_cls else sigmoid_focal(logits, cls_t)) / n_gt
+        l_topo = sigmoid_focal(topo, topo_t) / n_gt if topo is not None else logits.new_zeros(())
         loss = self.w_cls * l_cls + self.w_pts * l_pts / n_gt + self.w_topo * l_topo
         return {"loss": loss, "loss_cls": l_cls.detach(), "loss_pts": (l_pts / n_gt).detach(), "loss_topo": l_topo.detach()}

@@ -5,7 +5,8 @@ For query q with reference point r ∈ [0, 1]² and value maps V_l (levels l), h
     out(q) = Σ_h W_o [ Σ_l Σ_k A_{hlk}(q) · V_l^h( r + Δ_{hlk}(q) / (W_l, H_l) ) ]
 
 with offsets Δ and weights A (softmax over l, k) predicted from q, and V_l^h(·) bilinear samples.
-Shapes: query ``[B, Q, D]``, reference ``[B, Q, 2]``, values ``[B, D, H_l, W_l]`` → ``[B, Q, D]``.
+Shapes: query ``[B, Q, D]``, reference ``[B, Q, 2]`` (or ``[B, Q, k, 2]``: one reference per sampling
+point, e.g. spread along a lane), values ``[B, D, H_l, W_l]`` → ``[B, Q, D]``.
 """
 
 from __future__ import annotations
@@ -42,7 +43,8 @@ class MSDeformAttn(nn.Module):
             _, _, hl, wl = v.shape
             val = self.value_proj(v.flatten(2).transpose(1, 2)).transpose(1, 2).reshape(b * self.h, dh, hl, wl)  # [B·h, dh, H, W]
             scale = torch.tensor([wl, hl], dtype=query.dtype, device=query.device)
-            loc = reference[:, :, None, None, :] + off[:, :, :, lvl] / scale  # [B, Q, h, k, 2] in [0, 1]
+            r = reference[:, :, None, None, :] if reference.dim() == 3 else reference[:, :, None, :, :]
+            loc = r + off[:, :, :, lvl] / scale  # [B, Q, h, k, 2] in [0, 1]
             grid = (2 * loc - 1).permute(0, 2, 1, 3, 4).reshape(b * self.h, q, self.k, 2)
             sampled = F.grid_sample(val, grid, mode="bilinear", padding_mode="zeros", align_corners=False)  # [B·h, dh, Q, k]
             w = att[:, :, :, lvl].permute(0, 2, 1, 3).reshape(b * self.h, 1, q, self.k)

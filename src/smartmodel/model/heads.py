@@ -2,11 +2,12 @@
 
 * class: MLP → logit ``[B, Q]``;
 * points: MLP → ``[B, Q, 11, 3]`` in normalised ego coordinates (sigmoid; x over [−50, 50], y over
-  [−25, 25] with a 5 m margin, z over [−5, 5] m), as offsets (in logit space) from the query's BEV
-  reference point;
+  [−25, 25] with a 5 m margin, z over [−5, 5] m), as offsets (in logit space) from the query's base lane
+  (see ``lane_decoder``);
 * topology: logit_ij = MLP(ReLU(W_a a_i + W_b b_j)) — the first layer of the pair classifier is split
   into a "from" and a "to" projection and added by broadcasting (``[B, Q, 1, C] + [B, 1, Q, C]``), never
-  materialising the concatenated ``[B, Q, Q, 2D]`` pair tensor;
+  materialising the concatenated ``[B, Q, Q, 2D]`` pair tensor; plus a learned term of the gap between
+  lane i's end and lane j's start (``topo_geometry``);
 * GCN (simplified, after TopoNet): q ← q + ReLU(W_s Â q + W_p Âᵀ q) with Â the row-normalised predicted
   successor probabilities.
 """
@@ -58,33 +59,49 @@ class SimpleGCN(nn.Module):
 
 
 class LaneHeads(nn.Module):
-    def __init__(self, d_model: int, num_points: int, gcn_layers: int) -> None:
+    def __init__(self, d_model: int, num_points: int, gcn_layers: int, topo_dim: int | None = None) -> None:
         super().__init__()
         self.num_points = num_points
-        self.topo_first = TopologyHead(d_model, d_model)
+        topo_dim = topo_dim or d_model
+        self.topo_first = TopologyHead(d_model, topo_dim)
         self.gcn = nn.ModuleList(SimpleGCN(d_model) for _ in range(gcn_layers))
         self.cls = mlp(d_model, d_model, 1)
         self.pts = mlp(d_model, d_model, num_points * 3)
-        self.topo = TopologyHead(d_model, d_model)
+        self.topo = TopologyHead(d_model, topo_dim)
+        self.topo_gap = nn.Linear(2, 1)
+        with torch.no_grad():
+            self.topo_gap.weight.copy_(torch.tensor([[3.0, 1.0]]))
+            self.topo_gap.bias.zero_()
         prior = -math.log((1 - 0.01) / 0.01)  # focal-loss prior: start at p = 0.01 for lanes and edges
         for head in (self.cls[-1], self.topo.rest[-1], self.topo_first.rest[-1]):
             nn.init.constant_(head.bias, prior)
+        nn.init.zeros_(self.pts[-1].weight)  # start from the base lanes exactly (an SD proposal is kept as is)
+        nn.init.zeros_(self.pts[-1].bias)
 
-    def forward(self, q: torch.Tensor, ref: torch.Tensor | None = None) -> dict:
-        t = self.topo_first(q)
-        for g in self.gcn:
-            q = g(q, t)
+    def forward(self, q: torch.Tensor, base_points: torch.Tensor | None = None, topology: bool = True) -> dict:
+        """``base_points [B, Q, P, 3]`` (normalised): each query's base lane, from which the points are offsets in
+        logit space. ``topology=False`` (intermediate decoder layers): scores and points only, no GCN, no pairs."""
+        if topology:
+            t = self.topo_first(q)
+            for g in self.gcn:
+                q = g(q, t)
         b, nq, _ = q.shape
         raw = self.pts(q).view(b, nq, self.num_points, 3)
-        if ref is not None:  # points as offsets from the query's BEV reference, in logit space
-            # BEV reference (column u, row v) ∈ [0, 1]² → ego x = 50 − 100 v, y = 25 − 50 u → normalised x01, y01
-            x01 = (50 - 100 * ref[..., 1] - RANGE_LO[0]) / (RANGE_HI[0] - RANGE_LO[0])
-            y01 = (25 - 50 * ref[..., 0] - RANGE_LO[1]) / (RANGE_HI[1] - RANGE_LO[1])
-            ref_xy = torch.stack([x01, y01], dim=-1).clamp(1e-3, 1 - 1e-3)
-            base = torch.cat([torch.logit(ref_xy), torch.zeros_like(ref_xy[..., :1])], dim=-1)  # [B, Q, 3]
-            raw = raw + base[:, :, None, :]
+        if base_points is not None:
+            raw = raw + torch.logit(base_points.clamp(1e-3, 1 - 1e-3))
         pts = raw.sigmoid()
-        return {"pred_logits": self.cls(q).squeeze(-1), "pred_points": pts, "pred_topology": self.topo(q), "queries": q}
+        out = {"pred_logits": self.cls(q).squeeze(-1), "pred_points": pts, "queries": q}
+        if topology:
+            out["pred_topology"] = self.topo(q) + self.topo_geometry(pts.detach())
+        return out
+
+    def topo_geometry(self, points01: torch.Tensor) -> torch.Tensor:
+        """Logit term from the gap between lane i's end and lane j's start (metres): a successor starts where its
+        predecessor ends, so this is the strongest single cue; its weights are learned."""
+        ends = denormalise_points(points01[:, :, -1, :2].contiguous())
+        starts = denormalise_points(points01[:, :, 0, :2].contiguous())
+        gap = torch.cdist(ends, starts)  # [B, Q, Q]
+        return self.topo_gap(torch.stack([torch.exp(-gap / 1.0), torch.exp(-gap / 4.0)], dim=-1)).squeeze(-1)
 
 
 def normalise_points(points_m: torch.Tensor) -> torch.Tensor:
@@ -93,5 +110,7 @@ def normalise_points(points_m: torch.Tensor) -> torch.Tensor:
 
 
 def denormalise_points(points01: torch.Tensor) -> torch.Tensor:
-    lo, hi = RANGE_LO.to(points01), RANGE_HI.to(points01)
+    """Normalised ``[..., 3]`` (or ``[..., 2]``: x, y only) → ego metres."""
+    c = points01.shape[-1]
+    lo, hi = RANGE_LO[:c].to(points01), RANGE_HI[:c].to(points01)
     return points01 * (hi - lo) + lo

@@ -1,8 +1,16 @@
-"""Lane decoder: Q centerline queries, deformable-DETR decoder layers over the BEV features.
+"""Lane decoder: Q centerline queries, deformable-DETR decoder layers over the BEV features, with iterative
+polyline refinement and per-layer predictions (the auxiliary losses of DETR).
 
-Each layer: self-attention among queries, deformable cross-attention into the BEV map around the query's
-reference point (predicted from its positional embedding, in [0, 1]²), FFN. ``[B, D, H, W]`` →
-``[B, Q, D]`` and the reference points ``[B, Q, 2]``, from which the point head predicts offsets.
+Every query carries a *base lane* (normalised points ``[P, 3]``): the point head predicts offsets from it
+(in logit space) and the deformable cross-attention samples the BEV map around k points spread along it.
+Initially the base lane is
+* for a **free query**: a point at its learned reference location (from its positional embedding);
+* for an **SD proposal query** (the first ``num_proposals`` slots, when the SD modality is on): a lane
+  guessed from the OSM roads by the SD baseline (``baselines.sd_baseline``), embedded into the query's
+  content and position. Slots without a proposal in a frame stay free queries.
+After each layer the base lane becomes that layer's prediction (detached, as in Deformable DETR's box
+refinement). Intermediate layers predict scores and points only; the pairwise topology head and the GCN
+run on the last layer. ``[B, D, H, W]`` → one heads-output dict per layer (the last is the prediction).
 """
 
 from __future__ import annotations
@@ -11,6 +19,10 @@ import torch
 from torch import nn
 
 from .deformable_attention import MSDeformAttn
+from .positional import sinusoidal
+from .reference_points import sampling_references, uv_to_points01
+
+PROPOSAL_FREQS = 4
 
 
 class DecoderLayer(nn.Module):
@@ -21,26 +33,47 @@ class DecoderLayer(nn.Module):
         self.norm1, self.norm2, self.norm3 = nn.LayerNorm(d_model), nn.LayerNorm(d_model), nn.LayerNorm(d_model)
         self.ffn = nn.Sequential(nn.Linear(d_model, ffn_dim), nn.ReLU(), nn.Dropout(dropout), nn.Linear(ffn_dim, d_model))
 
-    def forward(self, q: torch.Tensor, pos: torch.Tensor, ref: torch.Tensor, bev: torch.Tensor) -> torch.Tensor:
+    def forward(self, q: torch.Tensor, pos: torch.Tensor, refs: torch.Tensor, bev: torch.Tensor) -> torch.Tensor:
         a, _ = self.self_attn(q + pos, q + pos, q, need_weights=False)
         q = self.norm1(q + a)
-        q = self.norm2(q + self.cross(q + pos, ref, [bev]))
+        q = self.norm2(q + self.cross(q + pos, refs, [bev]))
         return self.norm3(q + self.ffn(q))
 
 
 class LaneDecoder(nn.Module):
-    def __init__(self, d_model: int, n_heads: int, num_queries: int, layers: int, n_points: int, ffn_dim: int, dropout: float) -> None:
+    def __init__(self, d_model: int, n_heads: int, num_queries: int, layers: int, n_points: int, ffn_dim: int, dropout: float,
+                 num_lane_points: int = 11, num_proposals: int = 0) -> None:
         super().__init__()
+        self.n_points, self.num_lane_points, self.num_proposals = n_points, num_lane_points, min(num_proposals, num_queries)
         self.query = nn.Embedding(num_queries, d_model)
         self.query_pos = nn.Embedding(num_queries, d_model)
         self.ref = nn.Linear(d_model, 2)
         self.layers = nn.ModuleList(DecoderLayer(d_model, n_heads, n_points, ffn_dim, dropout) for _ in range(layers))
+        if self.num_proposals:
+            in_dim = num_lane_points * 2 * 2 * PROPOSAL_FREQS + 1
+            self.proposal_embed = nn.Sequential(nn.Linear(in_dim, d_model), nn.ReLU(), nn.Linear(d_model, 2 * d_model))
 
-    def forward(self, bev: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    def forward(self, bev: torch.Tensor, heads: nn.Module, refine: bool = True, proposals: torch.Tensor | None = None,
+                proposal_mask: torch.Tensor | None = None, proposal_conf: torch.Tensor | None = None) -> list[dict]:
         b = bev.shape[0]
         q = self.query.weight.unsqueeze(0).expand(b, -1, -1)
         pos = self.query_pos.weight.unsqueeze(0).expand(b, -1, -1)
-        ref = self.ref(pos).sigmoid()  # [B, Q, 2]
-        for layer in self.layers:
-            q = layer(q, pos, ref, bev)
-        return q, ref  # [B, Q, D], [B, Q, 2] (image convention: x → column, y → row)
+        base = uv_to_points01(self.ref(pos).sigmoid(), self.num_lane_points)  # [B, Q, P, 3]
+        if self.num_proposals and proposals is not None:
+            n = self.num_proposals
+            prop, m = proposals[:, :n], proposal_mask[:, :n, None]
+            conf = proposal_conf[:, :n, None] if proposal_conf is not None else m.float()
+            feats = torch.cat([sinusoidal(prop[..., :2] * 2 - 1, PROPOSAL_FREQS).flatten(2), conf], dim=-1)
+            e_q, e_pos = self.proposal_embed(feats).chunk(2, dim=-1)
+            q = torch.cat([torch.where(m, q[:, :n] + e_q, q[:, :n]), q[:, n:]], dim=1)
+            pos = torch.cat([torch.where(m, pos[:, :n] + e_pos, pos[:, :n]), pos[:, n:]], dim=1)
+            base = torch.cat([torch.where(m[..., None], prop, base[:, :n]), base[:, n:]], dim=1)
+        outs = []
+        for k, layer in enumerate(self.layers):
+            q = layer(q, pos, sampling_references(base, self.n_points), bev)
+            out = heads(q, base, topology=k == len(self.layers) - 1)
+            out["base_points"] = base
+            outs.append(out)
+            if refine:
+                base = out["pred_points"].detach()
+        return outs

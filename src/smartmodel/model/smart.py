@@ -1,13 +1,14 @@
 """The SMART map-prior model (Ye et al., ICRA 2025), DETR-style.
 
-    SD polylines ──► SDEncoder ─────────────┐
+    SD polylines ──► SDEncoder (+ SDField) ─┐
                                             ├─► BEVFusion (BEV query map: SD, then satellite) ─► LaneDecoder ─► heads (+GCN)
     satellite crop ─► ResNet (C3–C5) ─► 1×1 ┘
 
 Inputs: ``image [B, 3, H, W]`` (RGB in [0, 1], BEV convention), ``sd_points [B, M, 11, 2]`` (normalised to
-[−1, 1] by the region half-extents), ``sd_attrs [B, M, 13]``, ``sd_mask [B, M]``.
+[−1, 1] by the region half-extents), ``sd_attrs [B, M, 13]``, ``sd_mask [B, M]``; with ``num_proposals``
+also the SD-baseline lanes ``proposals [B, K, 11, 3]`` (normalised), ``proposal_mask [B, K]``, ``proposal_conf [B, K]``.
 Outputs: ``pred_logits [B, Q]``, ``pred_points [B, Q, 11, 3]`` (normalised), ``pred_topology [B, Q, Q]``
-(logits), ``bev [B, D, H_bev, W_bev]`` (the prior features).
+(logits), ``bev [B, D, H_bev, W_bev]`` (the prior features), ``aux`` (the same keys for each earlier decoder layer).
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ from .heads import LaneHeads
 from .lane_decoder import LaneDecoder
 from .resnet import ResNet
 from .sd_encoder import SDEncoder
+from .sd_field import SDField
 
 IMAGENET_MEAN = (0.485, 0.456, 0.406)
 IMAGENET_STD = (0.229, 0.224, 0.225)
@@ -37,28 +39,34 @@ class SMART(nn.Module):
         self.use_sat = cfg.modality in ("both", "sat")
         if self.use_sd:
             self.sd_encoder = SDEncoder(d, cfg.n_heads, cfg.sd_layers, cfg.num_points, NUM_ATTRIBUTES, cfg.ffn_dim, cfg.dropout)
+            self.sd_field = SDField(d, NUM_ATTRIBUTES) if cfg.sd_field else None
         if self.use_sat:
             self.backbone = ResNet(cfg.backbone, cfg.backbone_width)
             self.input_proj = nn.ModuleList(nn.Sequential(nn.Conv2d(c, d, 1), nn.GroupNorm(min(32, d // 4), d)) for c in self.backbone.out_channels)
             self.register_buffer("mean", torch.tensor(IMAGENET_MEAN).view(1, 3, 1, 1), persistent=False)
             self.register_buffer("std", torch.tensor(IMAGENET_STD).view(1, 3, 1, 1), persistent=False)
         self.fusion = BEVFusion(d, cfg.n_heads, cfg.bev_h, cfg.bev_w, 3, cfg.deform_points, cfg.ffn_dim, cfg.dropout, cfg.modality)
-        self.decoder = LaneDecoder(d, cfg.n_heads, cfg.num_queries, cfg.decoder_layers, cfg.deform_points, cfg.ffn_dim, cfg.dropout)
-        self.heads = LaneHeads(d, cfg.num_points, cfg.gcn_layers)
+        self.decoder = LaneDecoder(d, cfg.n_heads, cfg.num_queries, cfg.decoder_layers, cfg.deform_points, cfg.ffn_dim, cfg.dropout,
+                                   cfg.num_points, cfg.num_proposals if self.use_sd else 0)
+        self.heads = LaneHeads(d, cfg.num_points, cfg.gcn_layers, cfg.topo_dim)
 
     def bev_features(self, batch: dict) -> torch.Tensor:
-        sd_tokens = sd_mask = sat = None
+        sd_tokens = sd_mask = sat = field = None
         if self.use_sd:
             sd_mask = batch["sd_mask"]
             sd_tokens = self.sd_encoder(batch["sd_points"], batch["sd_attrs"], sd_mask)  # [B, M, D]
+            if self.sd_field is not None:
+                field = self.sd_field(batch["sd_points"], batch["sd_attrs"], sd_mask, self.fusion.ref)  # [B, H·W, D]
         if self.use_sat:
             img = (batch["image"] - self.mean) / self.std
             sat = [proj(f) for proj, f in zip(self.input_proj, self.backbone(img))]  # 3 × [B, D, h, w]
-        return self.fusion(sd_tokens, sd_mask, sat)  # [B, D, H_bev, W_bev]
+        return self.fusion(sd_tokens, sd_mask, sat, field)  # [B, D, H_bev, W_bev]
 
     def forward(self, batch: dict) -> dict:
         bev = self.bev_features(batch)
-        q, ref = self.decoder(bev)
-        out = self.heads(q, ref)
+        outs = self.decoder(bev, self.heads, self.cfg.refine_reference, batch.get("proposals"), batch.get("proposal_mask"),
+                            batch.get("proposal_conf"))
+        out = outs[-1]
+        out["aux"] = outs[:-1]  # earlier layers' predictions, for the auxiliary losses
         out["bev"] = bev
         return out
