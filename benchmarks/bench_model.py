@@ -29,6 +29,7 @@ def batch_for(cfg, b: int, device):
         "proposals": torch.rand(b, 64, 11, 3, generator=g),
         "proposal_mask": torch.rand(b, 64, generator=g) > 0.3,
         "proposal_conf": torch.rand(b, 64, generator=g),
+        "proposal_topology": (torch.rand(b, 64, 64, generator=g) > 0.9).float(),
     }
     batch = {k: v.to(device) for k, v in batch.items()}
     batch["targets"] = [{"points": torch.rand(30, 11, 3, generator=g).to(device), "topology": (torch.rand(30, 30, generator=g) > 0.9).float().to(device)} for _ in range(b)]

@@ -27,6 +27,7 @@ def synthetic_batch(b=2, lanes=3, seed=0, cfg=None):
         "proposals": torch.rand(b, 64, 11, 3, generator=g),
         "proposal_mask": torch.rand(b, 64, generator=g) > 0.5,
         "proposal_conf": torch.rand(b, 64, generator=g),
+        "proposal_topology": (torch.rand(b, 64, 64, generator=g) > 0.9).float(),
     }
     batch["targets"] = [{"points": torch.rand(lanes, 11, 3, generator=g), "topology": (torch.rand(lanes, lanes, generator=g) > 0.6).float()} for _ in range(b)]
     return batch
@@ -95,7 +96,7 @@ def _samples(n=6, cfg=None):
         b = synthetic_batch(1, lanes=3, seed=k, cfg=cfg)
         out.append({"frame_id": f"f{k}", "city": "SIM", "image": b["image"][0], "sd_points": b["sd_points"][0], "sd_attrs": b["sd_attrs"][0],
                     "sd_mask": b["sd_mask"][0], "proposals": b["proposals"][0], "proposal_mask": b["proposal_mask"][0],
-                    "proposal_conf": b["proposal_conf"][0], "target": b["targets"][0]})
+                    "proposal_conf": b["proposal_conf"][0], "proposal_topology": b["proposal_topology"][0], "target": b["targets"][0]})
     return out
 
 

@@ -44,6 +44,7 @@ class ModelConfig:
     ffn_dim: int = 512
     dropout: float = 0.1
     sd_field: bool = False  # add the explicit SD geometry of each BEV cell (SDField) to the BEV queries; beyond the paper
+    decoder_sat_levels: int = 0  # decoder layers also sample this many finest satellite levels directly (0: BEV only)
     num_proposals: int = 0  # query slots seeded with SD-baseline lane proposals (SD modality only); beyond the paper
     refine_reference: bool = True  # decoder layers sample around the previous layer's lane (Deformable DETR refinement)
     aux_loss: bool = True
@@ -69,10 +70,10 @@ REGISTRY: dict[str, ModelConfig] = {
     "smart_paper": ModelConfig("smart_paper"),
     "smart_small": ModelConfig("smart_small", backbone="resnet18", backbone_width=32, d_model=128, n_heads=4, bev_h=50, bev_w=25,
                                num_queries=100, sd_layers=2, decoder_layers=3, ffn_dim=256, topo_dim=64, image_h=250, image_w=125,
-                               sd_field=True, num_proposals=64),
+                               sd_field=True, num_proposals=64, decoder_sat_levels=2),
     "smart_tiny": ModelConfig("smart_tiny", backbone="resnet18", backbone_width=16, d_model=64, n_heads=4, bev_h=50, bev_w=25,
                               num_queries=48, sd_layers=1, decoder_layers=2, deform_points=4, ffn_dim=128, topo_dim=64, image_h=200,
-                              image_w=100, dropout=0.0, sd_field=True, num_proposals=32),
+                              image_w=100, dropout=0.0, sd_field=True, num_proposals=32, decoder_sat_levels=2),
 }
 
 

@@ -5,8 +5,9 @@ DDP ranks and DataLoader workers see disjoint parts of the data. Each sample:
 
     image [3, H, W] float in [0, 1] (the BEV crop resized to the model's input size)
     sd_points [M, 11, 2] (normalised by the region half-extents), sd_attrs [M, 13], sd_mask [M]
-    proposals [K, 11, 3] (normalised like the targets), proposal_mask [K], proposal_conf [K]: the SD baseline's
-        lanes for the frame (K = 64, highest confidence first), which the model may use as query seeds
+    proposals [K, 11, 3] (normalised like the targets), proposal_mask [K], proposal_conf [K], proposal_topology
+        [K, K]: the SD baseline's lanes and links for the frame (K = 64, highest confidence first), which the
+        model may use as query seeds
     target: {"points": [G, 11, 3] normalised to [0, 1], "topology": [G, G]}, plus frame_id and city
 """
 
@@ -48,19 +49,25 @@ def encode_row(row: dict, image_hw: tuple[int, int], max_polylines: int, num_poi
     for i, succ in enumerate(row["lane_succ"]):
         for j in succ:
             topo[i, j] = 1.0
-    guess = sorted(sd_baseline_frame(row["sd_points"], row["sd_highway"], row["sd_lanes"], row["sd_oneway"])["lane_centerline"],
-                   key=lambda lane: -lane["confidence"])[:MAX_PROPOSALS]
+    guess = sd_baseline_frame(row["sd_points"], row["sd_highway"], row["sd_lanes"], row["sd_oneway"])
+    order = sorted(range(len(guess["lane_centerline"])), key=lambda i: -guess["lane_centerline"][i]["confidence"])[:MAX_PROPOSALS]
     proposals = torch.full((MAX_PROPOSALS, num_points, 3), 0.5)
     prop_mask = torch.zeros(MAX_PROPOSALS, dtype=torch.bool)
     prop_conf = torch.zeros(MAX_PROPOSALS)
-    for k, lane in enumerate(guess):
+    prop_topo = torch.zeros(MAX_PROPOSALS, MAX_PROPOSALS)
+    for k, i in enumerate(order):
+        lane = guess["lane_centerline"][i]
         proposals[k] = normalise_points(torch.tensor(lane["points"], dtype=torch.float32))
         prop_mask[k], prop_conf[k] = True, lane["confidence"]
+    if order:
+        links = torch.tensor(guess["topology_lclc"], dtype=torch.float32).reshape(len(guess["lane_centerline"]), -1)
+        prop_topo[: len(order), : len(order)] = links[order][:, order]
     return {
         "frame_id": row["frame_id"],
         "proposals": proposals,
         "proposal_mask": prop_mask,
         "proposal_conf": prop_conf,
+        "proposal_topology": prop_topo,
         "city": row.get("city", ""),
         "image": torch.from_numpy(img).permute(2, 0, 1).float() / 255.0,
         "sd_points": torch.from_numpy(enc.points / HALF_EXTENT),
@@ -87,7 +94,7 @@ def rotate_180(sample: dict) -> dict:
 
 def collate(samples: list[dict]) -> dict:
     batch = {k: torch.stack([s[k] for s in samples])
-             for k in ("image", "sd_points", "sd_attrs", "sd_mask", "proposals", "proposal_mask", "proposal_conf")}
+             for k in ("image", "sd_points", "sd_attrs", "sd_mask", "proposals", "proposal_mask", "proposal_conf", "proposal_topology")}
     batch["targets"] = [s["target"] for s in samples]
     batch["frame_ids"] = [s["frame_id"] for s in samples]
     batch["cities"] = [s["city"] for s in samples]

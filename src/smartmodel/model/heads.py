@@ -69,6 +69,7 @@ class LaneHeads(nn.Module):
         self.pts = mlp(d_model, d_model, num_points * 3)
         self.topo = TopologyHead(d_model, topo_dim)
         self.topo_gap = nn.Linear(2, 1)
+        self.topo_prior_weight = nn.Parameter(torch.tensor(2.0))
         with torch.no_grad():
             self.topo_gap.weight.copy_(torch.tensor([[3.0, 1.0]]))
             self.topo_gap.bias.zero_()
@@ -78,7 +79,8 @@ class LaneHeads(nn.Module):
         nn.init.zeros_(self.pts[-1].weight)  # start from the base lanes exactly (an SD proposal is kept as is)
         nn.init.zeros_(self.pts[-1].bias)
 
-    def forward(self, q: torch.Tensor, base_points: torch.Tensor | None = None, topology: bool = True) -> dict:
+    def forward(self, q: torch.Tensor, base_points: torch.Tensor | None = None, topology: bool = True,
+                prior_topology: torch.Tensor | None = None) -> dict:
         """``base_points [B, Q, P, 3]`` (normalised): each query's base lane, from which the points are offsets in
         logit space. ``topology=False`` (intermediate decoder layers): scores and points only, no GCN, no pairs."""
         if topology:
@@ -93,6 +95,8 @@ class LaneHeads(nn.Module):
         out = {"pred_logits": self.cls(q).squeeze(-1), "pred_points": pts, "queries": q}
         if topology:
             out["pred_topology"] = self.topo(q) + self.topo_geometry(pts.detach())
+            if prior_topology is not None:  # [B, Q, Q] links known in advance (SD proposals), weighted by a learned scalar
+                out["pred_topology"] = out["pred_topology"] + self.topo_prior_weight * prior_topology
         return out
 
     def topo_geometry(self, points01: torch.Tensor) -> torch.Tensor:

@@ -10,7 +10,10 @@ Initially the base lane is
   content and position. Slots without a proposal in a frame stay free queries.
 After each layer the base lane becomes that layer's prediction (detached, as in Deformable DETR's box
 refinement). Intermediate layers predict scores and points only; the pairwise topology head and the GCN
-run on the last layer. ``[B, D, H, W]`` → one heads-output dict per layer (the last is the prediction).
+run on the last layer, where the SD baseline's links between proposals enter as a topology prior. With
+``sat_levels`` each layer also samples the satellite pyramid directly (finest levels first, stride 4 and 8:
+the 2 m BEV cells are too coarse for sub-metre lane positions). ``[B, D, H, W]`` → one heads-output dict
+per layer (the last is the prediction).
 """
 
 from __future__ import annotations
@@ -26,36 +29,43 @@ PROPOSAL_FREQS = 4
 
 
 class DecoderLayer(nn.Module):
-    def __init__(self, d_model: int, n_heads: int, n_points: int, ffn_dim: int, dropout: float) -> None:
+    def __init__(self, d_model: int, n_heads: int, n_points: int, ffn_dim: int, dropout: float, sat_levels: int = 0) -> None:
         super().__init__()
         self.self_attn = nn.MultiheadAttention(d_model, n_heads, dropout, batch_first=True)
         self.cross = MSDeformAttn(d_model, n_heads, 1, n_points)
+        self.sat_cross = MSDeformAttn(d_model, n_heads, sat_levels, n_points) if sat_levels else None
         self.norm1, self.norm2, self.norm3 = nn.LayerNorm(d_model), nn.LayerNorm(d_model), nn.LayerNorm(d_model)
+        self.norm_sat = nn.LayerNorm(d_model) if sat_levels else None
         self.ffn = nn.Sequential(nn.Linear(d_model, ffn_dim), nn.ReLU(), nn.Dropout(dropout), nn.Linear(ffn_dim, d_model))
 
-    def forward(self, q: torch.Tensor, pos: torch.Tensor, refs: torch.Tensor, bev: torch.Tensor) -> torch.Tensor:
+    def forward(self, q: torch.Tensor, pos: torch.Tensor, refs: torch.Tensor, bev: torch.Tensor, sat: list[torch.Tensor] | None = None) -> torch.Tensor:
         a, _ = self.self_attn(q + pos, q + pos, q, need_weights=False)
         q = self.norm1(q + a)
         q = self.norm2(q + self.cross(q + pos, refs, [bev]))
+        if self.sat_cross is not None and sat is not None:  # the crop is aligned with the BEV grid: same references
+            q = self.norm_sat(q + self.sat_cross(q + pos, refs, sat))
         return self.norm3(q + self.ffn(q))
 
 
 class LaneDecoder(nn.Module):
     def __init__(self, d_model: int, n_heads: int, num_queries: int, layers: int, n_points: int, ffn_dim: int, dropout: float,
-                 num_lane_points: int = 11, num_proposals: int = 0) -> None:
+                 num_lane_points: int = 11, num_proposals: int = 0, sat_levels: int = 0) -> None:
         super().__init__()
         self.n_points, self.num_lane_points, self.num_proposals = n_points, num_lane_points, min(num_proposals, num_queries)
         self.query = nn.Embedding(num_queries, d_model)
         self.query_pos = nn.Embedding(num_queries, d_model)
         self.ref = nn.Linear(d_model, 2)
-        self.layers = nn.ModuleList(DecoderLayer(d_model, n_heads, n_points, ffn_dim, dropout) for _ in range(layers))
+        self.layers = nn.ModuleList(DecoderLayer(d_model, n_heads, n_points, ffn_dim, dropout, sat_levels) for _ in range(layers))
         if self.num_proposals:
             in_dim = num_lane_points * 2 * 2 * PROPOSAL_FREQS + 1
             self.proposal_embed = nn.Sequential(nn.Linear(in_dim, d_model), nn.ReLU(), nn.Linear(d_model, 2 * d_model))
 
     def forward(self, bev: torch.Tensor, heads: nn.Module, refine: bool = True, proposals: torch.Tensor | None = None,
-                proposal_mask: torch.Tensor | None = None, proposal_conf: torch.Tensor | None = None) -> list[dict]:
+                proposal_mask: torch.Tensor | None = None, proposal_conf: torch.Tensor | None = None,
+                proposal_topology: torch.Tensor | None = None, sat: list[torch.Tensor] | None = None) -> list[dict]:
         b = bev.shape[0]
+        nq = self.query.weight.shape[0]
+        prior = None
         q = self.query.weight.unsqueeze(0).expand(b, -1, -1)
         pos = self.query_pos.weight.unsqueeze(0).expand(b, -1, -1)
         base = uv_to_points01(self.ref(pos).sigmoid(), self.num_lane_points)  # [B, Q, P, 3]
@@ -68,10 +78,14 @@ class LaneDecoder(nn.Module):
             q = torch.cat([torch.where(m, q[:, :n] + e_q, q[:, :n]), q[:, n:]], dim=1)
             pos = torch.cat([torch.where(m, pos[:, :n] + e_pos, pos[:, :n]), pos[:, n:]], dim=1)
             base = torch.cat([torch.where(m[..., None], prop, base[:, :n]), base[:, n:]], dim=1)
+            if proposal_topology is not None:  # the SD baseline's links between its lanes, as a topology prior
+                prior = bev.new_zeros(b, nq, nq)
+                mm = proposal_mask[:, :n].float()
+                prior[:, :n, :n] = proposal_topology[:, :n, :n] * mm[:, :, None] * mm[:, None, :]
         outs = []
         for k, layer in enumerate(self.layers):
-            q = layer(q, pos, sampling_references(base, self.n_points), bev)
-            out = heads(q, base, topology=k == len(self.layers) - 1)
+            q = layer(q, pos, sampling_references(base, self.n_points), bev, sat)
+            out = heads(q, base, topology=k == len(self.layers) - 1, prior_topology=prior)
             out["base_points"] = base
             outs.append(out)
             if refine:

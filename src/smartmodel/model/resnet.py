@@ -81,8 +81,12 @@ class ResNet(nn.Module):
         return nn.Sequential(*mods)
 
     def forward(self, x: torch.Tensor) -> list[torch.Tensor]:
-        x = self.maxpool(self.relu(self.bn1(self.conv1(x))))
-        c2 = self.layer2(self.layer1(x))
-        c3 = self.layer3(c2)
-        c4 = self.layer4(c3)
-        return [c2, c3, c4]
+        """The last three stages (strides 8, 16, 32)."""
+        return self.features(x)[1:]
+
+    def features(self, x: torch.Tensor) -> list[torch.Tensor]:
+        """All four stages (strides 4, 8, 16, 32); channels ``[width·e] + out_channels``."""
+        s1 = self.layer1(self.maxpool(self.relu(self.bn1(self.conv1(x)))))
+        s2 = self.layer2(s1)
+        s3 = self.layer3(s2)
+        return [s1, s2, s3, self.layer4(s3)]

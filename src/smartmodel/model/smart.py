@@ -43,15 +43,22 @@ class SMART(nn.Module):
         if self.use_sat:
             self.backbone = ResNet(cfg.backbone, cfg.backbone_width)
             self.input_proj = nn.ModuleList(nn.Sequential(nn.Conv2d(c, d, 1), nn.GroupNorm(min(32, d // 4), d)) for c in self.backbone.out_channels)
+            if cfg.decoder_sat_levels:  # the finest stage too (stride 4), for the decoder's direct look at the image
+                c1 = self.backbone.layer1[-1].conv1.in_channels
+                self.fine_proj = nn.Sequential(nn.Conv2d(c1, d, 1), nn.GroupNorm(min(32, d // 4), d))
             self.register_buffer("mean", torch.tensor(IMAGENET_MEAN).view(1, 3, 1, 1), persistent=False)
             self.register_buffer("std", torch.tensor(IMAGENET_STD).view(1, 3, 1, 1), persistent=False)
         self.fusion = BEVFusion(d, cfg.n_heads, cfg.bev_h, cfg.bev_w, 3, cfg.deform_points, cfg.ffn_dim, cfg.dropout, cfg.modality)
         self.decoder = LaneDecoder(d, cfg.n_heads, cfg.num_queries, cfg.decoder_layers, cfg.deform_points, cfg.ffn_dim, cfg.dropout,
-                                   cfg.num_points, cfg.num_proposals if self.use_sd else 0)
+                                   cfg.num_points, cfg.num_proposals if self.use_sd else 0, cfg.decoder_sat_levels if self.use_sat else 0)
         self.heads = LaneHeads(d, cfg.num_points, cfg.gcn_layers, cfg.topo_dim)
 
     def bev_features(self, batch: dict) -> torch.Tensor:
-        sd_tokens = sd_mask = sat = field = None
+        return self._encode(batch)[0]
+
+    def _encode(self, batch: dict) -> tuple[torch.Tensor, list[torch.Tensor] | None]:
+        """BEV features and, when the decoder looks at the image directly, its finest satellite levels."""
+        sd_tokens = sd_mask = sat = field = fine = None
         if self.use_sd:
             sd_mask = batch["sd_mask"]
             sd_tokens = self.sd_encoder(batch["sd_points"], batch["sd_attrs"], sd_mask)  # [B, M, D]
@@ -59,13 +66,16 @@ class SMART(nn.Module):
                 field = self.sd_field(batch["sd_points"], batch["sd_attrs"], sd_mask, self.fusion.ref)  # [B, H·W, D]
         if self.use_sat:
             img = (batch["image"] - self.mean) / self.std
-            sat = [proj(f) for proj, f in zip(self.input_proj, self.backbone(img))]  # 3 × [B, D, h, w]
-        return self.fusion(sd_tokens, sd_mask, sat, field)  # [B, D, H_bev, W_bev]
+            feats = self.backbone.features(img)
+            sat = [proj(f) for proj, f in zip(self.input_proj, feats[1:])]  # 3 × [B, D, h, w]
+            if self.cfg.decoder_sat_levels:
+                fine = ([self.fine_proj(feats[0])] + sat)[: self.cfg.decoder_sat_levels]
+        return self.fusion(sd_tokens, sd_mask, sat, field), fine  # [B, D, H_bev, W_bev]
 
     def forward(self, batch: dict) -> dict:
-        bev = self.bev_features(batch)
+        bev, fine = self._encode(batch)
         outs = self.decoder(bev, self.heads, self.cfg.refine_reference, batch.get("proposals"), batch.get("proposal_mask"),
-                            batch.get("proposal_conf"))
+                            batch.get("proposal_conf"), batch.get("proposal_topology"), fine)
         out = outs[-1]
         out["aux"] = outs[:-1]  # earlier layers' predictions, for the auxiliary losses
         out["bev"] = bev
