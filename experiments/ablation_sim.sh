@@ -4,7 +4,7 @@
 # clock on ONE CPU thread (OMP_NUM_THREADS=1); SD-only and satellite-only run side by side, then SD +
 # satellite, so each run has one core of a 2-core machine to itself.
 #   experiments/ablation_sim.sh [OUT] [MINUTES] [MODEL]
-# Steps per modality are sized from single-thread throughput (smart_small: ≈ 10 / 7.5 / 6 frames/s for
+# Steps per modality are sized from single-thread throughput (smart_small: ≈ 10.8 / 8.0 / 5.5 frames/s for
 # sd / sat / both at batch 4) so the cosine schedule ends near the budget; the budget itself is enforced
 # by [train] max_minutes.
 set -euo pipefail
@@ -52,7 +52,7 @@ TOML
 run sd "$(steps 10)" &
 run sat "$(steps 7.5)" &
 wait
-run both "$(steps 6)"
+run both "$(steps 5.3)"
 for f in "$OUT"/eval_*.json; do
   python3 -c "import json; d=json.load(open('$f')); t=d['DET_l_per_threshold']; print(f\"$(basename "$f" .json): DET_l {d['DET_l']:.4f}  TOP_ll {d['TOP_ll']:.4f}  (AP@1/2/3 m {t['1.0']:.3f}/{t['2.0']:.3f}/{t['3.0']:.3f}, {d['n_frames']} frames)\")"
 done | tee "$OUT/summary.txt"
