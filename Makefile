@@ -29,6 +29,7 @@ demo: dataset
 	mkdir -p $(DEMO)
 	$(SMART) dataset split out/sample --geo-disjoint --cell-m 200 --val 0.25 --out out/sample/splits.json
 	$(SMART) train pipelines/train_tiny.toml --data out/sample --out $(DEMO)/run
+	$(SMART) calibrate $(DEMO)/run --data out/sample --split train
 	$(SMART) predict $(DEMO)/run --data out/sample --split val --out $(DEMO)/pred_smart.json
 	$(SMART) baseline sd out/sample --split val --out $(DEMO)/pred_sd.json
 	$(SMART) dataset gt out/sample --split val --out $(DEMO)/gt.json

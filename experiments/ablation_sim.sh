@@ -6,7 +6,8 @@
 #   experiments/ablation_sim.sh [OUT] [MINUTES] [MODEL]
 # Steps per modality are sized from single-thread throughput (smart_small: ≈ 10.8 / 8.0 / 5.5 frames/s for
 # sd / sat / both at batch 4) so the cosine schedule ends near the budget; the budget itself is enforced
-# by [train] max_minutes.
+# by [train] max_minutes. After training, the topology decision threshold is calibrated on 400 training
+# frames (`smart calibrate`), never on the validation frames.
 set -euo pipefail
 OUT=${1:-out/ablation}
 MINUTES=${2:-30}
@@ -46,6 +47,7 @@ max_minutes = $MINUTES
 TOML
   rm -rf "$OUT/run_$MOD"
   OMP_NUM_THREADS=1 /usr/bin/time -f "%e s wall, %M KB peak" $SMART train "$OUT/train_$MOD.toml" --data "$OUT/ds" --out "$OUT/run_$MOD" > "$OUT/train_$MOD.log" 2>&1
+  OMP_NUM_THREADS=1 $SMART calibrate "$OUT/run_$MOD" --data "$OUT/ds" --split train --frames 400 2> "$OUT/calibrate_$MOD.log"
   OMP_NUM_THREADS=1 $SMART predict "$OUT/run_$MOD" --data "$OUT/ds" --split val --out "$OUT/pred_$MOD.json" > /dev/null
   $SMART eval --gt "$OUT/gt_val.json" --pred "$OUT/pred_$MOD.json" --json > "$OUT/eval_$MOD.json"
 }

@@ -63,8 +63,13 @@ def test_train_predict_eval_priors_cli(small_ds, tmp_path):
     rows = [json.loads(l) for l in (tmp_path / "run" / "metrics.jsonl").read_text().splitlines()]
     assert [x["step"] for x in rows if "loss" in x] == [1, 2, 3, 4, 5, 6] and any("val" in x for x in rows)
     assert (tmp_path / "run" / "last.pt").is_file()
+    r = smart("calibrate", tmp_path / "run", "--data", small_ds, "--split", "train", "--frames", "6")
+    assert r.returncode == 0, r.stderr
+    cal = json.loads((tmp_path / "run" / "topology_calibration.json").read_text())
+    assert cal["split"] == "train" and cal["n_frames"] == 6 and 0 < cal["threshold"] < 1
     r = smart("predict", tmp_path / "run", "--data", small_ds, "--split", "val", "--out", tmp_path / "pred.json")
     assert r.returncode == 0, r.stderr
+    assert f"topology threshold {cal['threshold']:g}" in r.stderr
     r = smart("eval", "--gt", small_ds, "--split", "val", "--pred", tmp_path / "pred.json", "--json")
     assert r.returncode == 0, r.stderr
     assert 0 <= json.loads(r.stdout)["DET_l"] <= 1

@@ -66,6 +66,9 @@ def predict_cmd(
     split: Optional[str] = typer.Option(None, "--split"),
     splits: Optional[Path] = typer.Option(None, "--splits"),
     batch_size: int = typer.Option(8, "--batch-size"),
+    topology_threshold: Optional[float] = typer.Option(
+        None, "--topology-threshold", min=1e-6, max=1 - 1e-6,
+        help="Topology score mapped to 0.5 (default: the run's topology_calibration.json, else 0.5)."),
 ) -> None:
     """Predict lane graphs for a dataset split."""
     import torch
@@ -73,9 +76,11 @@ def predict_cmd(
     from smartdata.atomic import atomic_write_json
 
     from .data import ShardDataset, collate
+    from .topology_calibration import read_threshold
     from .training import load_model
 
     model, mcfg, post = load_model(ckpt)
+    threshold = topology_threshold if topology_threshold is not None else read_threshold(ckpt)
     ds = ShardDataset(data, split, (mcfg.image_h, mcfg.image_w), mcfg.sd_max_polylines, splits)
     preds, buf = {}, []
     with torch.no_grad():
@@ -83,13 +88,36 @@ def predict_cmd(
             buf.append(s)
             if len(buf) == batch_size:
                 b = collate(buf)
-                preds.update(post(model(b), b["frame_ids"]))
+                preds.update(post(model(b), b["frame_ids"], topology_threshold=threshold))
                 buf = []
         if buf:
             b = collate(buf)
-            preds.update(post(model(b), b["frame_ids"]))
+            preds.update(post(model(b), b["frame_ids"], topology_threshold=threshold))
     atomic_write_json(out, preds)
-    typer.echo(f"{len(preds)} frames → {out}", err=True)
+    typer.echo(f"{len(preds)} frames → {out} (topology threshold {threshold:g})", err=True)
+
+
+def calibrate_cmd(
+    ckpt: Path = typer.Argument(..., help="Run folder (the calibration is written next to its checkpoints)."),
+    data: Path = typer.Option(..., "--data"),
+    split: str = typer.Option("train", "--split", help="A training split: calibrating on evaluation frames would leak."),
+    splits: Optional[Path] = typer.Option(None, "--splits"),
+    frames: int = typer.Option(400, "--frames", min=1, help="Frames to use, spread evenly over the split."),
+) -> None:
+    """Calibrate the topology decision threshold on training frames → <run>/topology_calibration.json."""
+    from .data import ShardDataset, load_samples
+    from .topology_calibration import calibrate_topology_threshold, write_calibration
+    from .training import load_model
+
+    model, mcfg, _ = load_model(ckpt)
+    ids = ShardDataset(data, split, (mcfg.image_h, mcfg.image_w), mcfg.sd_max_polylines, splits).frame_ids()
+    step = max(1, len(ids) // frames)
+    chosen = set(ids[::step][:frames])
+    samples = load_samples(data, split, (mcfg.image_h, mcfg.image_w), mcfg.sd_max_polylines, splits, frame_ids=chosen)
+    cal = calibrate_topology_threshold(model, samples, split)
+    path = write_calibration(ckpt if ckpt.is_dir() else ckpt.parent, cal)
+    grid = ", ".join(f"{t} → {v:.4f}" for t, v in cal.top_ll_by_threshold.items())
+    typer.echo(f"topology threshold {cal.threshold:g} on {cal.n_frames} {split} frames (TOP_ll: {grid}) → {path}", err=True)
 
 
 def show_pred_cmd(
@@ -138,5 +166,6 @@ def register(app: typer.Typer) -> None:
     app.command("eval")(eval_cmd)
     app.command("train")(train_cmd)
     app.command("predict")(predict_cmd)
+    app.command("calibrate")(calibrate_cmd)
     app.command("show-pred")(show_pred_cmd)
     app.add_typer(priors_app, name="priors")

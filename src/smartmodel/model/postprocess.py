@@ -1,6 +1,12 @@
-"""From model outputs to the evaluator's JSON form: scores σ(logit), metric points, topology σ(logit)."""
+"""From model outputs to the evaluator's JSON form: scores σ(logit), metric points, topology σ(logit − logit(t)).
+
+The topology decision threshold t (default 0.5) is mapped to 0.5, the cut the OpenLane-V2 TOP_ll metric
+applies; a run's calibrated t lives in ``<run>/topology_calibration.json`` (see ``topology_calibration``).
+"""
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 import torch
@@ -9,10 +15,14 @@ from .heads import denormalise_points
 
 
 @torch.no_grad()
-def to_predictions(outputs: dict, frame_ids: list[str], max_lanes: int | None = None, min_score: float = 0.0) -> dict:
+def to_predictions(outputs: dict, frame_ids: list[str], max_lanes: int | None = None, min_score: float = 0.0,
+                   topology_threshold: float = 0.5) -> dict:
+    if not 0.0 < topology_threshold < 1.0:
+        raise ValueError(f"topology_threshold must lie in (0, 1), got {topology_threshold}")
     scores = outputs["pred_logits"].sigmoid().cpu()
     pts = denormalise_points(outputs["pred_points"]).cpu()
-    topo = outputs["pred_topology"].sigmoid().cpu()
+    shift = math.log(topology_threshold / (1.0 - topology_threshold))
+    topo = (outputs["pred_topology"].float() - shift).sigmoid().cpu()
     out = {}
     for b, fid in enumerate(frame_ids):
         order = torch.argsort(scores[b], descending=True)

@@ -1,0 +1,89 @@
+"""The topology decision threshold of a trained run, calibrated on training frames.
+
+TOP_ll counts a predicted lane link only when its score is above 0.5, and an unmatched ground-truth lane
+fills its row with 0.5 + 2⁻²³ (see ``evaluation.top``), so a true link scored 0.3 earns nothing while a
+false link scored 0.6 costs nothing as long as it ranks below the true ones. Focal loss with α = 0.25 (the
+topology loss) trains scores that are under-confident for the rare positive links, so the cut that best
+separates them is usually below 0.5. ``calibrate_topology_threshold`` predicts a subset of the *training*
+split once, scores every threshold of a grid with the evaluator (a threshold t maps logit(t) to 0.5, a
+monotone shift that keeps every ranking) and keeps the best; ``smart predict`` applies it from
+``<run>/topology_calibration.json``. Validation frames are never looked at.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import torch
+
+from smartdata.atomic import atomic_write_json
+
+from .data import collate
+from .errors import DataError
+from .model.heads import denormalise_points
+from .model.postprocess import to_predictions
+
+CALIBRATION_FILE = "topology_calibration.json"
+THRESHOLD_GRID = (0.5, 0.4, 0.3, 0.25, 0.2, 0.15, 0.1, 0.07, 0.05)
+
+
+@dataclass(frozen=True)
+class TopologyCalibration:
+    threshold: float  # the topology score that the predictions map to 0.5
+    split: str  # where it was measured (a training split)
+    n_frames: int
+    top_ll_by_threshold: dict[str, float]  # TOP_ll on those frames for every threshold of the grid
+
+
+def calibrate_topology_threshold(model, samples: list[dict], split: str, batch_size: int = 8,
+                                 grid: tuple[float, ...] = THRESHOLD_GRID) -> TopologyCalibration:
+    """Best TOP_ll threshold of ``grid`` on ``samples`` (ties go to the threshold nearest 0.5)."""
+    from .evaluation.evaluate import evaluate
+    from .evaluation.io import lane_sets_from_mapping
+
+    if not samples:
+        raise DataError(f"no {split!r} frames to calibrate the topology threshold on: check the split file")
+    was_training = model.training
+    model.eval()
+    batches, gts = [], {}
+    with torch.no_grad():
+        for i in range(0, len(samples), batch_size):
+            batch = collate(samples[i : i + batch_size])
+            out = model(batch)
+            batches.append(({k: out[k] for k in ("pred_logits", "pred_points", "pred_topology")}, batch["frame_ids"]))
+            for fid, t in zip(batch["frame_ids"], batch["targets"]):
+                gts[fid] = {"lane_centerline": [{"id": k, "points": p.tolist()} for k, p in enumerate(denormalise_points(t["points"]))],
+                            "topology_lclc": t["topology"].int().tolist()}
+    model.train(was_training)
+    gt_sets = lane_sets_from_mapping(gts, True, f"{split} targets")
+    scores = {}
+    for t in grid:
+        preds = {}
+        for out, ids in batches:
+            preds.update(to_predictions(out, ids, topology_threshold=t))
+        scores[t] = evaluate(gt_sets, lane_sets_from_mapping(preds, False, "calibration")).TOP_ll
+    best = max(grid, key=lambda t: (round(scores[t], 6), -abs(t - 0.5)))
+    return TopologyCalibration(best, split, len(samples), {f"{t:g}": scores[t] for t in grid})
+
+
+def write_calibration(run_dir: str | Path, cal: TopologyCalibration) -> Path:
+    path = Path(run_dir) / CALIBRATION_FILE
+    atomic_write_json(path, asdict(cal))
+    return path
+
+
+def read_threshold(ckpt: str | Path) -> float:
+    """The calibrated threshold of the run that holds ``ckpt`` (a run folder or a ``.pt`` in one), else 0.5."""
+    p = Path(ckpt)
+    path = (p if p.is_dir() else p.parent) / CALIBRATION_FILE
+    if not path.is_file():
+        return 0.5
+    try:
+        t = float(json.loads(path.read_text())["threshold"])
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise DataError(f"{path}: not a topology calibration ({type(exc).__name__}: {exc}); delete it or rerun `smart calibrate`") from None
+    if not 0.0 < t < 1.0:
+        raise DataError(f"{path}: threshold {t} is outside (0, 1); delete it or rerun `smart calibrate`")
+    return t
