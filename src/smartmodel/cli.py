@@ -125,7 +125,7 @@ def show_pred_cmd(
     data: Path = typer.Option(..., "--data"),
     frame_id: str = typer.Option(..., "--frame-id"),
     out: Path = typer.Option(..., "--out"),
-    min_score: float = typer.Option(0.3, "--min-score"),
+    min_score: float = typer.Option(0.1, "--min-score", help="Lowest lane score drawn (quality-focal scores read ≈ exp(−d / 2 m) of the expected error d)."),
 ) -> None:
     """PNG: ground truth (cyan) and predicted lanes (magenta) over the satellite crop."""
     import json

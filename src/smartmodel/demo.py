@@ -21,7 +21,7 @@ def main(out: str, data: str = "out/sample") -> None:
     reader = DatasetReader(data)
     pngs = []
     for fid in sorted(pred)[:: max(1, len(pred) // 3)][:3]:
-        lanes = [l["points"] for l in pred[fid]["lane_centerline"] if l["confidence"] >= 0.3]
+        lanes = [l["points"] for l in pred[fid]["lane_centerline"] if l["confidence"] >= 0.1]
         name = f"pred_{fid}.png"
         write_preview(reader.row(fid), d / name, extra_lanes=lanes)
         pngs.append(name)
