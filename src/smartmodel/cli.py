@@ -71,28 +71,19 @@ def predict_cmd(
         help="Topology score mapped to 0.5 (default: the run's topology_calibration.json, else 0.5)."),
 ) -> None:
     """Predict lane graphs for a dataset split."""
-    import torch
-
     from smartdata.atomic import atomic_write_json
 
-    from .data import ShardDataset, collate
+    from .data import ShardDataset
+    from .inference import batched_outputs
     from .topology_calibration import read_threshold
     from .training import load_model
 
     model, mcfg, post = load_model(ckpt)
     threshold = topology_threshold if topology_threshold is not None else read_threshold(ckpt)
     ds = ShardDataset(data, split, (mcfg.image_h, mcfg.image_w), mcfg.sd_max_polylines, splits)
-    preds, buf = {}, []
-    with torch.no_grad():
-        for s in ds:
-            buf.append(s)
-            if len(buf) == batch_size:
-                b = collate(buf)
-                preds.update(post(model(b), b["frame_ids"], topology_threshold=threshold))
-                buf = []
-        if buf:
-            b = collate(buf)
-            preds.update(post(model(b), b["frame_ids"], topology_threshold=threshold))
+    preds = {}
+    for batch, outputs in batched_outputs(model, ds, batch_size):
+        preds.update(post(outputs, batch["frame_ids"], topology_threshold=threshold))
     atomic_write_json(out, preds)
     typer.echo(f"{len(preds)} frames → {out} (topology threshold {threshold:g})", err=True)
 

@@ -16,13 +16,10 @@ import json
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
-import torch
-
 from smartdata.atomic import atomic_write_json
 
-from .data import collate
 from .errors import DataError
-from .model.heads import denormalise_points
+from .inference import batched_outputs, targets_as_gt
 from .model.postprocess import to_predictions
 
 CALIBRATION_FILE = "topology_calibration.json"
@@ -45,18 +42,10 @@ def calibrate_topology_threshold(model, samples: list[dict], split: str, batch_s
 
     if not samples:
         raise DataError(f"no {split!r} frames to calibrate the topology threshold on: check the split file")
-    was_training = model.training
-    model.eval()
     batches, gts = [], {}
-    with torch.no_grad():
-        for i in range(0, len(samples), batch_size):
-            batch = collate(samples[i : i + batch_size])
-            out = model(batch)
-            batches.append(({k: out[k] for k in ("pred_logits", "pred_points", "pred_topology")}, batch["frame_ids"]))
-            for fid, t in zip(batch["frame_ids"], batch["targets"]):
-                gts[fid] = {"lane_centerline": [{"id": k, "points": p.tolist()} for k, p in enumerate(denormalise_points(t["points"]))],
-                            "topology_lclc": t["topology"].int().tolist()}
-    model.train(was_training)
+    for batch, out in batched_outputs(model, samples, batch_size):
+        batches.append(({k: out[k] for k in ("pred_logits", "pred_points", "pred_topology")}, batch["frame_ids"]))
+        gts.update(targets_as_gt(batch))
     gt_sets = lane_sets_from_mapping(gts, True, f"{split} targets")
     scores = {}
     for t in grid:

@@ -24,7 +24,6 @@ from .config import get_config
 from .data import collate, load_samples, rotate_180
 from .errors import DataError, ModelConfigError
 from .model.build import build
-from .model.heads import denormalise_points
 
 
 @dataclass(frozen=True)
@@ -119,18 +118,12 @@ def save_checkpoint(path: Path, model, opt, sched, step: int, mcfg, tcfg: TrainC
 def evaluate_samples(model, samples: list[dict], postprocess, batch_size: int = 8) -> dict:
     from .evaluation.evaluate import evaluate
     from .evaluation.io import lane_sets_from_mapping
+    from .inference import batched_outputs, targets_as_gt
 
-    was_training = model.training
-    model.eval()
     preds, gts = {}, {}
-    with torch.no_grad():
-        for i in range(0, len(samples), batch_size):
-            batch = collate(samples[i : i + batch_size])
-            preds.update(postprocess(model(batch), batch["frame_ids"]))
-            for fid, t in zip(batch["frame_ids"], batch["targets"]):
-                gts[fid] = {"lane_centerline": [{"id": k, "points": p.tolist()} for k, p in enumerate(denormalise_points(t["points"]))],
-                            "topology_lclc": t["topology"].int().tolist()}
-    model.train(was_training)
+    for batch, outputs in batched_outputs(model, samples, batch_size):
+        preds.update(postprocess(outputs, batch["frame_ids"]))
+        gts.update(targets_as_gt(batch))
     res = evaluate(lane_sets_from_mapping(gts, True, "val"), lane_sets_from_mapping(preds, False, "pred"))
     return {"DET_l": res.DET_l, "TOP_ll": res.TOP_ll, "DET_l_per_threshold": res.DET_l_per_threshold, "frames": res.n_frames}
 
