@@ -90,36 +90,6 @@ def test_empty_ground_truth_works():
     assert torch.isfinite(crit(model(batch), batch["targets"])["loss"])
 
 
-def _samples(n=6, cfg=None):
-    out = []
-    for k in range(n):
-        b = synthetic_batch(1, lanes=3, seed=k, cfg=cfg)
-        out.append({"frame_id": f"f{k}", "city": "SIM", "image": b["image"][0], "sd_points": b["sd_points"][0], "sd_attrs": b["sd_attrs"][0],
-                    "sd_mask": b["sd_mask"][0], "proposals": b["proposals"][0], "proposal_mask": b["proposal_mask"][0],
-                    "proposal_conf": b["proposal_conf"][0], "proposal_topology": b["proposal_topology"][0], "target": b["targets"][0]})
-    return out
-
-
-def test_resume_continues_with_the_same_loss(tmp_path):
-    from smartmodel.training import TrainConfig, train
-
-    cfg = TrainConfig(model="smart_tiny", overrides=MICRO, batch_size=2, max_steps=8, warmup_steps=2, log_every=1, ckpt_every=4, split=None, val_split=None)
-    samples = _samples()
-    full = train(cfg, tmp_path, tmp_path / "a", samples=samples, progress=False)
-    from dataclasses import replace
-
-    train(replace(cfg, stop_at=4), tmp_path, tmp_path / "b", samples=samples, progress=False)  # interrupted at step 4
-    resumed = train(cfg, tmp_path, tmp_path / "b", resume=True, samples=samples, progress=False)
-    import json
-
-    la = [json.loads(l) for l in (tmp_path / "a" / "metrics.jsonl").read_text().splitlines()]
-    lb = [json.loads(l) for l in (tmp_path / "b" / "metrics.jsonl").read_text().splitlines()]
-    assert [r["step"] for r in lb] == list(range(1, 9))
-    for ra, rb in zip(la, lb):
-        assert ra["loss"] == pytest.approx(rb["loss"], rel=1e-5, abs=1e-6), (ra, rb)
-    assert full["loss"] == pytest.approx(resumed["loss"], rel=1e-5)
-
-
 def _free_port():
     s = socket.socket()
     s.bind(("127.0.0.1", 0))

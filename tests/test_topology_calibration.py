@@ -9,7 +9,8 @@ import pytest
 import torch
 
 from smartmodel.errors import DataError
-from smartmodel.model.heads import normalise_points
+from smartmodel.point_norm import normalise_points
+from smartmodel.samples import collate
 from smartmodel.model.postprocess import to_predictions
 from smartmodel.topology_calibration import (CALIBRATION_FILE, TopologyCalibration, calibrate_topology_threshold,
                                              read_threshold, write_calibration)
@@ -75,7 +76,7 @@ def _sample(fid: str, n: int) -> dict:
 
 def test_calibration_finds_the_under_confident_links():
     samples = [_sample(f"f{k}", 4) for k in range(3)]
-    cal = calibrate_topology_threshold(_FixedModel(), samples, "train", batch_size=2)
+    cal = calibrate_topology_threshold(_FixedModel(), [collate(samples[:2]), collate(samples[2:])], "train")
     assert cal.split == "train" and cal.n_frames == 3
     # a link counts when its score is strictly above the cut: every threshold below 0.3 finds all links
     assert cal.top_ll_by_threshold["0.5"] == cal.top_ll_by_threshold["0.3"] < cal.top_ll_by_threshold["0.25"] == 1.0
@@ -85,10 +86,17 @@ def test_calibration_finds_the_under_confident_links():
 
 
 def test_run_file_round_trip_and_bad_file(tmp_path):
+    from smartmodel.checkpoint import file_digest
+
+    (tmp_path / "last.pt").write_bytes(b"weights")
     assert read_threshold(tmp_path) == 0.5
-    write_calibration(tmp_path, TopologyCalibration(0.15, "train", 10, {"0.5": 0.1, "0.15": 0.2}))
+    write_calibration(tmp_path, TopologyCalibration(0.15, "train", 10, {"0.5": 0.1, "0.15": 0.2},
+                                                    file_digest(tmp_path)))
     assert read_threshold(tmp_path) == 0.15
     assert read_threshold(tmp_path / "last.pt") == 0.15
+    (tmp_path / "last.pt").write_bytes(b"other weights")  # trained further: the calibration no longer applies
+    with pytest.raises(DataError, match="another checkpoint"):
+        read_threshold(tmp_path)
     (tmp_path / CALIBRATION_FILE).write_text(json.dumps({"threshold": 7}))
     with pytest.raises(DataError, match=CALIBRATION_FILE):
         read_threshold(tmp_path)

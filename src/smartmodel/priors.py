@@ -20,17 +20,18 @@ import numpy as np
 import torch
 from torch import nn
 
-from .data import collate
+from .checkpoint import load_model
+from .device import resolve_device, to_device
 from .model.positional import bev_grid_positions, sinusoidal
-from .training import load_model
 
 API_VERSION = 1
 
 
 class SmartPrior(nn.Module):
-    def __init__(self, checkpoint: str | Path, freeze: bool = True) -> None:
+    def __init__(self, checkpoint: str | Path, freeze: bool = True, device: str | torch.device = "cpu") -> None:
         super().__init__()
-        self.model, self.config, _ = load_model(checkpoint)
+        dev = device if isinstance(device, torch.device) else resolve_device(device)
+        self.model, self.config, _ = load_model(checkpoint, dev)
         self.frozen = freeze
         if freeze:
             self.model.requires_grad_(False)
@@ -41,8 +42,9 @@ class SmartPrior(nn.Module):
         return (self.config.d_model, self.config.bev_h, self.config.bev_w)
 
     def bev_features(self, batch: dict) -> torch.Tensor:
+        dev = next(self.model.parameters()).device
         with torch.set_grad_enabled(not self.frozen):
-            return self.model.bev_features(batch)  # [B, D, H, W]
+            return self.model.bev_features(to_device(batch, dev))  # [B, D, H, W]
 
     def bev_queries(self, batch: dict) -> torch.Tensor:
         return self.bev_features(batch).flatten(2).transpose(1, 2)  # [B, H·W, D]
@@ -66,26 +68,24 @@ class SmartPrior(nn.Module):
         return torch.stack(out)
 
 
-def export_priors(checkpoint: str | Path, samples_iter, out: str | Path, frames_per_part: int = 256, batch_size: int = 4) -> dict:
+def export_priors(checkpoint: str | Path, data_dir: str | Path, split: str | None, splits_file, out: str | Path,
+                  frames_per_part: int = 256, batch_size: int = 4, device: str = "auto",
+                  workers: int | None = None) -> dict:
+    """Stream the split through the frozen model; write ``part-XXXXX.npz`` files of ``frames_per_part`` frames
+    (each written atomically) and ``index.json`` last."""
     from smartdata.atomic import atomic_write_json
 
-    prior = SmartPrior(checkpoint)
+    from .batch_stream import inference_loader
+
+    prior = SmartPrior(checkpoint, device=device)
+    loader, _ = inference_loader(data_dir, split, splits_file, prior.config, batch_size, workers)
     root = Path(out)
     root.mkdir(parents=True, exist_ok=True)
-    index = {"api_version": API_VERSION, "dtype": "float16", "layout": "[D, H, W]: H along x (row 0 = front), W along y (column 0 = left)",
+    index = {"api_version": API_VERSION, "dtype": "float16",
+             "layout": "[D, H, W]: H along x (row 0 = front), W along y (column 0 = left)",
              "model_config": prior.config.to_json(), "frames": {}}
     part: dict[str, np.ndarray] = {}
     n_part = 0
-    buf: list[dict] = []
-
-    def flush_batch() -> None:
-        if not buf:
-            return
-        batch = collate(buf)
-        feats = prior.bev_features(batch).cpu().numpy().astype(np.float16)
-        for fid, f in zip(batch["frame_ids"], feats):
-            part[fid] = f
-        buf.clear()
 
     def flush_part() -> None:
         nonlocal n_part, part
@@ -101,13 +101,13 @@ def export_priors(checkpoint: str | Path, samples_iter, out: str | Path, frames_
         n_part += 1
         part = {}
 
-    for s in samples_iter:
-        buf.append(s)
-        if len(buf) == batch_size:
-            flush_batch()
-        if len(part) >= frames_per_part:
-            flush_part()
-    flush_batch()
+    with torch.inference_mode():
+        for batch in loader:
+            feats = prior.bev_features(batch).float().cpu().numpy().astype(np.float16)
+            for fid, f in zip(batch["frame_ids"], feats):
+                part[fid] = f
+            if len(part) >= frames_per_part:
+                flush_part()
     flush_part()
     atomic_write_json(root / "index.json", index)
     return index

@@ -13,7 +13,7 @@ monotone shift that keeps every ranking) and keeps the best; ``smart predict`` a
 from __future__ import annotations
 
 import json
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
 from smartdata.atomic import atomic_write_json
@@ -32,29 +32,51 @@ class TopologyCalibration:
     split: str  # where it was measured (a training split)
     n_frames: int
     top_ll_by_threshold: dict[str, float]  # TOP_ll on those frames for every threshold of the grid
+    checkpoint_sha256: str = ""  # the checkpoint it was computed for; predict refuses another one
 
 
-def calibrate_topology_threshold(model, samples: list[dict], split: str, batch_size: int = 8,
+def calibrate_topology_threshold(model, batches, split: str, device=None, precision: str = "fp32",
                                  grid: tuple[float, ...] = THRESHOLD_GRID) -> TopologyCalibration:
-    """Best TOP_ll threshold of ``grid`` on ``samples`` (ties go to the threshold nearest 0.5)."""
+    """Best TOP_ll threshold of ``grid`` on the frames of ``batches`` (ties go to the threshold nearest 0.5)."""
     from .evaluation.evaluate import evaluate
     from .evaluation.io import lane_sets_from_mapping
 
-    if not samples:
-        raise DataError(f"no {split!r} frames to calibrate the topology threshold on: check the split file")
-    batches, gts = [], {}
-    for batch, out in batched_outputs(model, samples, batch_size):
-        batches.append(({k: out[k] for k in ("pred_logits", "pred_points", "pred_topology")}, batch["frame_ids"]))
+    outs, gts = [], {}
+    for batch, out in batched_outputs(model, batches, device, precision):
+        outs.append(({k: out[k].cpu() for k in ("pred_logits", "pred_points", "pred_topology")}, batch["frame_ids"]))
         gts.update(targets_as_gt(batch))
+    if not gts:
+        raise DataError(f"no {split!r} frames to calibrate the topology threshold on: check the split file")
     gt_sets = lane_sets_from_mapping(gts, True, f"{split} targets")
     scores = {}
     for t in grid:
         preds = {}
-        for out, ids in batches:
+        for out, ids in outs:
             preds.update(to_predictions(out, ids, topology_threshold=t))
         scores[t] = evaluate(gt_sets, lane_sets_from_mapping(preds, False, "calibration")).TOP_ll
     best = max(grid, key=lambda t: (round(scores[t], 6), -abs(t - 0.5)))
-    return TopologyCalibration(best, split, len(samples), {f"{t:g}": scores[t] for t in grid})
+    return TopologyCalibration(best, split, len(gts), {f"{t:g}": scores[t] for t in grid})
+
+
+def calibrate_run(ckpt, data, split: str, splits_file, frames: int, device: str = "auto", precision: str = "fp32",
+                  workers: int | None = None) -> tuple[TopologyCalibration, Path]:
+    """Calibrate the run at ``ckpt`` on ``frames`` frames spread evenly over ``split``; write the calibration
+    next to the checkpoint, tied to it by its sha256."""
+    from .batch_stream import inference_loader
+    from .checkpoint import checkpoint_path, file_digest, load_model
+    from .device import resolve_device
+    from .shard_index import RowGroupIndex
+
+    dev = resolve_device(device)
+    model, mcfg, _ = load_model(ckpt, dev)
+    ids = RowGroupIndex.build(data, split, splits_file).frame_ids()
+    step = max(1, len(ids) // frames)
+    chosen = set(ids[::step][:frames])
+    loader, _ = inference_loader(data, split, splits_file, mcfg, 8, workers, frame_ids=chosen,
+                                 pin_memory=dev.type == "cuda")
+    cal = calibrate_topology_threshold(model, loader, split, dev, precision)
+    cal = replace(cal, checkpoint_sha256=file_digest(ckpt))
+    return cal, write_calibration(checkpoint_path(ckpt).parent, cal)
 
 
 def write_calibration(run_dir: str | Path, cal: TopologyCalibration) -> Path:
@@ -64,15 +86,23 @@ def write_calibration(run_dir: str | Path, cal: TopologyCalibration) -> Path:
 
 
 def read_threshold(ckpt: str | Path) -> float:
-    """The calibrated threshold of the run that holds ``ckpt`` (a run folder or a ``.pt`` in one), else 0.5."""
-    p = Path(ckpt)
-    path = (p if p.is_dir() else p.parent) / CALIBRATION_FILE
+    """The calibrated threshold of the run that holds ``ckpt`` (a run folder or a ``.pt`` in one), else 0.5.
+    A calibration computed for another checkpoint (the run was trained further or replaced) is an error."""
+    from .checkpoint import checkpoint_path, file_digest
+
+    path = checkpoint_path(ckpt).parent / CALIBRATION_FILE
     if not path.is_file():
         return 0.5
+    again = "delete it or rerun `smart calibrate`"
     try:
-        t = float(json.loads(path.read_text())["threshold"])
+        data = json.loads(path.read_text())
+        t = float(data["threshold"])
     except (OSError, ValueError, KeyError, TypeError) as exc:
-        raise DataError(f"{path}: not a topology calibration ({type(exc).__name__}: {exc}); delete it or rerun `smart calibrate`") from None
+        raise DataError(f"{path}: not a topology calibration ({type(exc).__name__}: {exc}); {again}") from None
     if not 0.0 < t < 1.0:
-        raise DataError(f"{path}: threshold {t} is outside (0, 1); delete it or rerun `smart calibrate`")
+        raise DataError(f"{path}: threshold {t} is outside (0, 1); {again}")
+    digest = data.get("checkpoint_sha256", "")
+    if digest != file_digest(ckpt):
+        raise DataError(f"{path}: computed for another checkpoint than {checkpoint_path(ckpt)} (sha256 "
+                        f"{digest[:12] or 'missing'}); rerun `smart calibrate` or pass --topology-threshold")
     return t

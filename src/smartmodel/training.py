@@ -1,241 +1,199 @@
-"""``smart train``: AdamW, linear warm-up + cosine decay, gradient clipping, checkpoints, exact resume,
-fixed seeds, progress bar, metrics as JSON lines, periodic validation with the OpenLane-V2 evaluator,
-and DDP under ``torchrun`` (gloo on CPU, nccl on GPU).
+"""``smart train``: the run around the engine — devices and DDP, the streamed data, resume, the wall-clock
+budget, progress, metrics as JSON lines, checkpoints and periodic validation with the OpenLane-V2 evaluator.
 
-Determinism: the batch of step k is a function of (seed, k) only — frames are permuted per epoch with a
-seeded generator and every step reseeds torch with seed + k — so a resumed run replays the same batches
-and, from a checkpoint, continues with the same loss as an uninterrupted run.
+The run folder holds ``last.pt`` and ``metrics.jsonl`` (and, after ``smart calibrate``,
+``topology_calibration.json``). Training into a folder that already holds a run needs ``resume`` (which needs its
+checkpoint) or ``overwrite`` (which deletes only those files). A resumed run first cuts ``metrics.jsonl`` back to
+the checkpoint's step, so a run stopped at any step and resumed leaves the same log as an uninterrupted one.
 """
 
 from __future__ import annotations
 
 import json
-import math
-import os
 import time
-import tomllib
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import replace
 from pathlib import Path
 
-import numpy as np
 import torch
 
+from smartdata.atomic import atomic_write_text
+
+from .batch_plans import SequentialPlan, ShuffledPlan
+from .batch_stream import BatchStream, EncodeSettings, default_workers, make_loader
+from .checkpoint import LAST, load_checkpoint, save_checkpoint
 from .config import get_config
-from .data import collate, load_samples, rotate_180
-from .errors import DataError, ModelConfigError
-from .model.build import build
+from .device import check_precision, grad_scaler, resolve_device
+from .distributed import DistContext, any_rank, barrier, init_distributed
+from .engine import evaluate, train_one_step
+from .errors import DataError
+from .schedule import make_optimizer
+from .shard_index import RowGroupIndex
+from .train_config import TrainConfig, load_train_config  # noqa: F401  (re-exported for callers)
+
+METRICS = "metrics.jsonl"
+RUN_FILES = (LAST, METRICS, "topology_calibration.json")
 
 
-@dataclass(frozen=True)
-class TrainConfig:
-    model: str = "smart_tiny"
-    overrides: dict = field(default_factory=dict)
-    batch_size: int = 4
-    lr: float = 5e-4
-    backbone_lr_scale: float = 0.5
-    weight_decay: float = 1e-4
-    warmup_steps: int = 50
-    max_steps: int = 1000
-    grad_clip: float = 1.0
-    seed: int = 0
-    log_every: int = 10
-    val_every: int = 0  # 0: only at the end
-    ckpt_every: int = 200
-    split: str | None = "train"  # None: every frame
-    val_split: str | None = "val"
-    max_val_frames: int = 200
-    rot180_prob: float = 0.0  # augmentation: each training sample turned half a turn with this probability
-    stop_at: int | None = None  # end this run early (the schedule still spans max_steps); resume later
-    max_minutes: float = 0.0  # wall-clock budget of this run (0: none); reaching it checkpoints and stops like stop_at
-
-
-def load_train_config(path: str | Path, **cli) -> TrainConfig:
-    p = Path(path)
-    if not p.is_file():
-        raise DataError(f"{p}: training pipeline not found")
-    try:
-        data = tomllib.loads(p.read_text())
-    except tomllib.TOMLDecodeError as exc:
-        raise DataError(f"{p}: malformed TOML ({exc})") from None
-    model = data.get("model", {})
-    train = dict(data.get("train", {}))
-    for k in ("split", "val_split"):
-        if train.get(k) in ("all", ""):
-            train[k] = None
-    known = {f.name for f in fields(TrainConfig)}
-    bad = set(train) - known
-    if bad:
-        raise ModelConfigError(f"{p}: unknown [train] settings {sorted(bad)}")
-    cfg = TrainConfig(model=model.get("config", "smart_tiny"), overrides=dict(model.get("overrides", {})), **train)
-    cli = {k: v for k, v in cli.items() if v is not None}
-    return TrainConfig(**{**asdict(cfg), **cli})
-
-
-def lr_factor(step: int, warmup: int, total: int) -> float:
-    if step < warmup:
-        return (step + 1) / max(1, warmup)
-    t = (step - warmup) / max(1, total - warmup)
-    return 0.5 * (1 + math.cos(math.pi * min(1.0, t)))
-
-
-def batch_indices(step: int, n: int, batch_size: int, seed: int) -> list[int]:
-    per_epoch = max(1, n // batch_size) if n >= batch_size else 1
-    epoch, k = divmod(step, per_epoch)
-    perm = np.random.default_rng(seed + 1009 * epoch).permutation(n)
-    if n < batch_size:
-        return perm.tolist()
-    return perm[k * batch_size : (k + 1) * batch_size].tolist()
-
-
-def _dist():
-    world = int(os.environ.get("WORLD_SIZE", "1"))
-    if world > 1 and not torch.distributed.is_initialized():
-        torch.distributed.init_process_group("nccl" if torch.cuda.is_available() else "gloo")
-    rank = torch.distributed.get_rank() if world > 1 else 0
-    return rank, world
-
-
-def make_optimizer(model, cfg: TrainConfig):
-    backbone = [p for n, p in model.named_parameters() if n.startswith(("backbone.", "module.backbone."))]
-    ids = {id(p) for p in backbone}
-    rest = [p for p in model.parameters() if id(p) not in ids]
-    groups = [{"params": rest, "lr": cfg.lr}]
-    if backbone:
-        groups.append({"params": backbone, "lr": cfg.lr * cfg.backbone_lr_scale})
-    opt = torch.optim.AdamW(groups, lr=cfg.lr, weight_decay=cfg.weight_decay)
-    sched = torch.optim.lr_scheduler.LambdaLR(opt, lambda s: lr_factor(s, cfg.warmup_steps, cfg.max_steps))
-    return opt, sched
-
-
-def save_checkpoint(path: Path, model, opt, sched, step: int, mcfg, tcfg: TrainConfig) -> None:
-    state = {"model": (model.module if hasattr(model, "module") else model).state_dict(), "optimizer": opt.state_dict(),
-             "scheduler": sched.state_dict(), "step": step, "model_config": mcfg.to_json(), "train_config": asdict(tcfg)}
-    tmp = path.with_name(f".tmp-{path.name}")
-    torch.save(state, tmp)
-    os.replace(tmp, path)
-
-
-def evaluate_samples(model, samples: list[dict], postprocess, batch_size: int = 8) -> dict:
-    from .evaluation.evaluate import evaluate
-    from .evaluation.io import lane_sets_from_mapping
-    from .inference import batched_outputs, targets_as_gt
-
-    preds, gts = {}, {}
-    for batch, outputs in batched_outputs(model, samples, batch_size):
-        preds.update(postprocess(outputs, batch["frame_ids"]))
-        gts.update(targets_as_gt(batch))
-    res = evaluate(lane_sets_from_mapping(gts, True, "val"), lane_sets_from_mapping(preds, False, "pred"))
-    return {"DET_l": res.DET_l, "TOP_ll": res.TOP_ll, "DET_l_per_threshold": res.DET_l_per_threshold, "frames": res.n_frames}
-
-
-def train(tcfg: TrainConfig, data_dir: str | Path, out: str | Path, resume: bool = False, splits_file: str | None = None,
-          progress: bool = True, samples: list[dict] | None = None) -> dict:
-    rank, world = _dist()
-    out = Path(out)
-    if rank == 0:
+def prepare_run_folder(out: Path, resume: bool, overwrite: bool, ctx: DistContext) -> None:
+    """Refuse to mix two runs in one folder; ``overwrite`` deletes only the files a run writes."""
+    if resume and overwrite:
+        raise DataError("--resume and --overwrite exclude each other: continue the run or start it over")
+    if resume:
+        if not (out / LAST).is_file():
+            raise DataError(f"{out / LAST}: no checkpoint to resume from (drop --resume to start a new run)")
+        return
+    present = [n for n in RUN_FILES if (out / n).exists()]
+    if present and not overwrite:
+        raise DataError(f"{out}: already holds a run ({', '.join(present)}); pass --resume to continue it, "
+                        "--overwrite to start it over, or choose another --out")
+    barrier(ctx)  # every rank has looked before rank 0 deletes anything
+    if ctx.is_main:
         out.mkdir(parents=True, exist_ok=True)
+        for n in present:
+            (out / n).unlink()
+        for tmp in out.glob(".tmp-*"):
+            tmp.unlink()
+
+
+def _cut_metrics(path: Path, step: int) -> None:
+    """Drop the log lines of steps after ``step`` (written after the checkpoint that a resume restarts from)."""
+    if not path.is_file():
+        return
+    keep = [line for line in path.read_text().splitlines() if line.strip() and json.loads(line).get("step", 0) <= step]
+    atomic_write_text(path, "".join(line + "\n" for line in keep))
+
+
+def _progress(total: int, start: int):
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
+
+    bar = Progress(TextColumn("train"), BarColumn(), MofNCompleteColumn(), TextColumn("loss {task.fields[loss]:.3f}"),
+                   TextColumn("{task.fields[rate]:.1f} frames/s"), TimeRemainingColumn())
+    task = bar.add_task("train", total=total, completed=start, loss=float("nan"), rate=0.0)
+    bar.start()
+    return bar, task
+
+
+def train(tcfg: TrainConfig, data_dir: str | Path, out: str | Path, resume: bool = False, overwrite: bool = False,
+          splits_file: str | None = None, progress: bool = True, frame_ids: set[str] | None = None) -> dict:
+    """Train ``tcfg`` on ``data_dir`` into the run folder ``out``; returns the last logged record.
+    ``frame_ids`` narrows the training split to those frames (tests, overfitting checks)."""
+    check_precision(tcfg.precision)
+    device = resolve_device(tcfg.device)
+    ctx = init_distributed(device.type)
+    out = Path(out)
+    prepare_run_folder(out, resume, overwrite, ctx)
     mcfg = get_config(tcfg.model, **tcfg.overrides)
+    enc = EncodeSettings((mcfg.image_h, mcfg.image_w), mcfg.sd_max_polylines, mcfg.num_points)
+    index = RowGroupIndex.build(data_dir, tcfg.split, splits_file, frame_ids)
+    if index.num_rows == 0:
+        raise DataError(f"{data_dir}: no frames in split {tcfg.split!r}")
+    val_loader = _validation_loader(tcfg, data_dir, splits_file, enc, ctx)
+
+    from .model.build import build
+
     torch.manual_seed(tcfg.seed)
     model, criterion, postprocess = build(mcfg)
-    if samples is None:
-        samples = load_samples(data_dir, tcfg.split, (mcfg.image_h, mcfg.image_w), mcfg.sd_max_polylines, splits_file)
-    if not samples:
-        raise DataError(f"{data_dir}: no frames in split {tcfg.split!r}")
-    val = []
-    if tcfg.val_split:
-        splits_path = Path(splits_file) if splits_file else Path(data_dir) / "splits.json"
-        if splits_path.is_file():
-            val = load_samples(data_dir, tcfg.val_split, (mcfg.image_h, mcfg.image_w), mcfg.sd_max_polylines, splits_file)[: tcfg.max_val_frames]
-        if not val and rank == 0:
-            import sys
-
-            print(f"no {tcfg.val_split!r} frames ({splits_path}): training without validation", file=sys.stderr)
-    opt, sched = make_optimizer(model, tcfg)
+    model.to(device)
+    opt, sched = make_optimizer(model, tcfg.lr, tcfg.backbone_lr_scale, tcfg.weight_decay, tcfg.warmup_steps,
+                                tcfg.max_steps)
+    scaler = grad_scaler(device, tcfg.precision)
     step = 0
-    last = out / "last.pt"
-    if resume and last.is_file():
-        state = torch.load(last, map_location="cpu", weights_only=False)
+    if resume:
+        state = load_checkpoint(out)
         model.load_state_dict(state["model"])
         opt.load_state_dict(state["optimizer"])
         sched.load_state_dict(state["scheduler"])
+        if state.get("scaler"):
+            scaler.load_state_dict(state["scaler"])
         step = int(state["step"])
-    if world > 1:
-        model = torch.nn.parallel.DistributedDataParallel(model)
+        if ctx.is_main:
+            _cut_metrics(out / METRICS, step)
+    core = model
+    if ctx.enabled:
+        model = torch.nn.parallel.DistributedDataParallel(model, device_ids=[device.index] if device.type == "cuda"
+                                                          else None)
     model.train()
-    metrics_path = out / "metrics.jsonl"
-    log = open(metrics_path, "a") if rank == 0 else None
-    bar = None
-    if progress and rank == 0:
-        from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
 
-        bar = Progress(TextColumn("train"), BarColumn(), MofNCompleteColumn(), TextColumn("loss {task.fields[loss]:.3f}"),
-                       TextColumn("{task.fields[rate]:.1f} frames/s"), TimeRemainingColumn())
-        task = bar.add_task("train", total=tcfg.max_steps, completed=step, loss=float("nan"), rate=0.0)
-        bar.start()
-    t0, frames_done, last_result = time.perf_counter(), 0, {}
+    end = min(tcfg.max_steps, tcfg.stop_at or tcfg.max_steps)
+    acc = tcfg.accumulate
+    plan = ShuffledPlan(index, tcfg.batch_size, tcfg.seed, ctx.rank, ctx.world_size, tcfg.shuffle_groups)
+    stream = BatchStream(index, plan, range(step * acc, max(step, end) * acc), enc, tcfg.rot180_prob, tcfg.seed,
+                         ctx.rank)
+    workers = default_workers() if tcfg.num_workers < 0 else tcfg.num_workers
+    batches = iter(make_loader(stream, workers, tcfg.prefetch, pin_memory=device.type == "cuda"))
+
+    log = open(out / METRICS, "a") if ctx.is_main else None
+    bar, task = _progress(tcfg.max_steps, step) if progress and ctx.is_main else (None, None)
+    t0, frames_done, wait_s, last = time.perf_counter(), 0, 0.0, {}
+
+    def write(rec: dict) -> None:
+        if log is not None:
+            log.write(json.dumps(rec) + "\n")
+            log.flush()
+
     try:
-        end = min(tcfg.max_steps, tcfg.stop_at or tcfg.max_steps)
         while step < end:
-            idx = batch_indices(step, len(samples), tcfg.batch_size * world, tcfg.seed)
-            idx = idx[rank::world]
-            flips = np.random.default_rng((tcfg.seed, step)).random(len(idx)) < tcfg.rot180_prob
-            batch = collate([rotate_180(samples[i]) if f else samples[i] for i, f in zip(idx, flips)])
-            torch.manual_seed(tcfg.seed + step)
-            outputs = model(batch)
-            losses = criterion(outputs, batch["targets"])
-            opt.zero_grad(set_to_none=True)
-            losses["loss"].backward()
-            gnorm = torch.nn.utils.clip_grad_norm_(model.parameters(), tcfg.grad_clip)
-            opt.step()
-            sched.step()
+            t_wait = time.perf_counter()
+            micro = [next(batches) for _ in range(acc)]
+            wait_s += time.perf_counter() - t_wait
+            res = train_one_step(model, criterion, opt, sched, scaler, micro, device, tcfg.precision, tcfg.grad_clip,
+                                 tcfg.seed, step)
             step += 1
-            frames_done += len(idx) * world
-            rate = frames_done / max(time.perf_counter() - t0, 1e-9)
-            rec = {"step": step, "loss": float(losses["loss"].detach()), **{k: float(v) for k, v in losses.items() if k != "loss"},
-                   "grad_norm": float(gnorm), "lr": sched.get_last_lr()[0], "frames_per_s": rate}
-            last_result = rec
+            frames_done += sum(len(b["frame_ids"]) for b in micro) * ctx.world_size
+            elapsed = max(time.perf_counter() - t0, 1e-9)
+            last = {"step": step, **res, "frames_per_s": frames_done / elapsed, "data_wait_frac": wait_s / elapsed}
             if bar is not None:
-                bar.update(task, advance=1, loss=rec["loss"], rate=rate)
-            if log is not None and (step % tcfg.log_every == 0 or step == 1 or step == tcfg.max_steps):
-                log.write(json.dumps(rec) + "\n")
-                log.flush()
-            out_of_time = bool(tcfg.max_minutes) and (time.perf_counter() - t0) / 60.0 >= tcfg.max_minutes
-            if world > 1 and tcfg.max_minutes:  # every rank stops at the same step
-                flag = torch.tensor([float(out_of_time)])
-                torch.distributed.all_reduce(flag, op=torch.distributed.ReduceOp.MAX)
-                out_of_time = bool(flag.item())
-            if rank == 0 and (step % tcfg.ckpt_every == 0 or step == end or out_of_time):
-                save_checkpoint(last, model, opt, sched, step, mcfg, tcfg)
-            if rank == 0 and val and ((tcfg.val_every and step % tcfg.val_every == 0) or step == tcfg.max_steps):
-                v = evaluate_samples(model.module if hasattr(model, "module") else model, val, postprocess)
-                log.write(json.dumps({"step": step, "val": v}) + "\n")
-                log.flush()
-                last_result["val"] = v
+                bar.update(task, advance=1, loss=last["loss"], rate=last["frames_per_s"])
+            if step % tcfg.log_every == 0 or step == 1 or step == tcfg.max_steps:
+                write(last)
+            out_of_time = bool(tcfg.max_minutes) and elapsed / 60.0 >= tcfg.max_minutes
+            if tcfg.max_minutes:
+                out_of_time = any_rank(out_of_time, ctx, device)  # every rank stops at the same step
+            if ctx.is_main and (step % tcfg.ckpt_every == 0 or step == end or out_of_time):
+                save_checkpoint(out / LAST, model, opt, sched, scaler, step, mcfg, tcfg)
+            if val_loader is not None and ((tcfg.val_every and step % tcfg.val_every == 0) or step == tcfg.max_steps):
+                if ctx.is_main:
+                    last["val"] = evaluate(core, postprocess, val_loader, device, tcfg.precision)
+                    write({"step": step, "val": last["val"]})
+                barrier(ctx)
             if out_of_time:
-                if log is not None:
-                    log.write(json.dumps({"step": step, "stopped": f"max_minutes {tcfg.max_minutes} reached"}) + "\n")
+                write({"step": step, "stopped": f"max_minutes {tcfg.max_minutes} reached"})
                 break
     finally:
         if bar is not None:
             bar.stop()
         if log is not None:
             log.close()
-    if world > 1:
-        torch.distributed.barrier()
-    return last_result
+    barrier(ctx)
+    return last
 
 
-def load_model(ckpt: str | Path):
-    p = Path(ckpt)
-    if p.is_dir():
-        p = p / "last.pt"
-    if not p.is_file():
-        raise DataError(f"{p}: checkpoint not found")
-    state = torch.load(p, map_location="cpu", weights_only=False)
-    cfg_d = dict(state["model_config"])
-    name = cfg_d.pop("name")
-    mcfg = get_config(name, **cfg_d)
-    model, _, postprocess = build(mcfg)
-    model.load_state_dict(state["model"])
-    model.eval()
-    return model, mcfg, postprocess
+def _validation_loader(tcfg: TrainConfig, data_dir, splits_file, enc: EncodeSettings, ctx: DistContext):
+    if not tcfg.val_split:
+        return None
+    splits_path = Path(splits_file) if splits_file else Path(data_dir) / "splits.json"
+    index = RowGroupIndex.build(data_dir, tcfg.val_split, splits_file) if splits_path.is_file() else None
+    if index is None or index.num_rows == 0:
+        if ctx.is_main:
+            import sys
+
+            print(f"no {tcfg.val_split!r} frames ({splits_path}): training without validation", file=sys.stderr)
+        return None
+    plan = SequentialPlan(index, 8, limit=tcfg.max_val_frames)
+    stream = BatchStream(index, plan, range(plan.num_batches), enc)
+    return _Reiterable(stream, 0 if tcfg.num_workers == 0 else min(2, default_workers()), tcfg.prefetch)
+
+
+class _Reiterable:
+    """A loader made afresh at every pass (validation runs several times in a run)."""
+
+    def __init__(self, stream: BatchStream, workers: int, prefetch: int) -> None:
+        self.stream, self.workers, self.prefetch = stream, workers, prefetch
+
+    def __iter__(self):
+        return iter(make_loader(self.stream, self.workers, self.prefetch))
+
+
+def with_cli(cfg: TrainConfig, **kw) -> TrainConfig:
+    """``cfg`` with the command-line values that were given (None: keep the file's)."""
+    return replace(cfg, **{k: v for k, v in kw.items() if v is not None})

@@ -1,4 +1,4 @@
-"""``smart baseline sd``: the SD-only heuristic baseline on a dataset."""
+"""``smart baseline sd``: the SD-only heuristic baseline on a dataset (streamed, no torch)."""
 
 from __future__ import annotations
 
@@ -7,8 +7,9 @@ from typing import Optional
 
 import typer
 
-from ..atomic import atomic_write_json
 from ..dataset.gt_export import split_ids
+from ..json_map_writer import JsonMapWriter
+from ..sd.baseline import sd_baseline_dataset
 from ..shards.reader import DatasetReader
 
 app = typer.Typer(help="Baselines.", no_args_is_help=True)
@@ -22,10 +23,10 @@ def sd_cmd(
     splits: Optional[Path] = typer.Option(None, "--splits", help="Splits file (default <dataset>/splits.json)."),
 ) -> None:
     """Lanes from OSM polylines: offsets by lane count and direction, connectors where roads meet."""
-    from smartmodel.baselines.sd_baseline import sd_baseline_dataset
-
     keep = split_ids(folder, split, splits)
-    rows = DatasetReader(folder).iter_rows(columns=["frame_id", "sd_points", "sd_highway", "sd_lanes", "sd_oneway"], frame_ids=keep)
-    pred = sd_baseline_dataset(rows)
-    atomic_write_json(out, pred)
-    typer.echo(f"{len(pred)} frames → {out}", err=True)
+    rows = DatasetReader(folder).iter_rows(columns=["frame_id", "sd_points", "sd_highway", "sd_lanes", "sd_oneway"],
+                                           frame_ids=keep)
+    with JsonMapWriter(out) as writer:
+        for frame_id, frame in sd_baseline_dataset(rows):
+            writer.write(frame_id, frame)
+    typer.echo(f"{writer.count} frames → {out}", err=True)

@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from smartmodel.baselines.sd_baseline import sd_baseline_frame
+from smartdata.sd.baseline import sd_baseline_frame
 from smartmodel.evaluation import evaluate
 from smartmodel.evaluation.io import lane_sets_from_mapping
 

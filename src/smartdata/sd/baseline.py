@@ -16,12 +16,13 @@ Per frame (ego frame, metres):
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Iterable, Iterator
 
 import numpy as np
 from shapely.geometry import LineString, MultiPoint, Point
 from shapely.ops import substring
 
-from smartdata.geometry.polyline import resample_by_arc_length
+from ..geometry.polyline import resample_by_arc_length
 
 DEFAULT_LANES_PER_DIRECTION = {
     "motorway": 2, "trunk": 2, "primary": 2, "secondary": 1, "tertiary": 1, "residential": 1,
@@ -38,6 +39,24 @@ class SDBaselineConfig:
     narrow_lane_width_m: float = 3.2
     min_piece_m: float = 4.0
     num_points: int = 11
+
+
+@dataclass(frozen=True)
+class SDBaselineLanes:
+    """The baseline's lanes of one frame (ego frame, metres), highest index = last built."""
+
+    points: np.ndarray  # [N, P, 3] float64, rounded to mm (z = 0)
+    confidence: np.ndarray  # [N] float64, all different (ties broken by -1e-6 per index)
+    topology: np.ndarray  # [N, N] int8: 1 where lane i's end is lane j's start
+
+    def __len__(self) -> int:
+        return len(self.points)
+
+    def to_json(self) -> dict:
+        """The evaluator's JSON form of the frame."""
+        return {"lane_centerline": [{"id": i, "points": p.tolist(), "confidence": float(c)}
+                                    for i, (p, c) in enumerate(zip(self.points, self.confidence))],
+                "topology_lclc": self.topology.astype(int).tolist()}
 
 
 @dataclass
@@ -111,8 +130,9 @@ def _unit(v):
     return v / n if n > 1e-9 else v
 
 
-def sd_baseline_frame(sd_points: list, sd_highway: list, sd_lanes: list, sd_oneway: list, cfg: SDBaselineConfig | None = None) -> dict:
-    """Predictions for one frame in the evaluator's JSON form."""
+def sd_baseline_lanes(sd_points: list, sd_highway: list, sd_lanes: list, sd_oneway: list,
+                      cfg: SDBaselineConfig | None = None) -> SDBaselineLanes:
+    """The baseline's lanes and links for one frame (the shard row's SD columns)."""
     cfg = cfg or SDBaselineConfig()
     lines = [LineString(np.asarray(p, dtype=np.float64)) for p in sd_points if len(p) >= 2]
     attrs = [(h, l, o) for p, h, l, o in zip(sd_points, sd_highway, sd_lanes, sd_oneway) if len(p) >= 2]
@@ -178,12 +198,21 @@ def sd_baseline_frame(sd_points: list, sd_highway: list, sd_lanes: list, sd_onew
     topo = np.zeros((n, n), dtype=np.float32)
     for a, b in edges:
         topo[a, b] = 1.0
-    out = []
-    for i, l in enumerate(all_lanes):
-        pts = resample_by_arc_length(np.concatenate([l.points, np.zeros((len(l.points), 1))], axis=1), cfg.num_points)
-        out.append({"id": i, "points": np.round(pts, 3).tolist(), "confidence": round(float(l.confidence) - 1e-6 * i, 6)})
-    return {"lane_centerline": out, "topology_lclc": topo.astype(int).tolist()}
+    pts = np.zeros((n, cfg.num_points, 3))
+    for i, lane in enumerate(all_lanes):
+        xyz = np.concatenate([lane.points, np.zeros((len(lane.points), 1))], axis=1)
+        pts[i] = np.round(resample_by_arc_length(xyz, cfg.num_points), 3)
+    conf = np.array([round(float(lane.confidence) - 1e-6 * i, 6) for i, lane in enumerate(all_lanes)], np.float64)
+    return SDBaselineLanes(pts, conf, topo.astype(np.int8))
 
 
-def sd_baseline_dataset(rows) -> dict:
-    return {r["frame_id"]: sd_baseline_frame(r["sd_points"], r["sd_highway"], r["sd_lanes"], r["sd_oneway"]) for r in rows}
+def sd_baseline_frame(sd_points: list, sd_highway: list, sd_lanes: list, sd_oneway: list,
+                      cfg: SDBaselineConfig | None = None) -> dict:
+    """The baseline's predictions for one frame in the evaluator's JSON form."""
+    return sd_baseline_lanes(sd_points, sd_highway, sd_lanes, sd_oneway, cfg).to_json()
+
+
+def sd_baseline_dataset(rows: Iterable[dict]) -> Iterator[tuple[str, dict]]:
+    """(frame id, the frame's predictions in JSON form) for every row, streamed."""
+    for r in rows:
+        yield r["frame_id"], sd_baseline_frame(r["sd_points"], r["sd_highway"], r["sd_lanes"], r["sd_oneway"])

@@ -1,0 +1,51 @@
+"""A JSON mapping written entry by entry (``smart predict``, ``smart baseline sd``): predictions are never held
+in memory for a whole dataset.
+
+``JsonMapWriter`` writes ``{key: value, …}`` with the same bytes as ``json.dumps(mapping, indent=1) + "\\n"``
+(what ``atomic.atomic_write_json`` writes), into a temporary file that replaces the target only when the run
+completes (``close()``, or leaving the ``with`` block without an exception); an interrupted run leaves nothing.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from pathlib import Path
+
+
+class JsonMapWriter:
+    def __init__(self, path: str | Path) -> None:
+        self.path = Path(path)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        fd, self._tmp = tempfile.mkstemp(prefix=f".tmp-{self.path.name}.", dir=self.path.parent)
+        self._fh = os.fdopen(fd, "w", encoding="utf-8")
+        self.count = 0
+
+    def write(self, frame_id: str, frame: dict) -> None:
+        body = json.dumps(frame, indent=1).replace("\n", "\n ")
+        self._fh.write(("{\n" if self.count == 0 else ",\n") + f" {json.dumps(frame_id)}: {body}")
+        self.count += 1
+
+    def close(self) -> None:
+        self._fh.write("{}\n" if self.count == 0 else "\n}\n")
+        self._fh.flush()
+        os.fsync(self._fh.fileno())
+        self._fh.close()
+        mask = os.umask(0)
+        os.umask(mask)
+        os.chmod(self._tmp, 0o666 & ~mask)
+        os.replace(self._tmp, self.path)
+
+    def abort(self) -> None:
+        self._fh.close()
+        Path(self._tmp).unlink(missing_ok=True)
+
+    def __enter__(self) -> "JsonMapWriter":
+        return self
+
+    def __exit__(self, exc_type, *_) -> None:
+        if exc_type is None:
+            self.close()
+        else:
+            self.abort()

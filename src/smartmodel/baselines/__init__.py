@@ -1,1 +1,0 @@
-"""Baselines every learned model must beat."""

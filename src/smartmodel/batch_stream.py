@@ -1,0 +1,116 @@
+"""Batches streamed from the shards through a ``torch.utils.data.DataLoader``, never the whole dataset in memory.
+
+``BatchStream`` is an ``IterableDataset`` that yields whole batches (``contracts.Batch`` plus ``"step"``) for a
+range of steps of a plan (``batch_plans``). Data-loader worker w of n makes the batches of steps
+``start + w, start + w + n, …``, and the DataLoader hands them out round-robin, so the order (and every batch)
+is the same with 0, 1 or 8 workers. A worker reads a row group once (only the columns the model needs) and keeps
+the last ``cache_groups`` of them: memory is bounded by ``workers × cache_groups`` row groups, not by the number
+of frames. JPEG decoding, SD encoding and the SD proposals all run in the workers.
+"""
+
+from __future__ import annotations
+
+import os
+from collections import OrderedDict
+from dataclasses import dataclass
+
+import numpy as np
+import pyarrow.parquet as pq
+import torch
+from torch.utils.data import DataLoader, IterableDataset, get_worker_info
+
+from .errors import DataError
+from .samples import COLUMNS, collate, encode_row, rotate_180
+from .shard_index import RowGroupIndex
+
+
+@dataclass(frozen=True)
+class EncodeSettings:
+    image_hw: tuple[int, int]
+    max_polylines: int
+    num_points: int = 11
+
+
+class BatchStream(IterableDataset):
+    def __init__(self, index: RowGroupIndex, plan, steps: range, encode: EncodeSettings, rot180_prob: float = 0.0,
+                 seed: int = 0, rank: int = 0, cache_groups: int = 16) -> None:
+        super().__init__()
+        self.index, self.plan, self.steps, self.encode = index, plan, steps, encode
+        self.rot180_prob, self.seed, self.rank, self.cache_groups = rot180_prob, seed, rank, cache_groups
+
+    def __len__(self) -> int:
+        return len(self.steps)
+
+    def _rows(self, refs, cache: OrderedDict) -> list[dict]:
+        out = []
+        for ref in refs:
+            table = cache.get(ref.group)
+            if table is None:
+                g = self.index.groups[ref.group]
+                try:
+                    table = pq.ParquetFile(g.shard).read_row_group(g.group, columns=COLUMNS)
+                except (OSError, ValueError) as exc:
+                    raise DataError(f"{g.shard}: row group {g.group} cannot be read ({type(exc).__name__}: {exc}); "
+                                    "rebuild the dataset") from None
+                cache[ref.group] = table
+                while len(cache) > self.cache_groups:
+                    cache.popitem(last=False)
+            else:
+                cache.move_to_end(ref.group)
+            out.append(table.slice(ref.row, 1).to_pylist()[0])
+        return out
+
+    def batch_at(self, step: int, cache: OrderedDict | None = None) -> dict:
+        rows = self._rows(self.plan.batch(step), OrderedDict() if cache is None else cache)
+        samples = []
+        for row in rows:
+            try:
+                samples.append(encode_row(row, self.encode.image_hw, self.encode.max_polylines, self.encode.num_points))
+            except DataError as exc:
+                raise DataError(f"{self.index.data_dir}: {exc}") from None
+        if self.rot180_prob > 0:
+            flips = np.random.default_rng((self.seed, step, self.rank)).random(len(samples)) < self.rot180_prob
+            samples = [rotate_180(s) if f else s for s, f in zip(samples, flips)]
+        batch = collate(samples)
+        batch["step"] = step
+        return batch
+
+    def __iter__(self):
+        info = get_worker_info()
+        wid, nw = (info.id, info.num_workers) if info else (0, 1)
+        cache: OrderedDict = OrderedDict()
+        for step in self.steps[wid::nw]:
+            yield self.batch_at(step, cache)
+
+
+def _worker_init(_: int) -> None:
+    import cv2
+
+    cv2.setNumThreads(1)
+    torch.set_num_threads(1)
+
+
+def default_workers() -> int:
+    """Data-loader workers when none are configured: the cores this process may use, minus one for the model,
+    at most 8 (0 on a single core: decoding in the training process is then cheaper than a worker)."""
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+    return max(0, min(8, cores - 1))
+
+
+def make_loader(stream: BatchStream, num_workers: int, prefetch: int = 2, pin_memory: bool = False) -> DataLoader:
+    """A DataLoader over whole batches (``batch_size=None``): ``prefetch`` batches in flight per worker."""
+    kwargs = {"prefetch_factor": max(1, prefetch), "worker_init_fn": _worker_init} if num_workers > 0 else {}
+    return DataLoader(stream, batch_size=None, num_workers=num_workers, pin_memory=pin_memory, **kwargs)
+
+
+def inference_loader(data_dir, split: str | None, splits_file, mcfg, batch_size: int = 8, workers: int | None = None,
+                     frame_ids: set[str] | None = None, prefetch: int = 2, pin_memory: bool = False):
+    """(loader, number of frames): a split's frames in file order, batched, for predict / calibrate / priors."""
+    from .batch_plans import SequentialPlan
+
+    index = RowGroupIndex.build(data_dir, split, splits_file, frame_ids)
+    plan = SequentialPlan(index, batch_size)
+    stream = BatchStream(index, plan, range(plan.num_batches),
+                         EncodeSettings((mcfg.image_h, mcfg.image_w), mcfg.sd_max_polylines, mcfg.num_points))
+    workers = min(default_workers(), 2) if workers is None else workers
+    return make_loader(stream, workers, prefetch, pin_memory), index.num_rows

@@ -1,0 +1,92 @@
+"""Checkpoints: ``save_checkpoint`` (atomic), ``load_checkpoint`` (``weights_only=True``: plain data and tensors
+only, so a handed-over file cannot run code), ``load_model`` (a checkpoint or run folder → model in eval mode).
+
+A checkpoint holds ``model`` / ``optimizer`` / ``scheduler`` / ``scaler`` state, the optimiser ``step``, the
+model configuration and the training configuration as plain dicts, and ``format`` (this module's version).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import pickle
+import tempfile
+from dataclasses import asdict
+from pathlib import Path
+
+import torch
+
+from .config import get_config
+from .errors import DataError
+
+FORMAT = 1
+LAST = "last.pt"
+
+
+def checkpoint_path(ckpt: str | Path) -> Path:
+    """``ckpt`` itself, or ``<ckpt>/last.pt`` for a run folder."""
+    p = Path(ckpt)
+    return p / LAST if p.is_dir() else p
+
+
+def save_checkpoint(path: Path, model, opt, sched, scaler, step: int, mcfg, tcfg) -> None:
+    core = model.module if hasattr(model, "module") else model
+    state = {"format": FORMAT, "model": core.state_dict(), "optimizer": opt.state_dict(),
+             "scheduler": sched.state_dict(), "scaler": scaler.state_dict(), "step": step,
+             "model_config": mcfg.to_json(), "train_config": asdict(tcfg)}
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".tmp-{path.name}.", dir=path.parent)
+    os.close(fd)
+    try:
+        torch.save(state, tmp)
+        os.chmod(tmp, 0o666 & ~_umask())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+def load_checkpoint(ckpt: str | Path) -> dict:
+    p = checkpoint_path(ckpt)
+    if not p.is_file():
+        hint = " (train into this folder first, or drop --resume)" if Path(ckpt).is_dir() else ""
+        raise DataError(f"{p}: checkpoint not found{hint}")
+    try:
+        state = torch.load(p, map_location="cpu", weights_only=True)
+    except (pickle.UnpicklingError, RuntimeError, EOFError, OSError, ValueError, AttributeError) as exc:
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        raise DataError(f"{p}: not a smart checkpoint ({first[:160]})") from None
+    if not isinstance(state, dict) or not {"model", "model_config", "step"} <= set(state):
+        raise DataError(f"{p}: not a smart checkpoint (no model / model_config / step entries)")
+    return state
+
+
+def file_digest(ckpt: str | Path) -> str:
+    """sha256 of the checkpoint file: ties derived files (the topology calibration) to the weights they came from."""
+    h = hashlib.sha256()
+    with open(checkpoint_path(ckpt), "rb") as fh:
+        for chunk in iter(lambda: fh.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+def load_model(ckpt: str | Path, device: torch.device | None = None):
+    """(model in eval mode, model config, postprocess) from a checkpoint or run folder."""
+    from .model.build import build
+
+    state = load_checkpoint(ckpt)
+    cfg_d = dict(state["model_config"])
+    name = cfg_d.pop("name")
+    mcfg = get_config(name, **cfg_d)
+    model, _, postprocess = build(mcfg)
+    model.load_state_dict(state["model"])
+    model.eval()
+    if device is not None:
+        model.to(device)
+    return model, mcfg, postprocess

@@ -1,0 +1,34 @@
+"""``smart eval``: DET_l / TOP_ll (OpenLane-V2 v2.1). Imports no torch."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Optional
+
+import typer
+
+
+def eval_cmd(
+    gt: Path = typer.Option(..., "--gt", help="Ground truth: our JSON, an OpenLane-V2 pickle, or a dataset folder."),
+    pred: Path = typer.Option(..., "--pred", help="Predictions: our JSON or the official submission pickle."),
+    split: Optional[str] = typer.Option(None, "--split", help="With a dataset folder as --gt: the split to evaluate."),
+    splits: Optional[Path] = typer.Option(None, "--splits", help="Splits file (default <dataset>/splits.json)."),
+    as_json: bool = typer.Option(False, "--json", help="One JSON object on stdout."),
+    by: Optional[str] = typer.Option(None, "--by", help="Also report per group of a frame field, e.g. city."),
+    det_t: Optional[float] = typer.Option(None, "--det-t", help="DET_t from a traffic-element evaluation (for OLS)."),
+    top_lt: Optional[float] = typer.Option(None, "--top-lt", help="TOP_lt from a traffic-element evaluation (for OLS)."),
+) -> None:
+    """DET_l and TOP_ll (OpenLane-V2 v2.1), identical to the official devkit."""
+    from smartdata.cli.common import emit_json
+
+    from ..evaluation.evaluate import evaluate
+    from ..evaluation.io import load_lane_sets
+    from ..evaluation.report import print_table
+
+    gt_sets = load_lane_sets(gt, is_gt=True, split=split, splits_file=str(splits) if splits else None)
+    pred_sets = load_lane_sets(pred, is_gt=False)
+    result = evaluate(gt_sets, pred_sets, det_t=det_t, top_lt=top_lt, by=by)
+    if as_json:
+        emit_json(result.to_json())
+    else:
+        print_table(result)

@@ -1,0 +1,55 @@
+"""``smart train`` and ``smart calibrate``."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Optional
+
+import typer
+
+from .options import DEVICE, PRECISION, WORKERS
+
+
+def train_cmd(
+    pipeline: Path = typer.Argument(..., help="Training TOML (pipelines/train_tiny.toml)."),
+    data: Path = typer.Option(..., "--data", help="Dataset folder (with splits.json for train/val splits)."),
+    out: Optional[Path] = typer.Option(None, "--out", help="Run folder (default runs/<pipeline name>)."),
+    max_steps: Optional[int] = typer.Option(None, "--max-steps", min=1),
+    resume: bool = typer.Option(False, "--resume", help="Continue the run in --out from its last.pt."),
+    overwrite: bool = typer.Option(False, "--overwrite", help="Start the run in --out over (deletes only run files)."),
+    splits: Optional[Path] = typer.Option(None, "--splits"),
+    modality: Optional[str] = typer.Option(None, "--modality", help="Override the model's modality: both, sd or sat."),
+    device: Optional[str] = DEVICE,
+    precision: Optional[str] = PRECISION,
+    workers: Optional[int] = WORKERS,
+) -> None:
+    """Train SMART from shards (DDP under torchrun: one process per GPU, or per CPU rank with gloo)."""
+    from dataclasses import replace
+
+    from ..training import load_train_config, train
+
+    cfg = load_train_config(pipeline, max_steps=max_steps, device=device, precision=precision, num_workers=workers)
+    if modality:
+        cfg = replace(cfg, overrides={**cfg.overrides, "modality": modality})
+    out = out or Path("runs") / pipeline.stem
+    result = train(cfg, data, out, resume=resume, overwrite=overwrite, splits_file=str(splits) if splits else None)
+    typer.echo(f"run: {out} (step {result.get('step')}, loss {result.get('loss', float('nan')):.4f})", err=True)
+
+
+def calibrate_cmd(
+    ckpt: Path = typer.Argument(..., help="Run folder (the calibration is written next to its checkpoints)."),
+    data: Path = typer.Option(..., "--data"),
+    split: str = typer.Option("train", "--split", help="A training split: calibrating on evaluation frames would leak."),
+    splits: Optional[Path] = typer.Option(None, "--splits"),
+    frames: int = typer.Option(400, "--frames", min=1, help="Frames to use, spread evenly over the split."),
+    device: Optional[str] = DEVICE,
+    precision: Optional[str] = PRECISION,
+    workers: Optional[int] = WORKERS,
+) -> None:
+    """Calibrate the topology decision threshold on training frames → <run>/topology_calibration.json."""
+    from ..topology_calibration import calibrate_run
+
+    cal, path = calibrate_run(ckpt, data, split, splits, frames, device or "auto", precision or "fp32", workers)
+    grid = ", ".join(f"{t} → {v:.4f}" for t, v in cal.top_ll_by_threshold.items())
+    typer.echo(f"topology threshold {cal.threshold:g} on {cal.n_frames} {split} frames (TOP_ll: {grid}) → {path}",
+               err=True)

@@ -1,0 +1,63 @@
+"""The data contracts passed between the loader, the model, the criterion and inference.
+
+Shapes: B batch, M SD polylines (``sd_max_polylines``), K SD proposals (``MAX_PROPOSALS``), G ground-truth lanes
+of one frame, P points per lane (11), Q queries. Points of targets and proposals are normalised to [0, 1] over the
+region plus ``POINT_NORM_MARGIN_M`` (``smartmodel.point_norm``); SD points are divided by the region half-extents.
+"""
+
+from __future__ import annotations
+
+from typing import TypedDict
+
+import torch
+
+
+class Target(TypedDict):
+    points: torch.Tensor  # [G, P, 3] float32, normalised to [0, 1]
+    topology: torch.Tensor  # [G, G] float32 0/1: lane i's end meets lane j's start
+
+
+class Sample(TypedDict):
+    """One encoded shard row (``smartmodel.samples.encode_row``)."""
+
+    frame_id: str
+    city: str
+    image: torch.Tensor  # [3, H, W] float32 RGB in [0, 1], BEV convention (row 0 front, column 0 left)
+    sd_points: torch.Tensor  # [M, P, 2] float32 in [-1, 1] (ego metres / half-extents), zero where masked
+    sd_attrs: torch.Tensor  # [M, 13] float32
+    sd_mask: torch.Tensor  # [M] bool
+    proposals: torch.Tensor  # [K, P, 3] float32 normalised, 0.5 where masked
+    proposal_mask: torch.Tensor  # [K] bool
+    proposal_conf: torch.Tensor  # [K] float32
+    proposal_topology: torch.Tensor  # [K, K] float32
+    target: Target
+
+
+class Batch(TypedDict):
+    """``smartmodel.samples.collate`` of samples: the stacked tensors plus per-frame lists."""
+
+    image: torch.Tensor  # [B, 3, H, W]
+    sd_points: torch.Tensor  # [B, M, P, 2]
+    sd_attrs: torch.Tensor  # [B, M, 13]
+    sd_mask: torch.Tensor  # [B, M]
+    proposals: torch.Tensor  # [B, K, P, 3]
+    proposal_mask: torch.Tensor  # [B, K]
+    proposal_conf: torch.Tensor  # [B, K]
+    proposal_topology: torch.Tensor  # [B, K, K]
+    targets: list[Target]
+    frame_ids: list[str]
+    cities: list[str]
+
+
+class ModelOutputs(TypedDict, total=False):
+    """What ``SMART.forward`` returns (``aux``: the same keys for every earlier decoder layer)."""
+
+    pred_logits: torch.Tensor  # [B, Q] lane score logits
+    pred_points: torch.Tensor  # [B, Q, P, 3] normalised
+    pred_topology: torch.Tensor  # [B, Q, Q] link logits
+    bev: torch.Tensor  # [B, D, H_bev, W_bev] the prior features
+    aux: list[dict]
+
+
+BATCH_TENSOR_KEYS = ("image", "sd_points", "sd_attrs", "sd_mask", "proposals", "proposal_mask", "proposal_conf",
+                     "proposal_topology")

@@ -1,0 +1,69 @@
+"""The training engine, after DETR's ``engine.py``: ``train_one_step`` (one optimiser step over ``accumulate``
+micro-batches, mixed precision, gradient clipping) and ``evaluate`` (DET_l / TOP_ll of a model on a loader).
+
+Determinism: before micro-batch m (m = step × accumulate + a) torch is reseeded with ``seed + m``, so dropout and
+any other randomness of step k depend on (seed, k) only, and a resumed run repeats the uninterrupted one.
+"""
+
+from __future__ import annotations
+
+import contextlib
+from collections.abc import Iterable
+
+import torch
+
+from .device import autocast, to_device
+from .inference import batched_outputs, targets_as_gt
+
+
+def train_one_step(model, criterion, opt, sched, scaler, micro_batches: list[dict], device: torch.device,
+                   precision: str, grad_clip: float, seed: int, step: int) -> dict:
+    """One optimiser step; returns the mean losses over the micro-batches, the gradient norm and the lr used."""
+    opt.zero_grad(set_to_none=True)
+    totals: dict[str, float] = {}
+    n = len(micro_batches)
+    for a, batch in enumerate(micro_batches):
+        torch.manual_seed(seed + step * n + a)
+        batch = to_device(batch, device)
+        sync = a == n - 1 or not hasattr(model, "no_sync")
+        with (contextlib.nullcontext() if sync else model.no_sync()):
+            with autocast(device, precision):
+                outputs = model(batch)
+            losses = criterion(as_float32(outputs), batch["targets"])  # matching and losses in fp32
+            scaler.scale(losses["loss"] / n).backward()
+        for k, v in losses.items():
+            totals[k] = totals.get(k, 0.0) + float(v.detach()) / n
+    scaler.unscale_(opt)
+    gnorm = torch.nn.utils.clip_grad_norm_(model.parameters(), grad_clip)
+    lr = sched.get_last_lr()[0]
+    scaler.step(opt)
+    scaler.update()
+    sched.step()
+    return {**totals, "grad_norm": float(gnorm), "lr": lr}
+
+
+def as_float32(obj):
+    """Floating tensors of (nested) model outputs in float32: mixed precision stops at the model's output."""
+    if torch.is_tensor(obj):
+        return obj.float() if obj.is_floating_point() else obj
+    if isinstance(obj, dict):
+        return {k: as_float32(v) for k, v in obj.items()}
+    if isinstance(obj, list):
+        return [as_float32(v) for v in obj]
+    return obj
+
+
+def evaluate(model, postprocess, batches: Iterable[dict], device: torch.device, precision: str = "fp32") -> dict:
+    """DET_l / TOP_ll of the model's predictions against the batches' own targets."""
+    from .evaluation.evaluate import evaluate as evaluate_sets
+    from .evaluation.io import lane_sets_from_mapping
+
+    preds, gts = {}, {}
+    for batch, outputs in batched_outputs(model, batches, device, precision):
+        preds.update(postprocess(outputs, batch["frame_ids"]))
+        gts.update(targets_as_gt(batch))
+    if not gts:
+        return {"frames": 0}
+    res = evaluate_sets(lane_sets_from_mapping(gts, True, "val"), lane_sets_from_mapping(preds, False, "pred"))
+    return {"DET_l": res.DET_l, "TOP_ll": res.TOP_ll, "DET_l_per_threshold": res.DET_l_per_threshold,
+            "frames": res.n_frames}

@@ -1,0 +1,98 @@
+"""One shard row → one model sample (``contracts.Sample``), the half-turn augmentation, and batching.
+
+Encoding (done in the data-loader workers): JPEG decode and resize to the model's input size, SD polylines
+resampled and padded (``smartdata.sd.encoding``), the SD baseline's lane guesses as query proposals (the
+``MAX_PROPOSALS`` most confident, with their links), and the ground-truth lanes and links as targets.
+"""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+import torch
+
+from smartdata.sd.attributes import road_class_index
+from smartdata.sd.baseline import sd_baseline_lanes
+from smartdata.sd.encoding import attribute_vector, encode_sd
+
+from .contracts import BATCH_TENSOR_KEYS, Batch, Sample
+from .errors import DataError
+from .point_norm import HALF_EXTENT_M, normalise_points
+
+MAX_PROPOSALS = 64  # SD-baseline lane proposals kept per frame (highest confidence first)
+COLUMNS = ["frame_id", "city", "sat_jpeg", "sd_points", "sd_highway", "sd_lanes", "sd_oneway", "lane_points",
+           "lane_succ"]
+
+
+def decode_image(row: dict, image_hw: tuple[int, int]) -> torch.Tensor:
+    """``sat_jpeg`` → [3, H, W] float32 RGB in [0, 1] at the model's input size."""
+    img = None
+    if row.get("sat_jpeg"):
+        img = cv2.imdecode(np.frombuffer(row["sat_jpeg"], np.uint8), cv2.IMREAD_COLOR)
+    if img is None:
+        raise DataError(f"frame {row['frame_id']}: sat_jpeg is empty or does not decode as a JPEG")
+    img = cv2.resize(img, (image_hw[1], image_hw[0]), interpolation=cv2.INTER_AREA)
+    img = cv2.cvtColor(img, cv2.COLOR_BGR2RGB)
+    return torch.from_numpy(img).permute(2, 0, 1).float() / 255.0
+
+
+def _proposals(row: dict, num_points: int) -> dict:
+    guess = sd_baseline_lanes(row["sd_points"], row["sd_highway"], row["sd_lanes"], row["sd_oneway"])
+    order = sorted(range(len(guess)), key=lambda i: -guess.confidence[i])[:MAX_PROPOSALS]
+    proposals = torch.full((MAX_PROPOSALS, num_points, 3), 0.5)
+    mask = torch.zeros(MAX_PROPOSALS, dtype=torch.bool)
+    conf = torch.zeros(MAX_PROPOSALS)
+    topo = torch.zeros(MAX_PROPOSALS, MAX_PROPOSALS)
+    if order:
+        k = len(order)
+        proposals[:k] = normalise_points(torch.from_numpy(guess.points[order].astype(np.float32)))
+        mask[:k] = True
+        conf[:k] = torch.from_numpy(guess.confidence[order].astype(np.float32))
+        topo[:k, :k] = torch.from_numpy(guess.topology[np.ix_(order, order)].astype(np.float32))
+    return {"proposals": proposals, "proposal_mask": mask, "proposal_conf": conf, "proposal_topology": topo}
+
+
+def encode_row(row: dict, image_hw: tuple[int, int], max_polylines: int, num_points: int = 11) -> Sample:
+    polys = [np.asarray(p, np.float32) for p in row["sd_points"]]
+    attrs = [attribute_vector(road_class_index(h), n, o)
+             for h, n, o in zip(row["sd_highway"], row["sd_lanes"], row["sd_oneway"])]
+    enc = encode_sd(polys, attrs, max_polylines, num_points)
+    lanes = torch.tensor(np.asarray(row["lane_points"], np.float32).reshape(-1, num_points, 3))
+    n = len(lanes)
+    topo = torch.zeros(n, n)
+    for i, succ in enumerate(row["lane_succ"]):
+        for j in succ:
+            topo[i, j] = 1.0
+    return {
+        "frame_id": row["frame_id"],
+        "city": row.get("city", ""),
+        "image": decode_image(row, image_hw),
+        "sd_points": torch.from_numpy(enc.points / HALF_EXTENT_M),
+        "sd_attrs": torch.from_numpy(enc.attributes),
+        "sd_mask": torch.from_numpy(enc.mask),
+        **_proposals(row, num_points),
+        "target": {"points": normalise_points(lanes), "topology": topo},
+    }
+
+
+def rotate_180(sample: Sample) -> Sample:
+    """The same scene turned half a turn about the ego (x → −x, y → −y): the crop rotated, SD, proposal and lane
+    points negated (in [0, 1] after normalisation: 1 − v for x and y), order and topology unchanged. Right-hand
+    traffic stays right-hand, so this is a valid training augmentation (a mirror image would not be)."""
+    pts = sample["target"]["points"].clone()
+    pts[..., :2] = 1.0 - pts[..., :2]
+    prop = sample["proposals"].clone()
+    prop[..., :2] = 1.0 - prop[..., :2]
+    return {**sample,
+            "image": torch.flip(sample["image"], dims=(1, 2)),
+            "sd_points": -sample["sd_points"] * sample["sd_mask"][:, None, None],
+            "proposals": prop,
+            "target": {"points": pts, "topology": sample["target"]["topology"]}}
+
+
+def collate(samples: list[Sample]) -> Batch:
+    batch = {k: torch.stack([s[k] for s in samples]) for k in BATCH_TENSOR_KEYS}
+    batch["targets"] = [s["target"] for s in samples]
+    batch["frame_ids"] = [s["frame_id"] for s in samples]
+    batch["cities"] = [s["city"] for s in samples]
+    return batch

@@ -1,0 +1,113 @@
+"""The training pipeline TOML: ``[model]`` names a configuration and its overrides, ``[train]`` the run.
+
+Every key is checked: an unknown section or key is an error that lists the known ones, a value of the wrong
+type or out of range is an error naming the key (TOML booleans only: ``"no"`` is not false).
+"""
+
+from __future__ import annotations
+
+import tomllib
+import typing
+from dataclasses import asdict, dataclass, field, fields
+from pathlib import Path
+
+from .device import PRECISIONS
+from .errors import DataError, ModelConfigError
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    model: str = "smart_tiny"
+    overrides: dict = field(default_factory=dict)
+    batch_size: int = 4  # per rank and micro-batch
+    accumulate: int = 1  # micro-batches per optimiser step (gradient accumulation)
+    lr: float = 5e-4
+    backbone_lr_scale: float = 0.5
+    weight_decay: float = 1e-4
+    warmup_steps: int = 50
+    max_steps: int = 1000  # optimiser steps
+    grad_clip: float = 1.0
+    seed: int = 0
+    log_every: int = 10
+    val_every: int = 0  # 0: only at the end
+    ckpt_every: int = 200
+    split: str | None = "train"  # None: every frame
+    val_split: str | None = "val"
+    max_val_frames: int = 200
+    rot180_prob: float = 0.0  # augmentation: each training sample turned half a turn with this probability
+    stop_at: int | None = None  # end this run early (the schedule still spans max_steps); resume later
+    max_minutes: float = 0.0  # wall-clock budget of this run (0: none); reaching it checkpoints and stops like stop_at
+    device: str = "auto"  # auto | cpu | cuda | cuda:N
+    precision: str = "fp32"  # fp32 | bf16 | fp16
+    num_workers: int = -1  # data-loader worker processes (-1: from the cores, see batch_stream.default_workers)
+    prefetch: int = 2  # batches in flight per worker
+    shuffle_groups: int = 8  # row groups whose rows are shuffled together (block shuffle window)
+
+    def __post_init__(self) -> None:
+        positive = ("batch_size", "accumulate", "max_steps", "log_every", "ckpt_every", "max_val_frames", "prefetch",
+                    "shuffle_groups")
+        for name in positive:
+            if getattr(self, name) < 1:
+                raise ModelConfigError(f"[train] {name} must be ≥ 1, got {getattr(self, name)}")
+        for name in ("warmup_steps", "val_every", "max_minutes", "lr", "weight_decay", "grad_clip"):
+            if getattr(self, name) < 0:
+                raise ModelConfigError(f"[train] {name} must be ≥ 0, got {getattr(self, name)}")
+        if not 0.0 <= self.rot180_prob <= 1.0:
+            raise ModelConfigError(f"[train] rot180_prob must lie in [0, 1], got {self.rot180_prob}")
+        if self.precision not in PRECISIONS:
+            raise ModelConfigError(f"[train] precision {self.precision!r}: use one of {sorted(PRECISIONS)}")
+        if self.num_workers < -1:
+            raise ModelConfigError(f"[train] num_workers must be ≥ 0 (or -1 for automatic), got {self.num_workers}")
+
+
+_TYPES = typing.get_type_hints(TrainConfig)
+
+
+def _check_type(where: str, key: str, value, hint) -> object:
+    allowed = typing.get_args(hint) or (hint,)
+    if value is None and type(None) in allowed:
+        return value
+    if float in allowed and isinstance(value, int) and not isinstance(value, bool):
+        return float(value)
+    if dict in allowed or typing.get_origin(hint) is dict:
+        if isinstance(value, dict):
+            return value
+    elif any(isinstance(value, t) and not (isinstance(value, bool) and t is int) for t in allowed if t is not type(None)):
+        return value
+    names = " or ".join(t.__name__ for t in allowed if t is not type(None))
+    raise ModelConfigError(f"{where}: [train] {key} must be {names}, got {value!r}")
+
+
+def load_train_config(path: str | Path, **cli) -> TrainConfig:
+    p = Path(path)
+    if not p.is_file():
+        raise DataError(f"{p}: training pipeline not found")
+    try:
+        data = tomllib.loads(p.read_text())
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise DataError(f"{p}: malformed TOML ({exc})") from None
+    bad_sections = set(data) - {"model", "train"}
+    if bad_sections:
+        raise ModelConfigError(f"{p}: unknown sections {sorted(bad_sections)}; known: ['model', 'train']")
+    model = data.get("model", {})
+    bad_model = set(model) - {"config", "overrides"}
+    if bad_model:
+        raise ModelConfigError(f"{p}: unknown [model] keys {sorted(bad_model)}; known: ['config', 'overrides']")
+    train = dict(data.get("train", {}))
+    for k in ("split", "val_split"):
+        if train.get(k) in ("all", ""):
+            train[k] = None
+    known = {f.name for f in fields(TrainConfig)} - {"model", "overrides"}
+    bad = set(train) - known
+    if bad:
+        raise ModelConfigError(f"{p}: unknown [train] settings {sorted(bad)}; known: {sorted(known)}")
+    train = {k: _check_type(str(p), k, v, _TYPES[k]) for k, v in train.items()}
+    name = model.get("config", "smart_tiny")
+    if not isinstance(name, str):
+        raise ModelConfigError(f"{p}: [model] config must be a configuration name, got {name!r}")
+    overrides = model.get("overrides", {})
+    if not isinstance(overrides, dict):
+        raise ModelConfigError(f"{p}: [model.overrides] must be a table")
+    cfg = TrainConfig(model=name, overrides=dict(overrides), **train)
+    cli = {k: v for k, v in cli.items() if v is not None}
+    return TrainConfig(**{**asdict(cfg), **cli})
