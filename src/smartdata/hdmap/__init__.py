@@ -1,0 +1,24 @@
+"""Geo-referenced HD maps beside AV2: Lanelet2, OpenDRIVE and Apollo maps as AV2 lane-segment maps.
+
+Public API (for the dataset build):
+
+- :func:`read_hd_map` (path → :class:`LaneMap`, raises :class:`HDMapError`) and :func:`try_read_hd_map`
+  (path → ``(LaneMap | None, reason | None)``, never raises). ``LaneMap.hd_map`` is an AV2 ``HDMap`` in the map's
+  local metric frame (``lane_graph_for_frame`` / ``build_chains`` take it unchanged); ``LaneMap.georef`` maps
+  that frame ↔ WGS84; ``LaneMap.summary()`` gives lanes, lane km, successors, bounding box and CRS.
+- :class:`DriveSamplingConfig` and :func:`sample_drive_frames` (map → AV2 ``Frame`` list, ids stable);
+  :func:`frame_at_pose` (one frame at a WGS84 pose).
+- :func:`derived_sd_roads` (map → ``RoadSet`` of degraded SD roads, labelled simulated).
+"""
+
+from .derived_sd import DerivedSDConfig, derived_sd_roads
+from .detect import FORMATS, detect_format, read_hd_map, try_read_hd_map
+from .drive_frames import DriveSamplingConfig, frame_at_pose, sample_drive_frames
+from .errors import HDMapError
+from .georef import MapGeoref
+from .lane_map import LaneMap, MapSummary
+
+__all__ = [
+    "FORMATS", "DerivedSDConfig", "DriveSamplingConfig", "HDMapError", "LaneMap", "MapGeoref", "MapSummary",
+    "derived_sd_roads", "detect_format", "frame_at_pose", "read_hd_map", "sample_drive_frames", "try_read_hd_map",
+]
