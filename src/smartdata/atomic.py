@@ -14,13 +14,13 @@ from pathlib import Path
 
 def atomic_write_bytes(path: str | Path, data: bytes) -> None:
     target = Path(path)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".tmp-{target.name}.", dir=target.parent)
+    fd, tmp = make_temp(target)
     try:
         with os.fdopen(fd, "wb") as fh:
             fh.write(data)
             fh.flush()
             os.fsync(fh.fileno())
+        os.chmod(tmp, default_file_mode())
         os.replace(tmp, target)
     except BaseException:
         try:
@@ -28,6 +28,26 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> None:
         except FileNotFoundError:
             pass
         raise
+
+
+def make_temp(target: Path) -> tuple[int, str]:
+    """A temporary file beside ``target`` (folder created); an unwritable folder is one error naming it."""
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+        return tempfile.mkstemp(prefix=f".tmp-{target.name}.", dir=target.parent)
+    except PermissionError:
+        from .errors import InputFileError
+
+        raise InputFileError(target.parent, f"cannot write {target.name} here (permission denied); "
+                                            "choose a writable output folder") from None
+
+
+def default_file_mode() -> int:
+    """0o666 less the process umask (0o644 under umask 022): what ``open()`` would give a new file. ``mkstemp``
+    creates 0o600 files, which would make a shared dataset or tile cache unreadable for teammates."""
+    mask = os.umask(0)
+    os.umask(mask)
+    return 0o666 & ~mask
 
 
 def atomic_write_text(path: str | Path, text: str) -> None:

@@ -10,15 +10,15 @@ from __future__ import annotations
 
 import json
 import os
-import tempfile
 from pathlib import Path
+
+from .atomic import default_file_mode, make_temp
 
 
 class JsonMapWriter:
     def __init__(self, path: str | Path) -> None:
         self.path = Path(path)
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        fd, self._tmp = tempfile.mkstemp(prefix=f".tmp-{self.path.name}.", dir=self.path.parent)
+        fd, self._tmp = make_temp(self.path)
         self._fh = os.fdopen(fd, "w", encoding="utf-8")
         self.count = 0
 
@@ -32,9 +32,7 @@ class JsonMapWriter:
         self._fh.flush()
         os.fsync(self._fh.fileno())
         self._fh.close()
-        mask = os.umask(0)
-        os.umask(mask)
-        os.chmod(self._tmp, 0o666 & ~mask)
+        os.chmod(self._tmp, default_file_mode())
         os.replace(self._tmp, self.path)
 
     def abort(self) -> None:

@@ -61,13 +61,14 @@ class BatchStream(IterableDataset):
         return out
 
     def batch_at(self, step: int, cache: OrderedDict | None = None) -> dict:
-        rows = self._rows(self.plan.batch(step), OrderedDict() if cache is None else cache)
+        refs = self.plan.batch(step)
+        rows = self._rows(refs, OrderedDict() if cache is None else cache)
         samples = []
-        for row in rows:
+        for ref, row in zip(refs, rows):
             try:
                 samples.append(encode_row(row, self.encode.image_hw, self.encode.max_polylines, self.encode.num_points))
             except DataError as exc:
-                raise DataError(f"{self.index.data_dir}: {exc}") from None
+                raise DataError(f"{self.index.groups[ref.group].shard}: {exc}") from None
         if self.rot180_prob > 0:
             flips = np.random.default_rng((self.seed, step, self.rank)).random(len(samples)) < self.rot180_prob
             samples = [rotate_180(s) if f else s for s, f in zip(samples, flips)]

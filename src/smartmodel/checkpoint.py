@@ -10,11 +10,12 @@ from __future__ import annotations
 import hashlib
 import os
 import pickle
-import tempfile
 from dataclasses import asdict
 from pathlib import Path
 
 import torch
+
+from smartdata.atomic import default_file_mode, make_temp
 
 from .config import get_config
 from .errors import DataError
@@ -34,22 +35,15 @@ def save_checkpoint(path: Path, model, opt, sched, scaler, step: int, mcfg, tcfg
     state = {"format": FORMAT, "model": core.state_dict(), "optimizer": opt.state_dict(),
              "scheduler": sched.state_dict(), "scaler": scaler.state_dict(), "step": step,
              "model_config": mcfg.to_json(), "train_config": asdict(tcfg)}
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".tmp-{path.name}.", dir=path.parent)
+    fd, tmp = make_temp(path)
     os.close(fd)
     try:
         torch.save(state, tmp)
-        os.chmod(tmp, 0o666 & ~_umask())
+        os.chmod(tmp, default_file_mode())
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
-
-
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
 
 
 def load_checkpoint(ckpt: str | Path) -> dict:

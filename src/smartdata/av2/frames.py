@@ -198,9 +198,14 @@ def load_frames_json(path: str | Path) -> list[Frame]:
         data = json.loads(p.read_text())
         if not isinstance(data, list):
             raise ValueError("expected a JSON list of frames")
-        return [Frame.from_json(d) for d in data]
+        frames = [Frame.from_json(d) for d in data]
     except (ValueError, TypeError, KeyError) as exc:
         raise InputFileError(p, f"not a frames list from `smart av2 frames --json` ({exc})") from None
+    from ..geo.coordinates import check_pose
+
+    for f in frames:
+        check_pose(f.lat_deg, f.lon_deg, f.heading_enu_rad, f"{p}: frame {f.frame_id}")
+    return frames
 
 
 def frame_at(item: AV2Input, hd_map: HDMap, timestep: int | None = None, timestamp_ns: int | None = None) -> Frame:

@@ -11,6 +11,7 @@ import typer
 from ..av2.frames import load_frames_json
 from ..av2.lane_graph import LaneGraphConfig, lane_graph_for_frame
 from ..errors import ConfigError
+from ..geo.coordinates import check_pose
 from ..hdmap.detect import read_hd_map
 from ..hdmap.drive_frames import DriveSamplingConfig, frame_at_pose, sample_drive_frames
 from ..hdmap.render import write_map_png
@@ -76,6 +77,7 @@ def lanegraph_cmd(
         raise ConfigError("give either --lat/--lon/--heading-enu-deg or --frames, not both")
     lane_map = read_hd_map(path)
     if frames_file is None:
+        check_pose(lat, lon, heading_enu_deg, "--lat/--lon/--heading-enu-deg")
         frame = frame_at_pose(lane_map, lat, lon, math.radians(heading_enu_deg))
     else:
         frames = load_frames_json(frames_file)

@@ -10,6 +10,7 @@ import typer
 
 from ..av2.frames import load_frames_json
 from ..errors import ConfigError
+from ..geo.coordinates import check_pose
 from ..raster.bev_grid import BEVGrid
 from ..raster.satellite_crop import SatelliteCropper, write_rgb_png
 from ..tiles.provider import open_tile_provider
@@ -45,6 +46,7 @@ def crop_cmd(
         return
     if lat is None or lon is None or heading_enu_deg is None:
         raise ConfigError("give --lat, --lon and --heading-enu-deg, or --frames FRAMES.json")
+    check_pose(lat, lon, heading_enu_deg, "--lat/--lon/--heading-enu-deg")
     h = math.radians(heading_enu_deg)
     provider.prefetch(cropper.tiles_for(lat, lon, h))
     write_rgb_png(out, cropper.crop(lat, lon, h))

@@ -7,6 +7,7 @@ from typing import List, Optional
 
 import typer
 
+from ..errors import ConfigError
 from ..sim.imagery import render_imagery_for_maps
 from .common import emit_json
 
@@ -39,9 +40,14 @@ def city_cmd(
     mbtiles: bool = typer.Option(False, "--mbtiles", help="Write the imagery as tiles.mbtiles instead of a folder."),
 ) -> None:
     """A procedural city: HD map, AV2 scenarios, OSM extract, aerial tiles, world.json (all simulated)."""
+    from ..geo.coordinates import check_lat_lon
     from ..sim.world import DEFAULT_LAT0, DEFAULT_LON0, WorldParams, make_world
 
-    params = WorldParams(seed, size_m, lat0 if lat0 is not None else DEFAULT_LAT0, lon0 if lon0 is not None else DEFAULT_LON0,
-                         scenarios, tiles_format="mbtiles" if mbtiles else "folder")
+    lat0 = lat0 if lat0 is not None else DEFAULT_LAT0
+    lon0 = lon0 if lon0 is not None else DEFAULT_LON0
+    check_lat_lon(lat0, lon0, "--lat0/--lon0")
+    if not (size_m > 0 and scenarios >= 0):
+        raise ConfigError(f"--size-m must be > 0 and --scenarios ≥ 0 (got {size_m}, {scenarios})")
+    params = WorldParams(seed, size_m, lat0, lon0, scenarios, tiles_format="mbtiles" if mbtiles else "folder")
     world = make_world(params, out)
     emit_json({"world": str(out), "counts": world["counts"], "timing_s": world["timing_s"], "label": world["label"]})

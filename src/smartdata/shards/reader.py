@@ -31,9 +31,8 @@ class DatasetReader:
     def iter_rows(self, columns: list[str] | None = None, frame_ids: set[str] | None = None) -> Iterator[dict]:
         """Rows as dicts, streaming one row group at a time (memory bounded by the row-group size)."""
         for shard in self.shard_paths:
-            pf = pq.ParquetFile(shard)
-            for g in range(pf.num_row_groups):
-                for row in pf.read_row_group(g, columns=columns).to_pylist():
+            for g, table in _row_groups(shard, columns):
+                for row in table.to_pylist():
                     if frame_ids is None or row["frame_id"] in frame_ids:
                         yield row
 
@@ -44,3 +43,17 @@ class DatasetReader:
 
     def frame_ids(self) -> list[str]:
         return [r["frame_id"] for r in self.iter_rows(columns=["frame_id"])]
+
+
+def _row_groups(shard: Path, columns: list[str] | None):
+    """(group number, table) for every row group of ``shard``; a missing, truncated or foreign file is one error
+    naming the shard (pyarrow's own errors name neither the file nor what to do)."""
+    if not shard.is_file():
+        raise InputFileError(shard, "shard listed in manifest.json is missing; rebuild the dataset")
+    try:
+        pf = pq.ParquetFile(shard)
+        for g in range(pf.num_row_groups):
+            yield g, pf.read_row_group(g, columns=columns)
+    except (OSError, ValueError, KeyError) as exc:  # pyarrow.ArrowInvalid is a ValueError
+        raise InputFileError(shard, f"unreadable shard ({type(exc).__name__}: {str(exc)[:200]}); "
+                                    "rebuild the dataset (`smart dataset build … --overwrite`)") from None

@@ -4,21 +4,20 @@ from __future__ import annotations
 
 import hashlib
 import os
-import tempfile
 from pathlib import Path
 
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from ..atomic import default_file_mode, make_temp
 from .schema import SCHEMA
 
 
 def write_shard(path: str | Path, rows: list[dict], row_group_rows: int = 64) -> dict:
     """Write rows (schema v1 dicts) to ``path`` via a temporary file + rename; returns {rows, bytes, sha256}."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
     table = pa.Table.from_pylist(rows, schema=SCHEMA)
-    fd, tmp = tempfile.mkstemp(prefix=f".tmp-{path.name}.", dir=path.parent)
+    fd, tmp = make_temp(path)
     os.close(fd)
     try:
         pq.write_table(table, tmp, compression="zstd", row_group_size=max(1, row_group_rows), write_statistics=["frame_id", "city"])
@@ -27,6 +26,7 @@ def write_shard(path: str | Path, rows: list[dict], row_group_rows: int = 64) ->
             for chunk in iter(lambda: fh.read(1 << 20), b""):
                 digest.update(chunk)
             os.fsync(fh.fileno())
+        os.chmod(tmp, default_file_mode())
         size = os.path.getsize(tmp)
         os.replace(tmp, path)
     except BaseException:
