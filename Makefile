@@ -6,7 +6,7 @@ PIP := $(VENV)/bin/pip
 SMART := $(VENV)/bin/smart
 STAMP := $(VENV)/.installed
 
-.PHONY: install dataset test bench demo clean
+.PHONY: install dataset test lint bench demo clean
 
 $(STAMP): pyproject.toml
 	test -d $(VENV) || $(PYTHON) -m venv $(VENV)
@@ -18,17 +18,21 @@ $(STAMP): pyproject.toml
 
 install: $(STAMP)
 
+PIPELINE ?= pipelines/sample.toml
 dataset: $(STAMP)
-	$(SMART) dataset build pipelines/sample.toml --out out/sample --overwrite
+	$(SMART) dataset build $(PIPELINE)
 
 test: $(STAMP)
 	$(PY) -m pytest tests
+
+lint: $(STAMP)
+	$(VENV)/bin/ruff check src tests benchmarks
 
 DEMO := out/demo
 demo: dataset
 	mkdir -p $(DEMO)
 	$(SMART) dataset split out/sample --geo-disjoint --cell-m 200 --val 0.25 --out out/sample/splits.json
-	$(SMART) train pipelines/train_tiny.toml --data out/sample --out $(DEMO)/run
+	$(SMART) train pipelines/train_tiny.toml --data out/sample --out $(DEMO)/run --overwrite
 	$(SMART) calibrate $(DEMO)/run --data out/sample --split train
 	$(SMART) predict $(DEMO)/run --data out/sample --split val --out $(DEMO)/pred_smart.json
 	$(SMART) baseline sd out/sample --split val --out $(DEMO)/pred_sd.json

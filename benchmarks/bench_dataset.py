@@ -29,6 +29,7 @@ from rich.console import Console  # noqa: E402
 from smartdata.av2.inputs import discover_inputs  # noqa: E402
 from smartdata.dataset import build  # noqa: E402
 from smartdata.dataset.pipeline_config import load_pipeline  # noqa: E402
+from smartdata.dataset.plan import PlanRequest, plan_frames  # noqa: E402
 from smartdata.dataset.task import TaskSpec, run_task  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -48,7 +49,8 @@ def _worker(spec_and_repeats, queue) -> None:
 def main() -> None:
     cfg = load_pipeline(ROOT / "pipelines" / "sample.toml")
     inputs = sorted(discover_inputs(cfg.roots[0]), key=lambda i: str(i.folder))
-    imagery = build._sim_imagery(cfg, inputs, Console(stderr=True))
+    cities = plan_frames(inputs, PlanRequest(cfg.rate_hz, cfg.drop_still_m), 1).city_by_input
+    imagery = build._sim_imagery(cfg, inputs, cities, Console(stderr=True))
     with tempfile.TemporaryDirectory() as tmp:
         spec = TaskSpec(0, tuple(inputs), cfg, imagery, tmp)
         ctx = mp.get_context("fork")

@@ -67,9 +67,15 @@ def test_shards_read_by_pyarrow_and_reader(reference):
     assert (ds / "preview.png").is_file()
 
 
-def test_existing_dataset_is_not_overwritten(reference):
+def test_rerun_of_a_finished_dataset_is_up_to_date(reference, tmp_path):
     ds, pipe = reference
+    shas = {p.name: file_sha256(p) for p in (ds / "shards").glob("*.parquet")}
     r = smart("dataset", "build", pipe, "--out", ds)
+    assert r.returncode == 0 and "up to date" in r.stderr, r.stderr
+    assert {p.name: file_sha256(p) for p in (ds / "shards").glob("*.parquet")} == shas
+    other = tmp_path / "other.toml"
+    other.write_text(pipe.read_text().replace("res_m_per_px = 0.2", "res_m_per_px = 0.2\njpeg_quality = 80"))
+    r = smart("dataset", "build", other, "--out", ds)
     assert r.returncode == 2 and "--overwrite" in r.stderr
 
 
@@ -158,7 +164,7 @@ def test_frame_outside_osm_extract_is_skipped(tmp_path, sim_cache):
     (scen / osm.name).write_text("\n".join(lines))
     pipe = write_pipeline(tmp_path / "p.toml", [root], sim_cache)
     r = smart("dataset", "build", pipe, "--out", tmp_path / "ds", "--workers", "1")
-    assert r.returncode == 0, r.stderr
+    assert r.returncode == 1 and "outside the OSM extract" in r.stderr, r.stderr  # every frame skipped: the build fails
     m = json.loads((tmp_path / "ds" / "manifest.json").read_text())
     assert m["counts"]["frames_skipped"] > 0
     assert any("outside the OSM extract" in s["reason"] for s in m["skipped"])

@@ -33,7 +33,20 @@ def test_split_of_the_sample_has_no_overlapping_footprints(sample_ds, tmp_path):
             assert not fps[v].polygon().intersects(fps[t].polygon())
     assert report["min_train_val_footprint_distance_m"] > 0
     assert len(splits["train"]) + len(splits["val"]) + report["dropped_straddling"]["val"] == len(fps)
-    assert json.loads((sample_ds / "splits.json").read_text()) == splits  # later commands look here
+    assert not (sample_ds / "splits.json").exists()  # only --out is written
+    r = smart("dataset", "split", sample_ds, "--geo-disjoint", "--cell-m", "200", "--val", "0.3")
+    assert r.returncode == 0, r.stderr
+    assert json.loads((sample_ds / "splits.json").read_text()) == splits  # the default, where later commands look
+    (sample_ds / "splits.json").unlink()
+
+
+def test_split_warns_when_a_split_comes_out_empty(tmp_path):
+    one = copy_scenarios(tmp_path / "in", which=[5])  # one Miami scenario: all its frames in one 1000 km cell
+    frames = smart("av2", "frames", one, "--json", "--rate-hz", "1").stdout
+    (tmp_path / "f.json").write_text(frames)
+    r = smart("dataset", "split", tmp_path / "f.json", "--geo-disjoint", "--cell-m", "1000000", "--val", "0.3", "--out", tmp_path / "s.json")
+    assert r.returncode == 0, r.stderr
+    assert "split 'val' is empty" in r.stderr and "--cell-m" in r.stderr
 
 
 def test_buffer_and_consistency_across_datasets(sample_ds, tmp_path):

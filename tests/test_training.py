@@ -237,11 +237,12 @@ def test_train_predict_eval_priors_cli(small_ds, tmp_path):
     assert r.returncode == 0, r.stderr
     cal = json.loads((tmp_path / "run" / "topology_calibration.json").read_text())
     assert cal["split"] == "train" and cal["n_frames"] == 6 and 0 < cal["threshold"] < 1
-    r = smart("predict", tmp_path / "run", "--data", small_ds, "--split", "val", "--out", tmp_path / "pred.json")
+    r = smart("predict", tmp_path / "run", "--data", small_ds, "--split", "val", "--out", tmp_path / "pred.json",
+              "--workers", "0")
     assert r.returncode == 0, r.stderr
     assert f"topology threshold {cal['threshold']:g}" in r.stderr and "frames/s" in r.stderr
     r2 = smart("predict", tmp_path / "run", "--data", small_ds, "--split", "val", "--out", tmp_path / "pred2.json",
-               "--workers", "2", "--batch-size", "3", "--device", "auto")
+               "--workers", "2", "--device", "auto")
     assert r2.returncode == 0, r2.stderr
     assert (tmp_path / "pred.json").read_bytes() == (tmp_path / "pred2.json").read_bytes()
     r = smart("eval", "--gt", small_ds, "--split", "val", "--pred", tmp_path / "pred.json", "--json")

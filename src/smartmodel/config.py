@@ -80,8 +80,16 @@ REGISTRY: dict[str, ModelConfig] = {
 def get_config(name: str, **overrides) -> ModelConfig:
     if name not in REGISTRY:
         raise ModelConfigError(f"unknown model configuration {name!r}: use one of {sorted(REGISTRY)}")
-    known = {f.name for f in fields(ModelConfig)}
-    bad = set(overrides) - known
+    kinds = {f.name: type(getattr(REGISTRY[name], f.name)) for f in fields(ModelConfig)}
+    bad = set(overrides) - set(kinds)
     if bad:
-        raise ModelConfigError(f"unknown model settings {sorted(bad)}; known: {sorted(known - {'name'})}")
-    return replace(REGISTRY[name], **overrides)
+        raise ModelConfigError(f"unknown model settings {sorted(bad)}; known: {sorted(set(kinds) - {'name'})}")
+    checked = {}
+    for key, value in overrides.items():
+        kind = kinds[key]
+        if kind is float and isinstance(value, int) and not isinstance(value, bool):
+            value = float(value)
+        if type(value) is not kind:
+            raise ModelConfigError(f"model setting {key} must be {kind.__name__}, got {value!r}")
+        checked[key] = value
+    return replace(REGISTRY[name], **checked)

@@ -51,7 +51,8 @@ class SmartPrior(nn.Module):
 
     def memory(self, batch: dict) -> tuple[torch.Tensor, torch.Tensor]:
         tokens = self.bev_queries(batch)
-        pos = sinusoidal(bev_grid_positions(self.config.bev_h, self.config.bev_w, tokens.device) * 2 - 1, tokens.shape[-1] // 4)
+        grid = bev_grid_positions(self.config.bev_h, self.config.bev_w, tokens.device)
+        pos = sinusoidal(grid * 2 - 1, tokens.shape[-1] // 4)
         return tokens, pos.unsqueeze(0).expand(tokens.shape[0], -1, -1)
 
     @staticmethod

@@ -72,8 +72,10 @@ def _check_type(where: str, key: str, value, hint) -> object:
     if dict in allowed or typing.get_origin(hint) is dict:
         if isinstance(value, dict):
             return value
-    elif any(isinstance(value, t) and not (isinstance(value, bool) and t is int) for t in allowed if t is not type(None)):
-        return value
+    else:
+        types = [t for t in allowed if t is not type(None)]
+        if any(isinstance(value, t) and not (isinstance(value, bool) and t is int) for t in types):
+            return value
     names = " or ".join(t.__name__ for t in allowed if t is not type(None))
     raise ModelConfigError(f"{where}: [train] {key} must be {names}, got {value!r}")
 

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import json
 import time
-from dataclasses import replace
+from dataclasses import dataclass
 from pathlib import Path
 
 import torch
@@ -55,12 +55,72 @@ def prepare_run_folder(out: Path, resume: bool, overwrite: bool, ctx: DistContex
             tmp.unlink()
 
 
-def _cut_metrics(path: Path, step: int) -> None:
-    """Drop the log lines of steps after ``step`` (written after the checkpoint that a resume restarts from)."""
-    if not path.is_file():
-        return
-    keep = [line for line in path.read_text().splitlines() if line.strip() and json.loads(line).get("step", 0) <= step]
-    atomic_write_text(path, "".join(line + "\n" for line in keep))
+class MetricsLog:
+    """``metrics.jsonl``, written by rank 0 only, one JSON object a line, flushed at once."""
+
+    def __init__(self, path: Path, enabled: bool) -> None:
+        self.path = path
+        self._fh = open(path, "a") if enabled else None
+
+    def write(self, rec: dict) -> None:
+        if self._fh is not None:
+            self._fh.write(json.dumps(rec) + "\n")
+            self._fh.flush()
+
+    def close(self) -> None:
+        if self._fh is not None:
+            self._fh.close()
+
+    @staticmethod
+    def cut(path: Path, step: int) -> None:
+        """Drop the lines of steps after ``step`` (written after the checkpoint that a resume restarts from)."""
+        if not path.is_file():
+            return
+        keep = [line for line in path.read_text().splitlines()
+                if line.strip() and json.loads(line).get("step", 0) <= step]
+        atomic_write_text(path, "".join(line + "\n" for line in keep))
+
+
+@dataclass
+class RunParts:
+    """Everything a run trains with, on its device, restored from the checkpoint when resuming."""
+
+    mcfg: object
+    core: torch.nn.Module  # the model itself (validation, checkpoints)
+    model: torch.nn.Module  # the model, or its DDP wrapper (training steps)
+    criterion: torch.nn.Module
+    postprocess: object
+    opt: torch.optim.Optimizer
+    sched: object
+    scaler: torch.amp.GradScaler
+    step: int  # optimiser steps already taken
+
+
+def build_run(tcfg: TrainConfig, device: torch.device, ctx: DistContext, out: Path, resume: bool) -> RunParts:
+    from .model.build import build
+
+    mcfg = get_config(tcfg.model, **tcfg.overrides)
+    torch.manual_seed(tcfg.seed)
+    core, criterion, postprocess = build(mcfg)
+    core.to(device)
+    opt, sched = make_optimizer(core, tcfg.lr, tcfg.backbone_lr_scale, tcfg.weight_decay, tcfg.warmup_steps,
+                                tcfg.max_steps)
+    scaler = grad_scaler(device, tcfg.precision)
+    step = 0
+    if resume:
+        state = load_checkpoint(out)
+        core.load_state_dict(state["model"])
+        opt.load_state_dict(state["optimizer"])
+        sched.load_state_dict(state["scheduler"])
+        if state.get("scaler"):
+            scaler.load_state_dict(state["scaler"])
+        step = int(state["step"])
+    model = core
+    if ctx.enabled:
+        model = torch.nn.parallel.DistributedDataParallel(core, device_ids=[device.index] if device.type == "cuda"
+                                                          else None)
+    model.train()
+    return RunParts(mcfg, core, model, criterion, postprocess, opt, sched, scaler, step)
 
 
 def _progress(total: int, start: int):
@@ -82,62 +142,30 @@ def train(tcfg: TrainConfig, data_dir: str | Path, out: str | Path, resume: bool
     ctx = init_distributed(device.type)
     out = Path(out)
     prepare_run_folder(out, resume, overwrite, ctx)
-    mcfg = get_config(tcfg.model, **tcfg.overrides)
-    enc = EncodeSettings((mcfg.image_h, mcfg.image_w), mcfg.sd_max_polylines, mcfg.num_points)
+    run = build_run(tcfg, device, ctx, out, resume)
+    enc = EncodeSettings((run.mcfg.image_h, run.mcfg.image_w), run.mcfg.sd_max_polylines, run.mcfg.num_points)
     index = RowGroupIndex.build(data_dir, tcfg.split, splits_file, frame_ids)
     if index.num_rows == 0:
         raise DataError(f"{data_dir}: no frames in split {tcfg.split!r}")
     val_loader = _validation_loader(tcfg, data_dir, splits_file, enc, ctx)
-
-    from .model.build import build
-
-    torch.manual_seed(tcfg.seed)
-    model, criterion, postprocess = build(mcfg)
-    model.to(device)
-    opt, sched = make_optimizer(model, tcfg.lr, tcfg.backbone_lr_scale, tcfg.weight_decay, tcfg.warmup_steps,
-                                tcfg.max_steps)
-    scaler = grad_scaler(device, tcfg.precision)
-    step = 0
-    if resume:
-        state = load_checkpoint(out)
-        model.load_state_dict(state["model"])
-        opt.load_state_dict(state["optimizer"])
-        sched.load_state_dict(state["scheduler"])
-        if state.get("scaler"):
-            scaler.load_state_dict(state["scaler"])
-        step = int(state["step"])
-        if ctx.is_main:
-            _cut_metrics(out / METRICS, step)
-    core = model
-    if ctx.enabled:
-        model = torch.nn.parallel.DistributedDataParallel(model, device_ids=[device.index] if device.type == "cuda"
-                                                          else None)
-    model.train()
-
-    end = min(tcfg.max_steps, tcfg.stop_at or tcfg.max_steps)
-    acc = tcfg.accumulate
+    if resume and ctx.is_main:
+        MetricsLog.cut(out / METRICS, run.step)
+    step, end, acc = run.step, min(tcfg.max_steps, tcfg.stop_at or tcfg.max_steps), tcfg.accumulate
     plan = ShuffledPlan(index, tcfg.batch_size, tcfg.seed, ctx.rank, ctx.world_size, tcfg.shuffle_groups)
     stream = BatchStream(index, plan, range(step * acc, max(step, end) * acc), enc, tcfg.rot180_prob, tcfg.seed,
                          ctx.rank)
     workers = default_workers() if tcfg.num_workers < 0 else tcfg.num_workers
     batches = iter(make_loader(stream, workers, tcfg.prefetch, pin_memory=device.type == "cuda"))
-
-    log = open(out / METRICS, "a") if ctx.is_main else None
+    log = MetricsLog(out / METRICS, ctx.is_main)
     bar, task = _progress(tcfg.max_steps, step) if progress and ctx.is_main else (None, None)
     t0, frames_done, wait_s, last = time.perf_counter(), 0, 0.0, {}
-
-    def write(rec: dict) -> None:
-        if log is not None:
-            log.write(json.dumps(rec) + "\n")
-            log.flush()
-
     try:
         while step < end:
             t_wait = time.perf_counter()
             micro = [next(batches) for _ in range(acc)]
             wait_s += time.perf_counter() - t_wait
-            res = train_one_step(model, criterion, opt, sched, scaler, micro, device, tcfg.precision, tcfg.grad_clip,
-                                 tcfg.seed, step)
+            res = train_one_step(run.model, run.criterion, run.opt, run.sched, run.scaler, micro, device,
+                                 tcfg.precision, tcfg.grad_clip, tcfg.seed, step)
             step += 1
             frames_done += sum(len(b["frame_ids"]) for b in micro) * ctx.world_size
             elapsed = max(time.perf_counter() - t0, 1e-9)
@@ -145,25 +173,22 @@ def train(tcfg: TrainConfig, data_dir: str | Path, out: str | Path, resume: bool
             if bar is not None:
                 bar.update(task, advance=1, loss=last["loss"], rate=last["frames_per_s"])
             if step % tcfg.log_every == 0 or step == 1 or step == tcfg.max_steps:
-                write(last)
-            out_of_time = bool(tcfg.max_minutes) and elapsed / 60.0 >= tcfg.max_minutes
-            if tcfg.max_minutes:
-                out_of_time = any_rank(out_of_time, ctx, device)  # every rank stops at the same step
+                log.write(last)
+            out_of_time = bool(tcfg.max_minutes) and any_rank(elapsed / 60.0 >= tcfg.max_minutes, ctx, device)
             if ctx.is_main and (step % tcfg.ckpt_every == 0 or step == end or out_of_time):
-                save_checkpoint(out / LAST, model, opt, sched, scaler, step, mcfg, tcfg)
+                save_checkpoint(out / LAST, run.model, run.opt, run.sched, run.scaler, step, run.mcfg, tcfg)
             if val_loader is not None and ((tcfg.val_every and step % tcfg.val_every == 0) or step == tcfg.max_steps):
                 if ctx.is_main:
-                    last["val"] = evaluate(core, postprocess, val_loader, device, tcfg.precision)
-                    write({"step": step, "val": last["val"]})
+                    last["val"] = evaluate(run.core, run.postprocess, val_loader, device, tcfg.precision)
+                    log.write({"step": step, "val": last["val"]})
                 barrier(ctx)
             if out_of_time:
-                write({"step": step, "stopped": f"max_minutes {tcfg.max_minutes} reached"})
+                log.write({"step": step, "stopped": f"max_minutes {tcfg.max_minutes} reached"})
                 break
     finally:
         if bar is not None:
             bar.stop()
-        if log is not None:
-            log.close()
+        log.close()
     barrier(ctx)
     return last
 
@@ -192,8 +217,3 @@ class _Reiterable:
 
     def __iter__(self):
         return iter(make_loader(self.stream, self.workers, self.prefetch))
-
-
-def with_cli(cfg: TrainConfig, **kw) -> TrainConfig:
-    """``cfg`` with the command-line values that were given (None: keep the file's)."""
-    return replace(cfg, **{k: v for k, v in kw.items() if v is not None})

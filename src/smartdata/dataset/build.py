@@ -1,13 +1,19 @@
-"""``smart dataset build``: plan → imagery / prefetch → tasks → manifest.
+"""``smart dataset build``: plan → imagery / prefetch / SD extracts → tasks → manifest.
 
-* Plan: find the inputs under every root, sort them, cut them into tasks of ``inputs_per_task``.
+* Tasks: find the inputs under every root, sort them, cut them into tasks of ``inputs_per_task``. Tasks of
+  an earlier build of the same pipeline keep their inputs and ids; inputs added since form new tasks.
+* Plan (in the worker pool, ``plan.py``): every frame's pose, its city and the tiles its crop reads.
 * Imagery: ``simulated`` renders the project's own imagery per city (cached under
-  ``cache/sim_imagery/<city>-<hash>``); a network source prefetches the unique tile set of all frames,
-  concurrently and politely, before any task runs.
+  ``cache/sim_imagery/<city>-<hash>``); a network source prints the plan (``plan_report.py``), refuses to
+  start when it would fetch more than ``[imagery] max_tiles``, then prefetches the unique tile set of all
+  frames, concurrently and politely, before any task runs.
+* SD: per-city sources (a file, a folder, an ``[sd.sources]`` table) are clipped once per city to the
+  city's footprints (``sd_extracts.py``); workers load only their city's small extract.
 * Tasks: each writes one shard atomically and then a record in ``_progress/``; a rerun of the same command
-  skips recorded tasks, so a killed build resumes and ends with the same rows.
+  skips recorded tasks, so a killed build resumes and ends with the same rows. A rerun on a finished
+  dataset of the same pipeline and inputs says "up to date" and changes nothing.
 * Manifest: schema version, pipeline, sources and versions, counts, every shard (rows, bytes, sha256),
-  skipped inputs and frames with reasons.
+  skipped inputs and frames with reasons; rewritten atomically after every build (appends included).
 """
 
 from __future__ import annotations
@@ -16,6 +22,7 @@ import hashlib
 import json
 import shutil
 import time
+from collections import Counter
 from dataclasses import dataclass
 from importlib import metadata
 from pathlib import Path
@@ -25,18 +32,20 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 
 from .. import __version__
 from ..atomic import atomic_write_json
-from ..av2.frames import SamplingConfig, sample_frames
 from ..av2.inputs import AV2Input, discover_inputs
 from ..errors import ConfigError, SmartDataError
-from ..geo.cities import city_from_any
 from ..shards.schema import SCHEMA_VERSION
 from ..sim import SIMULATED_LABEL
 from ..tiles.redact import redact_text
 from .executors import EXECUTORS, default_workers
 from .pipeline_config import PipelineConfig
+from .plan import FramePlan, PlanRequest, plan_frames
+from .plan_report import PlanReport, make_plan_report, print_plan
+from .sd_extracts import SDPlan, prepare_extracts, uses_extracts
 from .task import ImageryPlan, TaskSpec
 
 PLAN_FILE = "_progress/plan.json"
+OURS = ("shards", "_progress", "manifest.json", "preview.png", "splits.json")  # what --overwrite may delete
 
 
 @dataclass
@@ -44,36 +53,51 @@ class BuildResult:
     out_dir: Path
     manifest: dict
     seconds: float
+    up_to_date: bool = False
+    new_tasks: int = 0
 
 
-def _input_city(item: AV2Input) -> str:
-    if item.kind == "scenario":
-        import pyarrow.parquet as pq
-
+def discover_all(cfg: PipelineConfig, strict: bool) -> tuple[list[AV2Input], list[dict]]:
+    """Every input under the roots, sorted by folder, and the folders that could not be read."""
+    inputs: list[AV2Input] = []
+    root_errors: list[dict] = []
+    for root in cfg.roots:
+        folder_errors: list = []
         try:
-            city = pq.read_table(item.data_path, columns=["city"]).column("city")[0].as_py()
-        except Exception as exc:  # a corrupt file is reported by its task
-            raise SmartDataError(f"{item.data_path}: {exc}") from None
-        return city_from_any(city).code
-    import re
+            inputs.extend(discover_inputs(root, None if strict else folder_errors))
+        except SmartDataError as exc:
+            if strict:
+                raise
+            root_errors.append({"input": root, "frame_id": None, "reason": str(exc)})
+        root_errors.extend({"input": str(f), "frame_id": None, "reason": msg} for f, msg in folder_errors)
+    inputs.sort(key=lambda i: str(i.folder))
+    return inputs, root_errors
 
-    m = re.search(r"____([A-Z]{3})_city_", item.map_path.name)
-    return m.group(1) if m else "UNKNOWN"
+
+def plan_request(cfg: PipelineConfig) -> PlanRequest:
+    from ..tiles.provider import tile_layout
+
+    size = tile_layout(cfg.imagery.source).tile_size_px if cfg.imagery.source != "simulated" else 0
+    return PlanRequest(cfg.rate_hz, cfg.drop_still_m, size, cfg.imagery.zoom, cfg.imagery.res_m_per_px)
 
 
-def _sim_imagery(cfg: PipelineConfig, inputs: list[AV2Input], console: Console) -> ImageryPlan:
+def run_plan(cfg: PipelineConfig, inputs: list[AV2Input], workers: int, console: Console) -> FramePlan:
+    columns = (TextColumn("[bold]planning[/bold]"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(), TimeRemainingColumn())
+    with Progress(*columns, console=console, transient=True) as bar:
+        t = bar.add_task("inputs", total=len(inputs))
+        return plan_frames(inputs, plan_request(cfg), workers, on_chunk=lambda n: bar.advance(t, n))
+
+
+def _sim_imagery(cfg: PipelineConfig, inputs: list[AV2Input], city_by_input: dict[str, str], console: Console) -> ImageryPlan:
     from ..sim.imagery import render_imagery_for_maps
 
     by_city: dict[str, list[Path]] = {}
     for item in inputs:
-        try:
-            by_city.setdefault(_input_city(item), []).append(item.map_path)
-        except SmartDataError:
-            continue
+        city = city_by_input.get(str(item.folder))
+        if city is not None:
+            by_city.setdefault(city, []).append(item.map_path)
     specs, labels = {}, {}
     for city, maps in sorted(by_city.items()):
-        if city == "UNKNOWN":
-            continue
         h = hashlib.sha256()
         for m in sorted(maps):
             h.update(hashlib.sha256(Path(m).read_bytes()).digest())
@@ -92,36 +116,34 @@ def _sim_imagery(cfg: PipelineConfig, inputs: list[AV2Input], console: Console) 
     return ImageryPlan(specs, labels, simulated=True)
 
 
-def _plan_frames(cfg: PipelineConfig, inputs: list[AV2Input]) -> list:
-    """Every sampled frame of every readable input (unreadable ones are reported by their tasks)."""
-    frames = []
-    for item in inputs:
-        try:
-            frames.extend(sample_frames(item, SamplingConfig(cfg.rate_hz, cfg.drop_still_m)))
-        except SmartDataError:
-            continue
-    return frames
-
-
-def _network_imagery(cfg: PipelineConfig, frames: list, console: Console) -> ImageryPlan:
-    from ..raster.bev_grid import BEVGrid
-    from ..raster.satellite_crop import SatelliteCropper
+def _network_imagery(cfg: PipelineConfig, plan: FramePlan, report: PlanReport, console: Console) -> ImageryPlan:
+    from ..retry_policy import RetryPolicy
     from ..tiles.provider import open_tile_provider
 
     im = cfg.imagery
-    from ..retry_policy import RetryPolicy
-
     policy = RetryPolicy(max_attempts=im.max_attempts, base_delay_s=im.retry_base_delay_s)
     provider = open_tile_provider(im.source, cfg.cache_root, im.cache_only, im.workers, im.rate_limit_rps, policy=policy, timeout_s=im.timeout_s)
     if provider.fetcher is not None:
-        cropper = SatelliteCropper(provider, im.zoom, BEVGrid(im.res_m_per_px))
-        tiles = {t for f in frames for t in cropper.tiles_for(f.lat_deg, f.lon_deg, f.heading_enu_rad)}
-        console.print(f"prefetching {len(tiles)} unique tiles for {len(frames)} frames ({provider.label})")
-        with Progress(TextColumn("tiles"), BarColumn(), MofNCompleteColumn(), TimeRemainingColumn(), console=console, transient=True) as bar:
-            t = bar.add_task("tiles", total=len(tiles))
-            report = provider.prefetch(tiles, on_done=lambda n: bar.advance(t, n))
-        if report is not None and report.failed:
-            console.print(f"[yellow]{len(report.failed)} tiles could not be fetched; their frames will be skipped[/yellow]")
+        if report.over_max_tiles:
+            raise ConfigError(
+                f"this build would download {report.tiles_to_fetch} tiles, more than [imagery] max_tiles = {im.max_tiles} "
+                f"in {cfg.source_file or 'the pipeline'}; no tile was requested. Raise max_tiles (0 = no limit) or build fewer inputs"
+            )
+        console.print(f"prefetching {report.tiles_to_fetch} of {len(plan.tiles)} unique tiles for {plan.frames} frames ({provider.label})")
+        columns = (TextColumn("tiles"), BarColumn(), MofNCompleteColumn(), TextColumn("{task.fields[rate]}"),
+                   TimeElapsedColumn(), TimeRemainingColumn())
+        with Progress(*columns, console=console, transient=False) as bar:
+            t = bar.add_task("tiles", total=report.tiles_to_fetch, rate="")
+            t0 = time.perf_counter()
+            done = {"n": 0}
+
+            def advance(n: int) -> None:
+                done["n"] += n
+                bar.update(t, advance=n, rate=f"{done['n'] / max(time.perf_counter() - t0, 1e-9):.1f} tiles/s")
+
+            fetch = provider.prefetch(plan.tiles, on_done=advance)
+        if fetch is not None and fetch.failed:
+            console.print(f"[yellow]{len(fetch.failed)} tiles could not be fetched; their frames will be skipped[/yellow]")
     simulated = _is_simulated_tiles(im.source)
     label = f"{SIMULATED_LABEL}:{provider.label}" if simulated else provider.label
     return ImageryPlan({}, {}, simulated=simulated, default_spec=im.source, default_label=label)
@@ -149,36 +171,76 @@ def _is_simulated_tiles(spec: str) -> bool:
     return False
 
 
-def _prefetch_overpass(cfg: PipelineConfig, frames: list) -> None:
+def _prefetch_overpass(cfg: PipelineConfig, plan: FramePlan) -> None:
     import numpy as np
 
     from ..sd.source import load_roads_for_points
 
-    lat = np.array([f.lat_deg for f in frames])
-    lon = np.array([f.lon_deg for f in frames])
+    pts = list(plan.points_by_city.values())
+    lat = np.concatenate([p[0] for p in pts]) if pts else np.zeros(0)
+    lon = np.concatenate([p[1] for p in pts]) if pts else np.zeros(0)
     load_roads_for_points(cfg.sd.source, lat, lon, cfg.sd.margin_m, Path(cfg.cache_root) / "overpass", cfg.sd.cache_only)
 
 
+def _remove_ours(out: Path) -> None:
+    """``--overwrite``: delete only what a build wrote, never a user's other files in the folder."""
+    for name in OURS:
+        p = out / name
+        if p.is_dir():
+            shutil.rmtree(p)
+        elif p.exists():
+            p.unlink()
+
+
 def _prepare_out_dir(out: Path, cfg: PipelineConfig, overwrite: bool) -> dict | None:
-    """Returns the existing plan when resuming; refuses to touch a finished or foreign dataset."""
+    """The plan of an earlier build of the same pipeline here (finished or not), or None for a fresh start.
+
+    Refuses a folder that holds another pipeline's dataset (unless ``overwrite``) or files that are not a
+    smart dataset's.
+    """
     plan_path = out / PLAN_FILE
-    if out.exists() and any(out.iterdir()):
-        ours = (out / "manifest.json").exists() or plan_path.exists()
-        if overwrite:
-            if not ours:
-                raise ConfigError(f"{out} is not empty and is not a smart dataset; refusing to delete it, pick another --out")
-            shutil.rmtree(out)
-        elif (out / "manifest.json").exists():
-            raise ConfigError(f"{out} already holds a finished dataset; pass --overwrite to rebuild it")
-        elif plan_path.exists():
-            plan = json.loads(plan_path.read_text())
-            if plan.get("fingerprint") != cfg.fingerprint():
-                raise ConfigError(f"{out} holds an unfinished build of a different pipeline; pass --overwrite to start over")
-            return plan
-        else:
-            raise ConfigError(f"{out} is not empty and is not a smart dataset; pick another --out")
-    out.mkdir(parents=True, exist_ok=True)
-    return None
+    manifest_path = out / "manifest.json"
+    if not (out.exists() and any(out.iterdir())):
+        out.mkdir(parents=True, exist_ok=True)
+        return None
+    ours = manifest_path.exists() or plan_path.exists()
+    if not ours:
+        what = "refusing to delete it" if overwrite else "pick another --out"
+        raise ConfigError(f"{out} is not empty and is not a smart dataset; {what}, pick another --out")
+    if overwrite:
+        _remove_ours(out)
+        return None
+    fingerprint = None
+    plan = None
+    if plan_path.exists():
+        plan = json.loads(plan_path.read_text())
+        fingerprint = plan.get("fingerprint")
+    elif manifest_path.exists():
+        fingerprint = json.loads(manifest_path.read_text()).get("pipeline_fingerprint")
+    if fingerprint != cfg.fingerprint():
+        state = "a finished dataset" if manifest_path.exists() else "an unfinished build"
+        raise ConfigError(f"{out} holds {state} of a different pipeline; pass --overwrite to rebuild it, or pick another --out")
+    return plan or {"fingerprint": fingerprint, "tasks": []}
+
+
+def _assign_tasks(previous: dict | None, inputs: list[AV2Input], per_task: int) -> tuple[list[list[str]], int]:
+    """Earlier tasks keep their inputs and ids; inputs not in any of them form new tasks. Returns (tasks, new)."""
+    folders = [str(i.folder) for i in inputs]
+    old: list[list[str]] = []
+    if previous:
+        tasks = previous.get("tasks", [])
+        if isinstance(tasks, int):  # plan files of earlier versions: the count and the sorted inputs
+            prev = previous.get("inputs", [])
+            tasks = [prev[i : i + per_task] for i in range(0, len(prev), per_task)]
+        old = [list(t) for t in tasks]
+    known = {f for t in old for f in t}
+    removed = sorted(known - set(folders))
+    if removed:
+        raise ConfigError(f"{len(removed)} input(s) of the existing dataset are no longer under [inputs] (first: {removed[0]}); "
+                          "pass --overwrite to rebuild without them")
+    new = [f for f in folders if f not in known]
+    fresh = [new[i : i + per_task] for i in range(0, len(new), per_task)]
+    return old + fresh, len(fresh)
 
 
 def _versions() -> dict:
@@ -198,35 +260,37 @@ def build_dataset(cfg: PipelineConfig, out: str | Path, workers: int | None = No
     out = Path(out)
     if executor not in EXECUTORS:
         raise ConfigError(f"unknown executor {executor!r}: use local or ray")
-    _prepare_out_dir(out, cfg, overwrite)
-    inputs: list[AV2Input] = []
-    root_errors: list[dict] = []
-    for root in cfg.roots:
-        folder_errors: list = []
-        try:
-            inputs.extend(discover_inputs(root, None if strict else folder_errors))
-        except SmartDataError as exc:
-            if strict:
-                raise
-            root_errors.append({"input": root, "frame_id": None, "reason": str(exc)})
-        root_errors.extend({"input": str(f), "frame_id": None, "reason": msg} for f, msg in folder_errors)
-    inputs.sort(key=lambda i: str(i.folder))
-    needs_plan = cfg.imagery.source != "simulated" or cfg.sd.source.startswith("overpass")
-    frames = _plan_frames(cfg, inputs) if needs_plan else []
-    if cfg.imagery.source == "simulated":
-        imagery = _sim_imagery(cfg, inputs, console)
-    else:
-        imagery = _network_imagery(cfg, frames, console)
-    if cfg.sd.source.startswith("overpass"):
-        _prefetch_overpass(cfg, frames)
-    n = cfg.inputs_per_task
-    specs = [TaskSpec(k, tuple(inputs[i : i + n]), cfg, imagery, str(out), strict) for k, i in enumerate(range(0, len(inputs), n))]
-    atomic_write_json(out / PLAN_FILE, {"fingerprint": cfg.fingerprint(), "tasks": len(specs), "inputs": [str(i.folder) for i in inputs]})
-    done = {int(p.stem.split("-")[1]) for p in (out / "_progress").glob("task-*.json")}
-    todo = [s for s in specs if s.task_id not in done or not _record_ok(out, s.task_id)]
+    previous = _prepare_out_dir(out, cfg, overwrite)
+    inputs, root_errors = discover_all(cfg, strict)
+    task_inputs, n_new = _assign_tasks(previous, inputs, cfg.inputs_per_task)
+    manifest_path = out / "manifest.json"
+    if manifest_path.exists() and n_new == 0 and all(_record_ok(out, k) for k in range(len(task_inputs))):
+        console.print(f"{out}: up to date ({len(task_inputs)} tasks of pipeline {cfg.fingerprint()} already built)")
+        return BuildResult(out, json.loads(manifest_path.read_text()), time.perf_counter() - t0, up_to_date=True)
     workers = workers if workers else (cfg.workers or default_workers())
-    if done:
-        console.print(f"resuming: {len(specs) - len(todo)} of {len(specs)} tasks already done")
+    plan = run_plan(cfg, inputs, workers, console)
+    report = make_plan_report(cfg, len(inputs), plan)
+    if report.tiles_to_fetch or report.over_max_tiles:
+        print_plan(report, console)
+    if cfg.imagery.source == "simulated":
+        imagery = _sim_imagery(cfg, inputs, plan.city_by_input, console)
+    else:
+        imagery = _network_imagery(cfg, plan, report, console)
+    if cfg.sd.source.startswith("overpass"):
+        _prefetch_overpass(cfg, plan)
+    sd = SDPlan()
+    if uses_extracts(cfg):
+        sd, clips = prepare_extracts(cfg, plan.points_by_city, on_clip=lambda j: console.print(
+            f"clipping the SD roads of {j.city} ({j.cells} cells ≈ {j.area_km2:.0f} km²) from {j.source}"))
+        for c in clips:
+            console.print(f"  {c.ways_kept} ways, {c.nodes_written} nodes → {c.out} in {c.seconds:.1f} s")
+    by_folder = {str(i.folder): i for i in inputs}
+    specs = [TaskSpec(k, tuple(by_folder[f] for f in fs), cfg, imagery, str(out), strict, sd) for k, fs in enumerate(task_inputs)]
+    atomic_write_json(out / PLAN_FILE, {"fingerprint": cfg.fingerprint(), "tasks": task_inputs})
+    todo = [s for s in specs if not _record_ok(out, s.task_id)]
+    if len(todo) < len(specs):
+        verb = "appending" if manifest_path.exists() else "resuming"
+        console.print(f"{verb}: {len(specs) - len(todo)} of {len(specs)} tasks already done")
     columns = (TextColumn("[bold]building[/bold]"), BarColumn(), MofNCompleteColumn(), TextColumn("{task.fields[rows]} rows"),
                TextColumn("{task.fields[rate]}"), TimeElapsedColumn(), TimeRemainingColumn())
     with Progress(*columns, console=console) as bar:
@@ -240,7 +304,21 @@ def build_dataset(cfg: PipelineConfig, out: str | Path, workers: int | None = No
 
         EXECUTORS[executor](todo, workers, on_done)
     manifest = _write_manifest(out, cfg, specs, inputs, imagery, root_errors, time.perf_counter() - t0, workers, executor)
-    return BuildResult(out, manifest, time.perf_counter() - t0)
+    return BuildResult(out, manifest, time.perf_counter() - t0, new_tasks=len(todo))
+
+
+def quality_problem(manifest: dict, max_skipped_fraction: float) -> str | None:
+    """Why a finished build must count as failed (0 frames, or too many frames skipped), with the top reasons."""
+    c = manifest["counts"]
+    total = c["frames"] + c["frames_skipped"]
+    reasons = Counter(s["reason"] for s in manifest["skipped"])
+    top = "; ".join(f"{n} × {r[:160]}" for r, n in reasons.most_common(5))
+    if c["frames"] == 0:
+        return f"the build produced 0 frames. Top skip reasons: {top or 'no inputs found under [inputs] roots'}"
+    if total and c["frames_skipped"] / total > max_skipped_fraction:
+        return (f"{c['frames_skipped']} of {total} frames were skipped, more than [output] max_skipped_fraction = "
+                f"{max_skipped_fraction:g}. Top skip reasons: {top}")
+    return None
 
 
 def _record_ok(out: Path, task_id: int) -> bool:
@@ -248,7 +326,7 @@ def _record_ok(out: Path, task_id: int) -> bool:
         rec = json.loads((out / "_progress" / f"task-{task_id:05d}.json").read_text())
     except (OSError, ValueError):
         return False
-    return rec["shard"] is None or (out / rec["shard"]).is_file()
+    return rec.get("task_id") == task_id and (rec["shard"] is None or (out / rec["shard"]).is_file())
 
 
 def _write_manifest(out: Path, cfg: PipelineConfig, specs, inputs, imagery: ImageryPlan, root_errors, seconds: float, workers: int, executor: str) -> dict:
@@ -263,7 +341,7 @@ def _write_manifest(out: Path, cfg: PipelineConfig, specs, inputs, imagery: Imag
         "pipeline": json.loads(redact_text(json.dumps(cfg.to_json()))),
         "pipeline_fingerprint": cfg.fingerprint(),
         "sources": {
-            "sd": {"source": redact_text(cfg.sd.source), "highways": cfg.sd.highways, "margin_m": cfg.sd.margin_m, "licence": "ODbL 1.0, © OpenStreetMap contributors"},
+            "sd": {"source": redact_text(cfg.sd.source), "sources": {c: f for c, f in cfg.sd.sources}, "highways": cfg.sd.highways, "margin_m": cfg.sd.margin_m, "licence": "ODbL 1.0, © OpenStreetMap contributors"},
             "imagery": {
                 "simulated": imagery.simulated,
                 "labels": sorted(set(imagery.label_by_city.values()) | ({imagery.default_label} if imagery.default_label else set())),
@@ -283,7 +361,8 @@ def _write_manifest(out: Path, cfg: PipelineConfig, specs, inputs, imagery: Imag
         },
         "shards": shards,
         "skipped": skipped,
-        "build": {"seconds": round(seconds, 2), "workers": workers, "executor": executor, "frames_per_s": round(frames / max(seconds, 1e-9), 2)},
+        "build": {"seconds": round(seconds, 2), "workers": workers, "executor": executor, "frames_per_s": round(frames / max(seconds, 1e-9), 2),
+                  "worker_peak_rss_mb": max((r.get("worker_peak_rss_mb", 0.0) for r in records), default=0.0)},
     }
     atomic_write_json(out / "manifest.json", manifest)
     return manifest

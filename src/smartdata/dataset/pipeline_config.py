@@ -1,18 +1,22 @@
 """A pipeline TOML: the inputs and settings of one dataset build. Relative paths are relative to the TOML file.
 
 ```toml
-[dataset]   name = "sample"
+[dataset]   name = "sample"   cache_root = "../cache"
 [inputs]    roots = ["../data/samples/av2_sdplusplus"]        # scenario / sensor-log roots or simulated worlds
 [sampling]  rate_hz = 2.0        drop_still_m = 0.0
 [lane_graph] include_bike = false
-[sd]        source = "per-input"  # an OSM file, "overpass[:URL]", or "per-input" (the OSM file in each input folder)
+[sd]        source = "per-input"  # an OSM file, a folder of OSM files, "overpass[:URL]", "per-input"
+                                  # (the OSM file in each input folder) or "per-city" (the [sd.sources] table)
             margin_m = 0.0   highways = "drivable"   cache_only = false
+[sd.sources] ATX = "osm/texas-latest.osm.pbf"          # one OSM file per city code; a file may serve several
 [imagery]   source = "simulated"  # or mapbox, an XYZ template, an .mbtiles file, a tile folder
             zoom = 20   res_m_per_px = 0.2   jpeg_quality = 90   seed = 0   cache_only = false
-            workers = 8   rate_limit_rps = 20.0
-[output]    inputs_per_task = 8   row_group_rows = 64
+            workers = 8   rate_limit_rps = 20.0   max_tiles = 0 (0 = no limit)
+[output]    inputs_per_task = 8   row_group_rows = 64   max_skipped_fraction = 0.5
 [execution] workers = 0           # 0 = one per core
 ```
+
+Unknown sections and keys are errors that list the known ones; booleans must be TOML booleans.
 """
 
 from __future__ import annotations
@@ -20,10 +24,13 @@ from __future__ import annotations
 import hashlib
 import json
 import tomllib
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 
-from ..errors import ConfigError, InputFileError
+from ..errors import ConfigError, InputFileError, UnknownCityError
+from ..geo.cities import city_from_any
+
+PER_CITY = "per-city"
 
 
 @dataclass(frozen=True)
@@ -32,6 +39,10 @@ class SDSettings:
     margin_m: float = 0.0
     highways: str = "drivable"
     cache_only: bool = False
+    sources: tuple[tuple[str, str], ...] = ()  # (city code, OSM file) pairs when source = "per-city"
+
+    def source_by_city(self) -> dict[str, str]:
+        return dict(self.sources)
 
 
 @dataclass(frozen=True)
@@ -47,6 +58,10 @@ class ImagerySettings:
     max_attempts: int = 8
     retry_base_delay_s: float = 0.5
     timeout_s: float = 15.0
+    max_tiles: int = 0  # a build that would download more tiles stops before the first request (0 = no limit)
+
+
+_EXECUTION_ONLY_IMAGERY = ("workers", "rate_limit_rps", "cache_only", "max_attempts", "retry_base_delay_s", "timeout_s", "max_tiles")
 
 
 @dataclass(frozen=True)
@@ -60,6 +75,7 @@ class PipelineConfig:
     imagery: ImagerySettings = field(default_factory=ImagerySettings)
     inputs_per_task: int = 8
     row_group_rows: int = 64
+    max_skipped_fraction: float = 0.5
     workers: int = 0
     cache_root: str = "cache"
     source_file: str = ""
@@ -68,15 +84,49 @@ class PipelineConfig:
         return asdict(self)
 
     def fingerprint(self) -> str:
-        """What decides the rows: everything but the execution settings."""
+        """What decides the rows of a frame: everything but the inputs, the execution settings and the name.
+
+        The roots are left out so that adding scenarios (or a root) to ``[inputs]`` extends the same dataset.
+        """
         d = self.to_json()
-        for k in ("workers", "source_file"):
+        for k in ("workers", "source_file", "roots", "name", "max_skipped_fraction"):
             d.pop(k)
-        d["imagery"] = {k: v for k, v in d["imagery"].items() if k not in ("workers", "rate_limit_rps", "cache_only", "max_attempts", "retry_base_delay_s", "timeout_s")}
+        d["sd"].pop("cache_only")
+        d["imagery"] = {k: v for k, v in d["imagery"].items() if k not in _EXECUTION_ONLY_IMAGERY}
         return hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()[:16]
 
 
-_SECTIONS = {"dataset", "inputs", "sampling", "lane_graph", "sd", "imagery", "output", "execution"}
+_KEYS = {
+    "dataset": {"name", "cache_root"},
+    "inputs": {"roots"},
+    "sampling": {"rate_hz", "drop_still_m"},
+    "lane_graph": {"include_bike"},
+    "sd": {f.name for f in fields(SDSettings)},
+    "imagery": {f.name for f in fields(ImagerySettings)},
+    "output": {"inputs_per_task", "row_group_rows", "max_skipped_fraction"},
+    "execution": {"workers"},
+}
+_BOOLS = {("lane_graph", "include_bike"), ("sd", "cache_only"), ("imagery", "cache_only")}
+_STRINGS = {("dataset", "name"), ("dataset", "cache_root"), ("sd", "source"), ("sd", "highways"), ("imagery", "source")}
+
+
+def _check_keys(p: Path, data: dict) -> None:
+    unknown = set(data) - set(_KEYS)
+    if unknown:
+        raise InputFileError(p, f"unknown sections {sorted(unknown)}; known sections: {sorted(_KEYS)}")
+    for section, table in data.items():
+        if not isinstance(table, dict):
+            raise InputFileError(p, f"[{section}] must be a table")
+        bad = set(table) - _KEYS[section]
+        if bad:
+            raise InputFileError(p, f"unknown keys {sorted(bad)} in [{section}]; known keys: {sorted(_KEYS[section])}")
+        for key, value in table.items():
+            if (section, key) in _BOOLS and not isinstance(value, bool):
+                raise InputFileError(p, f"[{section}] {key} must be a TOML boolean (true or false), got {value!r}")
+            if (section, key) in _STRINGS and not isinstance(value, str):
+                raise InputFileError(p, f"[{section}] {key} must be a string, got {value!r}")
+            if (section, key) not in _BOOLS and isinstance(value, bool):
+                raise InputFileError(p, f"[{section}] {key} must be a number or string, not a boolean")
 
 
 def load_pipeline(path: str | Path) -> PipelineConfig:
@@ -87,22 +137,40 @@ def load_pipeline(path: str | Path) -> PipelineConfig:
         data = tomllib.loads(p.read_text())
     except tomllib.TOMLDecodeError as exc:
         raise InputFileError(p, f"malformed TOML ({exc})") from None
-    unknown = set(data) - _SECTIONS
-    if unknown:
-        raise InputFileError(p, f"unknown sections {sorted(unknown)}; allowed: {sorted(_SECTIONS)}")
+    _check_keys(p, data)
     base = p.resolve().parent
 
     def rel(v: str) -> str:
-        if v.startswith(("http://", "https://", "overpass", "mapbox")) or v in ("simulated", "per-input"):
+        if v.startswith(("http://", "https://", "overpass", "mapbox")) or v in ("simulated", "per-input", PER_CITY):
             return v
         q = Path(v)
         return str(q if q.is_absolute() else (base / q).resolve())
 
     roots = data.get("inputs", {}).get("roots")
-    if not roots:
+    if not roots or not isinstance(roots, list):
         raise InputFileError(p, "[inputs] roots = [...] is required")
+    sd_table = dict(data.get("sd", {}))
+    sources = sd_table.pop("sources", None)
+    if sources is not None:
+        if not isinstance(sources, dict) or not sources:
+            raise InputFileError(p, "[sd.sources] must be a table of city code = \"OSM file\", e.g. ATX = \"texas-latest.osm.pbf\"")
+        pairs = []
+        for code, file in sorted(sources.items()):
+            try:
+                city = city_from_any(code).code
+            except UnknownCityError as exc:
+                raise InputFileError(p, f"[sd.sources] {exc}") from None
+            if not isinstance(file, str):
+                raise InputFileError(p, f"[sd.sources] {code} must be the path of an OSM file")
+            pairs.append((city, rel(file)))
+        if sd_table.get("source", PER_CITY) != PER_CITY:
+            raise InputFileError(p, f"[sd.sources] is given, so [sd] source must be \"{PER_CITY}\" or absent")
+        sd_table["source"] = PER_CITY
+        sd_table["sources"] = tuple(pairs)
+    elif sd_table.get("source") == PER_CITY:
+        raise InputFileError(p, f"[sd] source = \"{PER_CITY}\" needs an [sd.sources] table (one OSM file per city code)")
     try:
-        sd = SDSettings(**{**data.get("sd", {}), "source": rel(data.get("sd", {}).get("source", "per-input"))})
+        sd = SDSettings(**{**sd_table, "source": rel(sd_table.get("source", "per-input"))})
         im = ImagerySettings(**{**data.get("imagery", {}), "source": rel(data.get("imagery", {}).get("source", "simulated"))})
         out = data.get("output", {})
         smp = data.get("sampling", {})
@@ -111,17 +179,31 @@ def load_pipeline(path: str | Path) -> PipelineConfig:
             roots=tuple(rel(r) for r in roots),
             rate_hz=float(smp.get("rate_hz", 2.0)),
             drop_still_m=float(smp.get("drop_still_m", 0.0)),
-            include_bike=bool(data.get("lane_graph", {}).get("include_bike", False)),
+            include_bike=data.get("lane_graph", {}).get("include_bike", False),
             sd=sd,
             imagery=im,
             inputs_per_task=int(out.get("inputs_per_task", 8)),
             row_group_rows=int(out.get("row_group_rows", 64)),
+            max_skipped_fraction=float(out.get("max_skipped_fraction", 0.5)),
             workers=int(data.get("execution", {}).get("workers", 0)),
             cache_root=rel(data.get("dataset", {}).get("cache_root", "../cache")),
             source_file=str(p),
         )
-    except TypeError as exc:
-        raise InputFileError(p, f"unknown setting ({exc})") from None
+    except (TypeError, ValueError) as exc:
+        raise InputFileError(p, f"bad setting ({exc})") from None
     if cfg.inputs_per_task < 1 or cfg.row_group_rows < 1 or cfg.rate_hz <= 0:
         raise ConfigError(f"{p}: inputs_per_task, row_group_rows and rate_hz must be positive")
+    if not 0.0 <= cfg.max_skipped_fraction <= 1.0:
+        raise ConfigError(f"{p}: [output] max_skipped_fraction must lie in [0, 1], got {cfg.max_skipped_fraction}")
+    if cfg.imagery.max_tiles < 0:
+        raise ConfigError(f"{p}: [imagery] max_tiles must be >= 0 (0 = no limit), got {cfg.imagery.max_tiles}")
+    _check_zoom(p, cfg.imagery)
     return cfg
+
+
+def _check_zoom(p: Path, im: ImagerySettings) -> None:
+    """The zoom must lie in the source's range: Mapbox satellite 0–22, other XYZ servers 0–24."""
+    top = 22 if im.source.startswith("mapbox") else 24
+    if not isinstance(im.zoom, int) or not 0 <= im.zoom <= top:
+        raise ConfigError(f"{p}: [imagery] zoom = {im.zoom!r} is outside the range 0–{top} of source {im.source.split('?')[0]!r}")
+

@@ -2,11 +2,15 @@
 
 Runs in a worker process (local pool or Ray). Sources are opened once per worker and reused: the
 regional SD index, the satellite cropper (with its decoded-tile LRU). Tiles were fetched before the
-tasks started, so workers read them in cache-only mode and never touch the network.
+tasks started, so workers read them in cache-only mode and never touch the network. With per-city SD
+sources a worker loads only the clipped extract of its frames' city (``sd_extracts.py``), so its memory
+does not depend on the size of the state extract the roads came from. The record keeps the worker's
+peak RSS (``ru_maxrss``) for the manifest's build section.
 """
 
 from __future__ import annotations
 
+import resource
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -28,8 +32,9 @@ from ..sd.source import load_roads_for_points
 from ..shards.writer import write_shard
 from ..tiles.provider import open_tile_provider
 from .pipeline_config import PipelineConfig
+from .sd_extracts import SDPlan, uses_extracts
 
-FOOTPRINT_RADIUS_M = float(np.hypot(DEFAULT_REGION.length_m / 2, DEFAULT_REGION.width_m / 2))
+FOOTPRINT_RADIUS_M = DEFAULT_REGION.footprint_radius_m
 
 
 @dataclass(frozen=True)
@@ -54,6 +59,7 @@ class TaskSpec:
     imagery: ImageryPlan
     out_dir: str
     strict: bool = False
+    sd: SDPlan = field(default_factory=SDPlan)
 
 
 @dataclass
@@ -65,6 +71,7 @@ class TaskRecord:
     sha256: str | None
     frames_skipped: int
     skipped: list[dict] = field(default_factory=list)
+    worker_peak_rss_mb: float = 0.0
 
     def to_json(self) -> dict:
         return dict(self.__dict__)
@@ -73,14 +80,23 @@ class TaskRecord:
 _WORKER: dict = {}  # per-process caches: SD indexes and croppers
 
 
-def _sd_index(cfg: PipelineConfig, item: AV2Input, frames) -> RegionalSDIndex:
+class NoSDSource(SmartDataError):
+    """The frames' city has no SD source (per-city tables and folders)."""
+
+
+def _sd_index(cfg: PipelineConfig, item: AV2Input, frames, sd: SDPlan) -> RegionalSDIndex:
     src = cfg.sd.source
-    if src == "per-input":
+    if frames and uses_extracts(cfg):
+        city = frames[0].city
+        if city not in sd.path_by_city:
+            raise NoSDSource(sd.reason_by_city.get(city, f"no SD extract was prepared for city {city}"))
+        key = ("file", sd.path_by_city[city])
+    elif src == "per-input":
         files = sorted(p for p in item.folder.iterdir() if p.is_file() and is_osm_file(p))
         if not files:
             raise SmartDataError(f"{item.folder}: no OSM file (*.osm, *.osm.pbf) in the input folder (sd.source = per-input)")
         key = ("file", str(files[0]))
-    elif src.startswith("overpass"):
+    elif src.startswith("overpass") or not frames:
         key = None
     else:
         key = ("file", src)
@@ -104,12 +120,21 @@ def _cropper(cfg: PipelineConfig, spec: str) -> SatelliteCropper:
     return _WORKER[key]
 
 
-def build_rows_for_input(item: AV2Input, cfg: PipelineConfig, imagery: ImageryPlan, skipped: list[dict], strict: bool) -> list[dict]:
+def build_rows_for_input(item: AV2Input, cfg: PipelineConfig, imagery: ImageryPlan, skipped: list[dict], strict: bool,
+                         sd: SDPlan | None = None) -> list[dict]:
     hd_map = HDMap.from_json_file(item.map_path)
     frames = sample_frames(item, SamplingConfig(cfg.rate_hz, cfg.drop_still_m), hd_map)
+    if not frames:
+        return []
+    try:
+        index = _sd_index(cfg, item, frames, sd or SDPlan())
+    except NoSDSource as exc:
+        if strict:
+            raise
+        skipped.extend({"input": str(item.folder), "frame_id": f.frame_id, "reason": str(exc)} for f in frames)
+        return []
     lg_cfg = LaneGraphConfig(include_bike=cfg.include_bike)
     chains = build_chains(hd_map, lg_cfg)
-    index = _sd_index(cfg, item, frames)
     rows = []
     for f in frames:
         if not index.covers(f.lat_deg, f.lon_deg, FOOTPRINT_RADIUS_M + cfg.sd.margin_m):
@@ -167,7 +192,7 @@ def run_task(spec: TaskSpec) -> dict:
     rows: list[dict] = []
     for item in spec.inputs:
         try:
-            rows.extend(build_rows_for_input(item, spec.config, spec.imagery, skipped, spec.strict))
+            rows.extend(build_rows_for_input(item, spec.config, spec.imagery, skipped, spec.strict, spec.sd))
         except SmartDataError as exc:
             if spec.strict:
                 raise
@@ -178,6 +203,7 @@ def run_task(spec: TaskSpec) -> dict:
         shard_rel = f"shards/part-{spec.task_id:05d}.parquet"
         info = write_shard(out / shard_rel, rows, spec.config.row_group_rows)
     record = TaskRecord(spec.task_id, shard_rel, info["rows"], info["bytes"], info["sha256"],
-                        sum(1 for s in skipped if s["frame_id"]), skipped)
+                        sum(1 for s in skipped if s["frame_id"]), skipped,
+                        round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0, 1))
     atomic_write_json(out / "_progress" / f"task-{spec.task_id:05d}.json", record.to_json())
     return record.to_json()

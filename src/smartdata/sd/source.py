@@ -7,13 +7,14 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import ConfigError
+from ..geometry.region import DEFAULT_REGION
 from ..retry_policy import RetryPolicy
 from .osm_file import read_osm_file
 from .overpass import DEFAULT_OVERPASS_URL, OverpassSource
 from .road import RoadSet
 
-# A frame's footprint reaches √(50² + 25²) ≈ 56 m from the ego; query this far around each frame.
-FOOTPRINT_RADIUS_M = 60.0
+# A frame's footprint reaches √(50² + 25²) ≈ 55.9 m from the ego; query this far around each frame.
+FOOTPRINT_RADIUS_M = DEFAULT_REGION.footprint_radius_m
 _CELL_DEG = 0.01  # Overpass queries are grouped on a 0.01° grid (about 1 km)
 
 

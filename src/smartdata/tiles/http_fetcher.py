@@ -4,6 +4,9 @@
 * concurrency bounded by a thread pool (``workers``) and a global rate limit (``rate_limit_rps``);
 * retries with exponential backoff and jitter on 429, 5xx, timeouts, connection errors, truncated or
   non-image bodies, honouring Retry-After; at most ``policy.max_attempts`` tries per tile, never endless;
+* a 429 slows the whole pool, not one thread: the shared rate limiter pauses every thread for the
+  Retry-After (or backoff) delay and halves its rate (at most once a second, so one burst of 429s counts
+  once), which then recovers by 10 % per successful tile back to ``rate_limit_rps``;
 * 401/403 stop the whole run at once (``AuthError``); 404 marks the tile missing;
 * each response validated: status, content type, decodes as an image of the expected size;
 * URLs are redacted in every log line and message (and urllib3's own debug log is filtered).
@@ -47,23 +50,43 @@ for _name in ("urllib3.connectionpool", "urllib3", "requests"):
 
 
 class RateLimiter:
-    """At most ``rate_per_s`` acquisitions per second across threads (evenly spaced)."""
+    """At most ``rate_per_s`` acquisitions per second across threads (evenly spaced), slowed by ``slow_down``."""
+
+    MIN_THROTTLED_INTERVAL_S = 0.05  # an unlimited pool that hits a 429 runs at ≤ 20 requests/s until it recovers
+    MAX_INTERVAL_S = 10.0
 
     def __init__(self, rate_per_s: float, clock: Callable[[], float] = time.monotonic, sleep: Callable[[float], None] = time.sleep) -> None:
-        self.interval_s = 1.0 / rate_per_s if rate_per_s > 0 else 0.0
+        self.base_interval_s = 1.0 / rate_per_s if rate_per_s > 0 else 0.0
+        self.interval_s = self.base_interval_s
         self._next = 0.0
+        self._last_slow_down = float("-inf")
         self._lock = threading.Lock()
         self._clock, self._sleep = clock, sleep
 
     def acquire(self) -> None:
-        if self.interval_s == 0.0:
-            return
         with self._lock:
             now = self._clock()
             slot = max(now, self._next)
             self._next = slot + self.interval_s
         if slot > now:
             self._sleep(slot - now)
+
+    def slow_down(self, pause_s: float) -> None:
+        """A 429: no thread starts a request for ``pause_s``, then the pool runs at half its rate (once a second at most)."""
+        with self._lock:
+            now = self._clock()
+            self._next = max(self._next, now + pause_s)
+            if now - self._last_slow_down >= 1.0:
+                self._last_slow_down = now
+                self.interval_s = min(max(2 * self.interval_s, self.MIN_THROTTLED_INTERVAL_S), self.MAX_INTERVAL_S)
+
+    def recover(self) -> None:
+        """A success: 10 % closer to the configured rate."""
+        with self._lock:
+            if self.interval_s > self.base_interval_s:
+                self.interval_s = max(self.base_interval_s, self.interval_s * 0.9)
+                if self.interval_s < self.MIN_THROTTLED_INTERVAL_S and self.base_interval_s == 0.0:
+                    self.interval_s = 0.0
 
 
 @dataclass
@@ -151,6 +174,7 @@ class TileFetcher:
                     elif decode_tile(body, self.source.tile_size_px) is None:
                         last = f"body of {len(body)} bytes is not a complete {self.source.tile_size_px}-px image"
                     else:
+                        self.limiter.recover()
                         return body
                 elif status in (401, 403):
                     raise AuthError(
@@ -170,7 +194,10 @@ class TileFetcher:
             with self._lock:
                 self.report.retries += 1
             log.info("tile %s/%s/%s: %s, retry %d in %.2f s (%s)", tile.z, tile.x, tile.y, last, attempt, delay, shown)
-            self.sleep(delay)
+            if status == 429:
+                self.limiter.slow_down(delay)  # the next acquire() of every thread waits out the pause
+            else:
+                self.sleep(delay)
         raise NetworkError(f"{shown}: gave up after {self.policy.max_attempts} attempts ({last})")
 
     # -- many tiles -----------------------------------------------------------------------------

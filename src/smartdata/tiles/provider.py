@@ -15,7 +15,7 @@ from ..errors import ConfigError, InputFileError
 from ..retry_policy import RetryPolicy
 from .cache import TileCache
 from .http_fetcher import FetchReport, TileFetcher
-from .sources import FolderSource, MBTilesSource, XYZTemplateSource, mapbox_source
+from .sources import FolderSource, MBTilesSource, XYZTemplateSource, mapbox_cache_name, mapbox_source
 from .tile_math import TileId
 
 
@@ -32,6 +32,34 @@ class TileProvider:
         return self.fetcher.prefetch(tiles, on_done) if self.fetcher else None
 
 
+@dataclass(frozen=True)
+class TileLayout:
+    """What planning needs of a source without opening it: cache name and extension, tile size, network or not."""
+
+    name: str
+    ext: str
+    tile_size_px: int
+    network: bool
+
+
+def _mapbox_parts(spec: str) -> tuple[str, bool]:
+    rest = spec[len("mapbox"):].lstrip(":")
+    hires = rest.endswith("@2x") or spec.endswith("@2x")
+    return rest.replace("@2x", "") or "mapbox.satellite", hires
+
+
+def tile_layout(spec: str, tile_size_px: int | None = None) -> TileLayout:
+    """The layout of a network source (needs no token); local sources are opened."""
+    if spec == "mapbox" or spec.startswith("mapbox:") or spec.startswith("mapbox@"):
+        tileset, hires = _mapbox_parts(spec)
+        return TileLayout(mapbox_cache_name(tileset, hires), "jpg", 512 if hires else 256, True)
+    if spec.startswith(("http://", "https://")):
+        src = XYZTemplateSource(spec, tile_size_px=tile_size_px or 256)
+        return TileLayout(src.name, src.ext, src.tile_size_px, True)
+    p = open_tile_provider(spec, tile_size_px=tile_size_px)
+    return TileLayout(p.name, p.ext, p.tile_size_px, False)
+
+
 def open_tile_provider(
     spec: str,
     cache_root: str | Path = "cache",
@@ -44,9 +72,7 @@ def open_tile_provider(
     sleep=None,
 ) -> TileProvider:
     if spec == "mapbox" or spec.startswith("mapbox:") or spec.startswith("mapbox@"):
-        rest = spec[len("mapbox"):].lstrip(":")
-        hires = rest.endswith("@2x") or spec.endswith("@2x")
-        tileset = rest.replace("@2x", "") or "mapbox.satellite"
+        tileset, hires = _mapbox_parts(spec)
         source = mapbox_source(tileset=tileset, hires=hires)
     elif spec.startswith(("http://", "https://")):
         source = XYZTemplateSource(spec, tile_size_px=tile_size_px or 256)

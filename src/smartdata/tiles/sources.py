@@ -82,8 +82,13 @@ def mapbox_source(tileset: str = "mapbox.satellite", hires: bool = False, fmt: s
         raise AuthError("Mapbox needs an access token: set MAPBOX_ACCESS_TOKEN (it is never logged or written anywhere)")
     template = MAPBOX_TEMPLATE.format(tileset=tileset, scale="@2x" if hires else "", fmt=fmt, token=token)
     return XYZTemplateSource(
-        template, tile_size_px=512 if hires else 256, subdomains=(), name=f"mapbox-{tileset}{'@2x' if hires else ''}-{fmt}", secrets=(token,)
+        template, tile_size_px=512 if hires else 256, subdomains=(), name=mapbox_cache_name(tileset, hires, fmt), secrets=(token,)
     )
+
+
+def mapbox_cache_name(tileset: str = "mapbox.satellite", hires: bool = False, fmt: str = "jpg90") -> str:
+    """The cache folder name of a Mapbox tileset (no token needed: planning uses it before any request)."""
+    return f"mapbox-{tileset}{'@2x' if hires else ''}-{fmt}"
 
 
 @dataclass

@@ -16,7 +16,7 @@ def eval_cmd(
     as_json: bool = typer.Option(False, "--json", help="One JSON object on stdout."),
     by: Optional[str] = typer.Option(None, "--by", help="Also report per group of a frame field, e.g. city."),
     det_t: Optional[float] = typer.Option(None, "--det-t", help="DET_t from a traffic-element evaluation (for OLS)."),
-    top_lt: Optional[float] = typer.Option(None, "--top-lt", help="TOP_lt from a traffic-element evaluation (for OLS)."),
+    top_lt: Optional[float] = typer.Option(None, "--top-lt", help="TOP_lt from a traffic-element evaluation."),
 ) -> None:
     """DET_l and TOP_ll (OpenLane-V2 v2.1), identical to the official devkit."""
     from smartdata.cli.common import emit_json

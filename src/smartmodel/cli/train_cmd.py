@@ -39,7 +39,7 @@ def train_cmd(
 def calibrate_cmd(
     ckpt: Path = typer.Argument(..., help="Run folder (the calibration is written next to its checkpoints)."),
     data: Path = typer.Option(..., "--data"),
-    split: str = typer.Option("train", "--split", help="A training split: calibrating on evaluation frames would leak."),
+    split: str = typer.Option("train", "--split", help="A training split (evaluation frames would leak)."),
     splits: Optional[Path] = typer.Option(None, "--splits"),
     frames: int = typer.Option(400, "--frames", min=1, help="Frames to use, spread evenly over the split."),
     device: Optional[str] = DEVICE,
