@@ -156,7 +156,7 @@ def test_cli_crop_point_empty_and_errors(tmp_path):
         pts = np.array(pl["points"])
         assert (np.abs(pts[:, 0]) <= 50 + 1e-3).all() and (np.abs(pts[:, 1]) <= 25 + 1e-3).all()
     r = smart("sd", "crop", OSM / "austin_downtown_osmapi_map.osm.pbf", "--lat", "10", "--lon", "10", "--heading-enu-deg", "0", "--json")
-    assert r.returncode == 0 and json.loads(r.stdout) == [{"frame_id": "10.0000000_10.0000000", "polylines": []}]
+    assert r.returncode == 2 and "outside the extract" in r.stderr and not r.stdout  # not "0 polylines"
     for bad in (tmp_path / "none.osm.pbf",):
         r = smart("sd", "crop", bad, "--lat", "1", "--lon", "1", "--heading-enu-deg", "0")
         assert r.returncode == 2 and "none.osm.pbf" in r.stderr and len(r.stderr.strip().splitlines()) == 1

@@ -34,19 +34,21 @@ def crop_cmd(
     rate_limit_rps: float = typer.Option(20.0, "--rate-limit-rps", help="Tile requests per second, at most."),
 ) -> None:
     """Write the BEV crop(s) as RGB PNG: row 0 = front, column 0 = left (500 x 250 at the defaults)."""
+    if frames is not None:
+        poses = [(f.frame_id, f.lat_deg, f.lon_deg, f.heading_enu_rad) for f in load_frames_json(frames)]
+    elif lat is None or lon is None or heading_enu_deg is None:
+        raise ConfigError("give --lat, --lon and --heading-enu-deg, or --frames FRAMES.json")
+    else:
+        check_pose(lat, lon, heading_enu_deg, "--lat/--lon/--heading-enu-deg")
     provider = open_tile_provider(source, cache_dir, cache_only, workers, rate_limit_rps)
     cropper = SatelliteCropper(provider, zoom, BEVGrid(res_m_per_px))
     if frames is not None:
-        poses = [(f.frame_id, f.lat_deg, f.lon_deg, f.heading_enu_rad) for f in load_frames_json(frames)]
         provider.prefetch(t for _, la, lo, h in poses for t in cropper.tiles_for(la, lo, h))
         out.mkdir(parents=True, exist_ok=True)
         for fid, la, lo, h in poses:
             write_rgb_png(out / f"{fid}.png", cropper.crop(la, lo, h))
         typer.echo(f"{len(poses)} crops written to {out}", err=True)
         return
-    if lat is None or lon is None or heading_enu_deg is None:
-        raise ConfigError("give --lat, --lon and --heading-enu-deg, or --frames FRAMES.json")
-    check_pose(lat, lon, heading_enu_deg, "--lat/--lon/--heading-enu-deg")
     h = math.radians(heading_enu_deg)
     provider.prefetch(cropper.tiles_for(lat, lon, h))
     write_rgb_png(out, cropper.crop(lat, lon, h))

@@ -11,6 +11,8 @@ import typer
 
 from ..av2.frames import load_frames_json
 from ..errors import ConfigError
+from ..geo.coordinates import check_pose
+from ..geometry.region import DEFAULT_REGION
 from ..sd.attributes import highway_filter
 from ..sd.regional_index import RegionalSDIndex
 from ..sd.source import load_roads_for_points
@@ -37,6 +39,7 @@ def crop_cmd(
     if frames is not None:
         items = [(f.frame_id, f.lat_deg, f.lon_deg, f.heading_enu_rad) for f in load_frames_json(frames)]
     elif lat is not None and lon is not None and heading_enu_deg is not None:
+        check_pose(lat, lon, heading_enu_deg, "--lat/--lon/--heading-enu-deg")
         items = [(f"{lat:.7f}_{lon:.7f}", lat, lon, math.radians(heading_enu_deg))]
     else:
         raise ConfigError("give --lat, --lon and --heading-enu-deg, or --frames FRAMES.json")
@@ -45,6 +48,10 @@ def crop_cmd(
     lons = np.array([i[2] for i in items])
     roads = load_roads_for_points(source, lats, lons, margin_m, cache_dir, cache_only, max_attempts)
     index = RegionalSDIndex(roads, values)
+    outside = [fid for fid, la, lo, _ in items if not index.covers(la, lo, DEFAULT_REGION.footprint_radius_m + margin_m)]
+    if outside:
+        raise ConfigError(f"{source}: {len(outside)} of {len(items)} pose(s) lie outside the extract's coverage "
+                          f"(first: {outside[0]}); use an extract that covers them, or Overpass")
     crops = [index.crop(la, lo, h, fid, margin_m=margin_m) for fid, la, lo, h in items]
     if as_json:
         emit_json([c.to_json() for c in crops])

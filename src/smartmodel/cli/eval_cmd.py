@@ -25,7 +25,12 @@ def eval_cmd(
     from ..evaluation.io import load_lane_sets
     from ..evaluation.report import print_table
 
+    from ..errors import EvaluationInputError
+
     gt_sets = load_lane_sets(gt, is_gt=True, split=split, splits_file=str(splits) if splits else None)
+    if not gt_sets:
+        where = f"split {split!r} of {gt}" if split else str(gt)
+        raise EvaluationInputError(f"{where}: no ground-truth frames to evaluate (an empty evaluation scores nothing)")
     pred_sets = load_lane_sets(pred, is_gt=False)
     result = evaluate(gt_sets, pred_sets, det_t=det_t, top_lt=top_lt, by=by)
     if as_json:

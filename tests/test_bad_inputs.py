@@ -1,0 +1,220 @@
+"""Bad inputs across the commands: each gives its exit status (2 usage and expected errors, 1 failed builds),
+a stderr that says what to change in one line (or click's usage block), no traceback, and leaves every file
+that existed before unchanged."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from .conftest import CASES, FORECAST_DIR, OSM
+from .dataset_fixtures import copy_scenarios, smart, write_pipeline
+
+HDMAP = Path(__file__).resolve().parents[1] / "data" / "samples" / "hdmaps" / "lanelet2"
+TRAIN = """[model]
+config = "smart_tiny"
+[model.overrides]
+d_model = 32
+bev_h = 20
+bev_w = 10
+num_queries = 12
+image_h = 64
+image_w = 32
+ffn_dim = 64
+backbone_width = 8
+num_proposals = 8
+[train]
+batch_size = 2
+max_steps = 1
+warmup_steps = 1
+split = "all"
+val_split = ""
+num_workers = 0
+"""
+
+
+@pytest.fixture(scope="module")
+def world(tmp_path_factory, sim_cache):
+    """A one-scenario dataset, a trained run with its calibration, and files made broken on purpose."""
+    d = tmp_path_factory.mktemp("bad")
+    root = copy_scenarios(d / "in", which=[1])
+    pipe = write_pipeline(d / "pipe.toml", [root], sim_cache)
+    r = smart("dataset", "build", pipe, "--out", d / "ds", "--workers", "1", "--no-preview")
+    assert r.returncode == 0, r.stderr
+    (d / "train.toml").write_text(TRAIN)
+    r = smart("train", d / "train.toml", "--data", d / "ds", "--out", d / "run")
+    assert r.returncode == 0, r.stderr
+    cal = {"threshold": 0.3, "split": "train", "n_frames": 2, "top_ll_by_threshold": {}, "checkpoint_sha256": "0" * 64}
+    (d / "run" / "topology_calibration.json").write_text(json.dumps(cal))  # computed for another checkpoint
+    shutil.copytree(d / "ds", d / "truncated")
+    shard = next((d / "truncated").rglob("*.parquet"))
+    shard.write_bytes(shard.read_bytes()[: shard.stat().st_size // 2])
+    pipe_text = pipe.read_text()
+    variants = {
+        "unknown_section": pipe_text + "\n[trian]\nx = 1\n",
+        "unknown_key": pipe_text.replace("rate_hz = 1.0", "rate_hzz = 1.0"),
+        "string_bool": pipe_text + "\n[lane_graph]\ninclude_bike = \"no\"\n",
+        "zero_res": pipe_text.replace("res_m_per_px = 0.2", "res_m_per_px = 0"),
+        "zoom_25": pipe_text.replace("zoom = 20", "zoom = 25"),
+        "missing_root": pipe_text.replace(str(root), str(d / "no_such_folder")),
+        "bad_toml": pipe_text.replace("[inputs]", "[inputs"),
+    }
+    for name, text in variants.items():
+        (d / f"{name}.toml").write_text(text)
+    (d / "train_bad_section.toml").write_text(TRAIN.replace("[train]", "[trian]"))
+    (d / "train_bad_type.toml").write_text(TRAIN.replace("batch_size = 2", 'batch_size = "2"'))
+    (d / "junk.pt").write_bytes(b"PK\x03\x04 not a checkpoint")
+    (d / "malformed.json").write_text('{"a": ')
+    (d / "empty.json").write_text("{}")
+    (d / "truncated.osm").write_text((HDMAP / "karlsruhe_lanelet2_example" / "mapping_example.osm").read_text()[:5000])
+    (d / "frames_bad.json").write_text(json.dumps([{"frame_id": "x", "lat_deg": 95.0}]))
+    (d / "user_notes.txt").write_text("mine")
+    return d
+
+
+S = "{w}"  # placeholder for the fixture folder in the table below
+CASES_TABLE = [
+    # (id, argv, exit status, text that stderr must contain, usage block?)
+    ("unknown_option", ["--bogus"], 2, "No such option", True),
+    ("unknown_command", ["frobnicate"], 2, "No such command", True),
+    ("missing_argument", ["dataset", "build"], 2, "Missing argument", True),
+    ("missing_option", ["eval", "--pred", "x.json"], 2, "Missing option", True),
+    ("bad_float", ["av2", "frames", str(FORECAST_DIR), "--rate-hz", "abc"], 2, "Invalid value", True),
+    ("pipeline_missing", ["dataset", "build", f"{S}/nope.toml"], 2, "nope.toml", False),
+    ("pipeline_bad_toml", ["dataset", "build", f"{S}/bad_toml.toml", "--out", f"{S}/o1"], 2, "bad_toml.toml", False),
+    ("pipeline_unknown_section", ["dataset", "build", f"{S}/unknown_section.toml", "--out", f"{S}/o2"], 2, "trian",
+     False),
+    ("pipeline_unknown_key", ["dataset", "build", f"{S}/unknown_key.toml", "--out", f"{S}/o3"], 2, "rate_hzz", False),
+    ("pipeline_string_bool", ["dataset", "build", f"{S}/string_bool.toml", "--out", f"{S}/o4"], 2, "include_bike",
+     False),
+    ("pipeline_zero_res", ["dataset", "build", f"{S}/zero_res.toml", "--out", f"{S}/o5"], 2, "res_m_per_px", False),
+    ("pipeline_zoom_25", ["dataset", "build", f"{S}/zoom_25.toml", "--out", f"{S}/o6"], 2, "zoom", False),
+    ("pipeline_missing_root", ["dataset", "build", f"{S}/missing_root.toml", "--out", f"{S}/o7"], 1, "no_such_folder",
+     None),
+    ("info_not_a_dataset", ["dataset", "info", f"{S}/in"], 2, "manifest.json", False),
+    ("show_unknown_frame", ["dataset", "show", f"{S}/ds", "nope_000", "--out", f"{S}/x.png"], 2, "nope_000", False),
+    ("split_bad_fraction", ["dataset", "split", f"{S}/ds", "--geo-disjoint", "--val", "1.5", "--out", f"{S}/s.json"],
+     2, "--val", False),
+    ("gt_truncated_shard", ["dataset", "gt", f"{S}/truncated", "--out", f"{S}/gt.json"], 2, ".parquet", False),
+    ("eval_missing_file", ["eval", "--gt", f"{S}/none.json", "--pred", f"{S}/none.json"], 2, "none.json", False),
+    ("eval_malformed_json", ["eval", "--gt", f"{S}/malformed.json", "--pred", f"{S}/malformed.json"], 2,
+     "malformed.json", False),
+    ("eval_zero_frames", ["eval", "--gt", f"{S}/empty.json", "--pred", f"{S}/empty.json"], 2, "no ground-truth", False),
+    ("baseline_no_splits", ["baseline", "sd", f"{S}/ds", "--split", "val", "--out", f"{S}/b.json"], 2, "splits",
+     False),
+    ("sd_crop_lon_400", ["sd", "crop", str(OSM / "austin_downtown_osmapi_map.osm"), "--lat", "30.27", "--lon", "400",
+                         "--heading-enu-deg", "0"], 2, "longitude 400", False),
+    ("sd_crop_outside", ["sd", "crop", str(OSM / "austin_downtown_osmapi_map.osm"), "--lat", "10", "--lon", "10",
+                         "--heading-enu-deg", "0"], 2, "outside the extract", False),
+    ("sat_crop_lat_95", ["sat", "crop", "--source", f"{S}/in", "--lat", "95", "--lon", "0", "--heading-enu-deg", "0",
+                         "--out", f"{S}/x.png"], 2, "latitude 95", False),
+    ("sat_crop_heading_nan", ["sat", "crop", "--source", f"{S}/in", "--lat", "30", "--lon", "0", "--heading-enu-deg",
+                              "nan", "--out", f"{S}/x.png"], 2, "heading nan", False),
+    ("sat_crop_frames_lat_95", ["sat", "crop", "--source", f"{S}/in", "--frames", f"{S}/frames_bad.json", "--out",
+                                f"{S}/crops"], 2, "frames_bad.json", False),
+    ("sim_city_lat0_95", ["sim", "city", "--lat0", "95", "--out", f"{S}/sim"], 2, "latitude 95", False),
+    ("hdmap_not_a_map", ["hdmap", "info", f"{S}/user_notes.txt"], 2, "user_notes.txt", False),
+    ("hdmap_truncated", ["hdmap", "info", f"{S}/truncated.osm"], 2, "truncated.osm", False),
+    ("train_missing_pipeline", ["train", f"{S}/none.toml", "--data", f"{S}/ds", "--out", f"{S}/r1"], 2, "none.toml",
+     False),
+    ("train_unknown_section", ["train", f"{S}/train_bad_section.toml", "--data", f"{S}/ds", "--out", f"{S}/r2"], 2,
+     "trian", False),
+    ("train_bad_type", ["train", f"{S}/train_bad_type.toml", "--data", f"{S}/ds", "--out", f"{S}/r3"], 2,
+     "batch_size", False),
+    ("train_cuda_absent", ["train", f"{S}/train.toml", "--data", f"{S}/ds", "--out", f"{S}/r4", "--device", "cuda"],
+     2, "CUDA", False),
+    ("train_bad_device", ["train", f"{S}/train.toml", "--data", f"{S}/ds", "--out", f"{S}/r5", "--device", "tpu"], 2,
+     "--device", False),
+    ("train_resume_nothing", ["train", f"{S}/train.toml", "--data", f"{S}/ds", "--out", f"{S}/r6", "--resume"], 2,
+     "no checkpoint", False),
+    ("train_into_a_run", ["train", f"{S}/train.toml", "--data", f"{S}/ds", "--out", f"{S}/run"], 2,
+     "already holds a run", False),
+    ("predict_not_a_checkpoint", ["predict", f"{S}/junk.pt", "--data", f"{S}/ds", "--out", f"{S}/p.json"], 2,
+     "not a smart checkpoint", False),
+    ("predict_stale_calibration", ["predict", f"{S}/run", "--data", f"{S}/ds", "--out", f"{S}/p.json"], 2,
+     "another checkpoint", False),
+    ("predict_no_dataset", ["predict", f"{S}/run", "--data", f"{S}/in", "--out", f"{S}/p.json",
+                            "--topology-threshold", "0.3"], 2, "manifest.json", False),
+]
+
+
+def _checksums(root: Path) -> dict[str, str]:
+    return {str(p.relative_to(root)): hashlib.sha256(p.read_bytes()).hexdigest()
+            for p in sorted(root.rglob("*")) if p.is_file()}
+
+
+@pytest.mark.parametrize("case", CASES_TABLE, ids=[c[0] for c in CASES_TABLE])
+def test_bad_input(world, case):
+    _, argv, status, text, usage = case
+    argv = [a.replace(S, str(world)) for a in argv]
+    before = _checksums(world)
+    r = subprocess.run([sys.executable, "-m", "smartmodel.cli", *argv], capture_output=True, text=True, timeout=300)
+    assert r.returncode == status, (r.returncode, r.stderr[-1500:])
+    assert "Traceback" not in r.stderr and "internal error" not in r.stderr, r.stderr[-1500:]
+    assert text in r.stderr, r.stderr[-1500:]
+    lines = [line for line in r.stderr.splitlines() if line.strip()]
+    if usage:
+        assert lines[0].startswith("Usage:") and lines[-1].startswith("Error:"), r.stderr
+    elif usage is False:
+        assert len(lines) == 1 and lines[0].startswith("error: "), r.stderr
+    after = _checksums(world)
+    assert {k: v for k, v in before.items() if after.get(k) != v} == {}  # nothing that existed was changed or lost
+
+
+def test_cases_cover_thirty_inputs():
+    assert len(CASES_TABLE) >= 30 and CASES.is_dir()
+
+
+def _interrupt_when(argv: list[str], ready, timeout_s: float = 120) -> subprocess.CompletedProcess:
+    """Run ``smart argv``, send SIGINT once ``ready()`` is true, and wait for it."""
+    import signal
+    import time
+
+    proc = subprocess.Popen([sys.executable, "-m", "smartmodel.cli", *map(str, argv)], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    deadline = time.time() + timeout_s
+    while time.time() < deadline and proc.poll() is None and not ready():
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=120)
+    return subprocess.CompletedProcess(argv, proc.returncode, out, err)
+
+
+def test_ctrl_c_during_build_and_predict_exits_130_and_reruns_complete(world, tmp_path, sim_cache):
+    root = copy_scenarios(tmp_path / "in", which=[0, 2, 5, 6])
+    pipe = write_pipeline(tmp_path / "p.toml", [root], sim_cache, inputs_per_task=1)
+    r = smart("dataset", "build", pipe, "--out", tmp_path / "whole", "--workers", "1", "--no-preview")
+    assert r.returncode == 0, r.stderr
+    cut = tmp_path / "cut"
+    r = _interrupt_when(["dataset", "build", pipe, "--out", cut, "--workers", "1", "--no-preview"],
+                        lambda: len(list(cut.glob("shards/*.parquet"))) >= 1)
+    assert r.returncode == 130 and "interrupted" in r.stderr, r.stderr[-1500:]
+    assert not list(cut.rglob(".tmp-*"))
+    r = smart("dataset", "build", pipe, "--out", cut, "--workers", "1", "--no-preview")
+    assert r.returncode == 0, r.stderr
+
+    def shard_digests(d):
+        return sorted(s["sha256"] for s in json.loads((d / "manifest.json").read_text())["shards"])
+
+    assert shard_digests(cut) == shard_digests(tmp_path / "whole")  # the same rows as an uninterrupted build
+    args = ["predict", world / "run", "--data", tmp_path / "whole", "--topology-threshold", "0.5", "--batch-size", "1",
+            "--workers", "0", "--no-progress"]
+    r = smart(*args, "--out", tmp_path / "p_whole.json")
+    assert r.returncode == 0, r.stderr
+    r = _interrupt_when([*args, "--out", tmp_path / "p_cut.json"], lambda: any(tmp_path.glob(".tmp-p_cut.json*")))
+    assert r.returncode == 130 and "interrupted" in r.stderr, r.stderr[-1500:]
+    assert not (tmp_path / "p_cut.json").exists() and not list(tmp_path.glob(".tmp-*"))
+    r = smart(*args, "--out", tmp_path / "p_cut.json")
+    assert r.returncode == 0 and (tmp_path / "p_cut.json").read_bytes() == (tmp_path / "p_whole.json").read_bytes()
+
+
+def test_written_files_honour_the_umask(world):
+    shard = next((world / "ds").rglob("*.parquet"))
+    for f in (shard, world / "ds" / "manifest.json", world / "run" / "last.pt"):
+        assert f.stat().st_mode & 0o044 == 0o044, (f, oct(f.stat().st_mode))  # readable by group and others
