@@ -340,3 +340,17 @@ def test_memory_is_bounded_by_the_loader_not_the_dataset(small_ds, tmp_path):
         assert rc == 0
     assert RowGroupIndex.build(large, None).num_rows == 10 * RowGroupIndex.build(small, None).num_rows
     assert abs(peaks["large"] - peaks["small"]) < 0.25 * peaks["small"], peaks
+
+
+def test_budget_schedule_ends_annealed_when_the_budget_stops_the_run(small_ds, tmp_path):
+    cfg = TrainConfig(model="smart_tiny", overrides=MICRO, batch_size=2, max_steps=100_000, warmup_steps=2,
+                      log_every=1, split=None, val_split=None, num_workers=0, lr=1e-3, max_minutes=0.1,
+                      schedule="budget")
+    train(cfg, small_ds, tmp_path / "run", progress=False)
+    rows = [json.loads(line) for line in (tmp_path / "run" / "metrics.jsonl").read_text().splitlines()]
+    assert "stopped" in rows[-1] and rows[-2]["step"] < 100_000
+    lrs = [r["lr"] for r in rows if "lr" in r]
+    assert max(lrs) > 0.5e-3 and lrs[-1] < 0.1e-3  # warmed up, then decayed with the clock to (almost) nothing
+    assert all(b <= a + 1e-12 for a, b in zip(lrs[2:], lrs[3:]))
+    with pytest.raises(Exception, match="budget"):
+        replace(cfg, max_minutes=0.0)

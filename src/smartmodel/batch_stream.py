@@ -29,6 +29,13 @@ class EncodeSettings:
     image_hw: tuple[int, int]
     max_polylines: int
     num_points: int = 11
+    dense_hw: tuple[int, int] | None = None  # grid of the dense lane targets (None: the model has no dense heads)
+
+    @classmethod
+    def for_model(cls, mcfg) -> "EncodeSettings":
+        dense = getattr(mcfg, "dense_hw", None)
+        return cls((mcfg.image_h, mcfg.image_w), mcfg.sd_max_polylines, mcfg.num_points,
+                   tuple(dense) if dense else None)
 
 
 class BatchStream(IterableDataset):
@@ -66,7 +73,8 @@ class BatchStream(IterableDataset):
         samples = []
         for ref, row in zip(refs, rows):
             try:
-                samples.append(encode_row(row, self.encode.image_hw, self.encode.max_polylines, self.encode.num_points))
+                samples.append(encode_row(row, self.encode.image_hw, self.encode.max_polylines, self.encode.num_points,
+                                          self.encode.dense_hw))
             except DataError as exc:
                 raise DataError(f"{self.index.groups[ref.group].shard}: {exc}") from None
         if self.rot180_prob > 0:
@@ -111,7 +119,6 @@ def inference_loader(data_dir, split: str | None, splits_file, mcfg, batch_size:
 
     index = RowGroupIndex.build(data_dir, split, splits_file, frame_ids)
     plan = SequentialPlan(index, batch_size)
-    stream = BatchStream(index, plan, range(plan.num_batches),
-                         EncodeSettings((mcfg.image_h, mcfg.image_w), mcfg.sd_max_polylines, mcfg.num_points))
+    stream = BatchStream(index, plan, range(plan.num_batches), EncodeSettings.for_model(mcfg))
     workers = min(default_workers(), 2) if workers is None else workers
     return make_loader(stream, workers, prefetch, pin_memory), index.num_rows

@@ -12,9 +12,19 @@ from typing import TypedDict
 import torch
 
 
-class Target(TypedDict):
+class DenseTarget(TypedDict):
+    """``dense_targets.rasterise_lanes`` on the model's dense grid (only when the model has dense heads)."""
+
+    heat: torch.Tensor  # [H, W] float32 in [0, 1]
+    direction: torch.Tensor  # [2, H, W] unit tangents (x, y), zero outside the band
+    offset: torch.Tensor  # [2, H, W] metres to the nearest centreline, zero outside the band
+    band: torch.Tensor  # [H, W] bool
+
+
+class Target(TypedDict, total=False):
     points: torch.Tensor  # [G, P, 3] float32, normalised to [0, 1]
     topology: torch.Tensor  # [G, G] float32 0/1: lane i's end meets lane j's start
+    dense: DenseTarget
 
 
 class Sample(TypedDict):

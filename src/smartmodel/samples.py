@@ -16,6 +16,7 @@ from smartdata.sd.baseline import sd_baseline_lanes
 from smartdata.sd.encoding import attribute_vector, encode_sd
 
 from .contracts import BATCH_TENSOR_KEYS, Batch, Sample
+from .dense_targets import rasterise_lanes, rotate_dense_180
 from .errors import DataError
 from .point_norm import HALF_EXTENT_M, normalise_points
 
@@ -52,7 +53,9 @@ def _proposals(row: dict, num_points: int) -> dict:
     return {"proposals": proposals, "proposal_mask": mask, "proposal_conf": conf, "proposal_topology": topo}
 
 
-def encode_row(row: dict, image_hw: tuple[int, int], max_polylines: int, num_points: int = 11) -> Sample:
+def encode_row(row: dict, image_hw: tuple[int, int], max_polylines: int, num_points: int = 11,
+               dense_hw: tuple[int, int] | None = None) -> Sample:
+    """``dense_hw``: also rasterise the dense lane targets (``dense_targets``) on an H × W ego grid."""
     polys = [np.asarray(p, np.float32) for p in row["sd_points"]]
     attrs = [attribute_vector(road_class_index(h), n, o)
              for h, n, o in zip(row["sd_highway"], row["sd_lanes"], row["sd_oneway"])]
@@ -63,6 +66,10 @@ def encode_row(row: dict, image_hw: tuple[int, int], max_polylines: int, num_poi
     for i, succ in enumerate(row["lane_succ"]):
         for j in succ:
             topo[i, j] = 1.0
+    target = {"points": normalise_points(lanes), "topology": topo}
+    if dense_hw is not None:
+        dense = rasterise_lanes(lanes.numpy(), *dense_hw)
+        target["dense"] = {k: torch.from_numpy(v) for k, v in dense.items()}
     return {
         "frame_id": row["frame_id"],
         "city": row.get("city", ""),
@@ -71,7 +78,7 @@ def encode_row(row: dict, image_hw: tuple[int, int], max_polylines: int, num_poi
         "sd_attrs": torch.from_numpy(enc.attributes),
         "sd_mask": torch.from_numpy(enc.mask),
         **_proposals(row, num_points),
-        "target": {"points": normalise_points(lanes), "topology": topo},
+        "target": target,
     }
 
 
@@ -83,11 +90,14 @@ def rotate_180(sample: Sample) -> Sample:
     pts[..., :2] = 1.0 - pts[..., :2]
     prop = sample["proposals"].clone()
     prop[..., :2] = 1.0 - prop[..., :2]
+    target = {"points": pts, "topology": sample["target"]["topology"]}
+    if "dense" in sample["target"]:
+        target["dense"] = rotate_dense_180(sample["target"]["dense"])
     return {**sample,
             "image": torch.flip(sample["image"], dims=(1, 2)),
             "sd_points": -sample["sd_points"] * sample["sd_mask"][:, None, None],
             "proposals": prop,
-            "target": {"points": pts, "topology": sample["target"]["topology"]}}
+            "target": target}
 
 
 def collate(samples: list[Sample]) -> Batch:

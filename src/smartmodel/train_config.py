@@ -36,7 +36,8 @@ class TrainConfig:
     max_val_frames: int = 200
     rot180_prob: float = 0.0  # augmentation: each training sample turned half a turn with this probability
     stop_at: int | None = None  # end this run early (the schedule still spans max_steps); resume later
-    max_minutes: float = 0.0  # wall-clock budget of this run (0: none); reaching it checkpoints and stops like stop_at
+    max_minutes: float = 0.0  # training-time budget, summed over resumes (0: none); reaching it checkpoints and stops
+    schedule: str = "steps"  # steps: cosine over max_steps | budget: cosine over max_minutes (needs max_minutes)
     device: str = "auto"  # auto | cpu | cuda | cuda:N
     precision: str = "fp32"  # fp32 | bf16 | fp16
     num_workers: int = -1  # data-loader worker processes (-1: from the cores, see batch_stream.default_workers)
@@ -56,6 +57,8 @@ class TrainConfig:
             raise ModelConfigError(f"[train] rot180_prob must lie in [0, 1], got {self.rot180_prob}")
         if self.precision not in PRECISIONS:
             raise ModelConfigError(f"[train] precision {self.precision!r}: use one of {sorted(PRECISIONS)}")
+        if self.schedule not in ("steps", "budget") or (self.schedule == "budget" and not self.max_minutes):
+            raise ModelConfigError(f"[train] schedule {self.schedule!r}: use 'steps', or 'budget' with max_minutes > 0")
         if self.num_workers < -1:
             raise ModelConfigError(f"[train] num_workers must be ≥ 0 (or -1 for automatic), got {self.num_workers}")
 

@@ -26,7 +26,7 @@ from .device import check_precision, grad_scaler, resolve_device
 from .distributed import DistContext, any_rank, barrier, init_distributed
 from .engine import evaluate, train_one_step
 from .errors import DataError
-from .schedule import make_optimizer
+from .schedule import BudgetClock, make_optimizer
 from .shard_index import RowGroupIndex
 from .train_config import TrainConfig, load_train_config  # noqa: F401  (re-exported for callers)
 
@@ -94,6 +94,7 @@ class RunParts:
     sched: object
     scaler: torch.amp.GradScaler
     step: int  # optimiser steps already taken
+    clock: BudgetClock  # training time of the run, carried over resumes
 
 
 def build_run(tcfg: TrainConfig, device: torch.device, ctx: DistContext, out: Path, resume: bool) -> RunParts:
@@ -103,12 +104,13 @@ def build_run(tcfg: TrainConfig, device: torch.device, ctx: DistContext, out: Pa
     torch.manual_seed(tcfg.seed)
     core, criterion, postprocess = build(mcfg)
     core.to(device)
+    state = load_checkpoint(out) if resume else {}
+    clock = BudgetClock(tcfg.max_minutes, float(state.get("elapsed_s", 0.0)))
     opt, sched = make_optimizer(core, tcfg.lr, tcfg.backbone_lr_scale, tcfg.weight_decay, tcfg.warmup_steps,
-                                tcfg.max_steps)
+                                tcfg.max_steps, clock if tcfg.schedule == "budget" else None)
     scaler = grad_scaler(device, tcfg.precision)
     step = 0
     if resume:
-        state = load_checkpoint(out)
         core.load_state_dict(state["model"])
         opt.load_state_dict(state["optimizer"])
         sched.load_state_dict(state["scheduler"])
@@ -120,7 +122,7 @@ def build_run(tcfg: TrainConfig, device: torch.device, ctx: DistContext, out: Pa
         model = torch.nn.parallel.DistributedDataParallel(core, device_ids=[device.index] if device.type == "cuda"
                                                           else None)
     model.train()
-    return RunParts(mcfg, core, model, criterion, postprocess, opt, sched, scaler, step)
+    return RunParts(mcfg, core, model, criterion, postprocess, opt, sched, scaler, step, clock)
 
 
 def _progress(total: int, start: int):
@@ -143,7 +145,7 @@ def train(tcfg: TrainConfig, data_dir: str | Path, out: str | Path, resume: bool
     out = Path(out)
     prepare_run_folder(out, resume, overwrite, ctx)
     run = build_run(tcfg, device, ctx, out, resume)
-    enc = EncodeSettings((run.mcfg.image_h, run.mcfg.image_w), run.mcfg.sd_max_polylines, run.mcfg.num_points)
+    enc = EncodeSettings.for_model(run.mcfg)
     index = RowGroupIndex.build(data_dir, tcfg.split, splits_file, frame_ids)
     if index.num_rows == 0:
         raise DataError(f"{data_dir}: no frames in split {tcfg.split!r}")
@@ -174,9 +176,10 @@ def train(tcfg: TrainConfig, data_dir: str | Path, out: str | Path, resume: bool
                 bar.update(task, advance=1, loss=last["loss"], rate=last["frames_per_s"])
             if step % tcfg.log_every == 0 or step == 1 or step == tcfg.max_steps:
                 log.write(last)
-            out_of_time = bool(tcfg.max_minutes) and any_rank(elapsed / 60.0 >= tcfg.max_minutes, ctx, device)
+            out_of_time = bool(tcfg.max_minutes) and any_rank(run.clock.fraction() >= 1.0, ctx, device)
             if ctx.is_main and (step % tcfg.ckpt_every == 0 or step == end or out_of_time):
-                save_checkpoint(out / LAST, run.model, run.opt, run.sched, run.scaler, step, run.mcfg, tcfg)
+                save_checkpoint(out / LAST, run.model, run.opt, run.sched, run.scaler, step, run.mcfg, tcfg,
+                                run.clock.elapsed_s())
             if val_loader is not None and ((tcfg.val_every and step % tcfg.val_every == 0) or step == tcfg.max_steps):
                 if ctx.is_main:
                     last["val"] = evaluate(run.core, run.postprocess, val_loader, device, tcfg.precision)

@@ -1,0 +1,77 @@
+"""Dense lane targets rasterised on an ego-frame grid: where the centrelines are, which way they run, and how far.
+
+The grid covers the region of interest in the BEV convention (DESIGN.md): H rows along x (row 0 at the front,
+x = x_max − (r + ½)·Δx) and W columns along y (column 0 at the left, y = y_max − (c + ½)·Δy). For every cell
+centre p and the ground-truth centrelines (polylines in ego metres):
+
+    d(p)       = distance from p to the nearest centreline segment                              [metres]
+    heat(p)    = exp(−d² / 2σ²) with σ = ``sigma_m`` (1 on a lane, ≈ 0 a few metres away)
+    dir(p)     = unit tangent (x, y) of that nearest segment, in the direction of travel
+    offset(p)  = (nearest point − p) in metres (x, y): where the centreline is, from the cell
+    band(p)    = d(p) ≤ ``band_m``: the cells where dir and offset are supervised
+
+Computed per frame in the data-loader workers (NumPy: cells × segments distances), so dense supervision costs the
+model nothing but its small heads.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from smartdata.geometry.region import DEFAULT_REGION, EgoRegion
+
+
+@dataclass(frozen=True)
+class DenseTargetConfig:
+    sigma_m: float = 0.75  # heatmap width
+    band_m: float = 3.0  # direction and offset are supervised within this distance of a centreline
+
+
+def cell_centres(h: int, w: int, region: EgoRegion = DEFAULT_REGION) -> np.ndarray:
+    """[H, W, 2] ego (x, y) metres of every cell centre."""
+    dx, dy = region.length_m / h, region.width_m / w
+    x = region.x_max_m - (np.arange(h) + 0.5) * dx
+    y = region.y_max_m - (np.arange(w) + 0.5) * dy
+    return np.stack(np.meshgrid(x, y, indexing="ij"), axis=-1)
+
+
+def rasterise_lanes(lanes_m: np.ndarray, h: int, w: int, cfg: DenseTargetConfig = DenseTargetConfig(),
+                    region: EgoRegion = DEFAULT_REGION) -> dict[str, np.ndarray]:
+    """``lanes_m`` [G, P, ≥2] centrelines in ego metres → ``heat`` [H, W], ``direction`` [2, H, W],
+    ``offset`` [2, H, W] (metres), ``band`` [H, W] bool; all float32 but ``band``."""
+    centres = cell_centres(h, w, region).reshape(-1, 2)  # [N, 2]
+    n = len(centres)
+    if len(lanes_m) == 0:
+        zeros = np.zeros((2, h, w), np.float32)
+        return {"heat": np.zeros((h, w), np.float32), "direction": zeros, "offset": zeros.copy(),
+                "band": np.zeros((h, w), bool)}
+    pts = np.asarray(lanes_m, np.float64)[..., :2]
+    a = pts[:, :-1].reshape(-1, 2)  # [S, 2] segment starts
+    b = pts[:, 1:].reshape(-1, 2)
+    ab = b - a
+    length2 = np.maximum((ab**2).sum(-1), 1e-12)
+    t = np.clip(((centres[:, None, :] - a[None]) * ab[None]).sum(-1) / length2[None], 0.0, 1.0)  # [N, S]
+    nearest = a[None] + t[..., None] * ab[None]  # [N, S, 2]
+    d2 = ((nearest - centres[:, None, :]) ** 2).sum(-1)
+    k = d2.argmin(axis=1)  # [N]
+    d = np.sqrt(d2[np.arange(n), k])
+    tangent = ab[k] / np.sqrt(length2[k])[:, None]
+    offset = nearest[np.arange(n), k] - centres
+    band = d <= cfg.band_m
+    heat = np.exp(-(d**2) / (2 * cfg.sigma_m**2))
+    return {"heat": heat.reshape(h, w).astype(np.float32),
+            "direction": (tangent * band[:, None]).T.reshape(2, h, w).astype(np.float32),
+            "offset": (offset * band[:, None]).T.reshape(2, h, w).astype(np.float32),
+            "band": band.reshape(h, w)}
+
+
+def rotate_dense_180(dense: dict) -> dict:
+    """The targets of the scene turned half a turn (x → −x, y → −y): the grid flipped on both axes, vectors negated."""
+    import torch
+
+    flip = {k: torch.flip(v, dims=(-2, -1)) for k, v in dense.items()}
+    flip["direction"] = -flip["direction"]
+    flip["offset"] = -flip["offset"]
+    return flip
