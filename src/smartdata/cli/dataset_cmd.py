@@ -11,9 +11,9 @@ import typer
 from rich.console import Console
 
 from ..atomic import atomic_write_json
-from ..dataset.build import build_dataset, discover_all, quality_problem, run_plan
-from ..dataset.gt_export import ground_truth_json
+from ..dataset.build import build_dataset, check_inputs_fit, discover_all, quality_problem, run_plan
 from ..dataset.executors import default_workers
+from ..dataset.gt_export import ground_truth_json
 from ..dataset.pipeline_config import load_pipeline
 from ..dataset.plan_report import make_plan_report, print_plan
 from ..dataset.preview import write_preview
@@ -31,7 +31,9 @@ def build_cmd(
     out: Optional[Path] = typer.Option(None, "--out", help="Dataset folder (default out/<name>)."),
     workers: Optional[int] = typer.Option(None, "--workers", help="Worker processes (default: one per core)."),
     executor: str = typer.Option("local", "--executor", help="local (process pool) or ray."),
-    overwrite: bool = typer.Option(False, "--overwrite", help="Replace an existing dataset (deletes only the files a build wrote)."),
+    overwrite: bool = typer.Option(
+        False, "--overwrite", help="Replace an existing dataset (deletes only the files a build wrote)."
+    ),
     strict: bool = typer.Option(False, "--strict", help="Stop at the first bad input instead of skipping it."),
     preview: bool = typer.Option(True, "--preview/--no-preview", help="Write preview.png of one frame."),
 ) -> None:
@@ -47,7 +49,10 @@ def build_cmd(
     print_summary(result.manifest, console, cities)
     if preview and result.manifest["counts"]["frames"]:
         ids = reader.frame_ids()
-        best = max(reader.iter_rows(columns=None, frame_ids=set(ids[:: max(1, len(ids) // 20)])), key=lambda r: len(r["lane_points"]))
+        best = max(
+            reader.iter_rows(columns=None, frame_ids=set(ids[:: max(1, len(ids) // 20)])),
+            key=lambda r: len(r["lane_points"]),
+        )
         write_preview(best, out / "preview.png")
         console.print(f"preview of {best['frame_id']}: {out / 'preview.png'}")
     console.print(f"dataset: {out} ({result.manifest['counts']['frames']} frames in {result.seconds:.1f} s)")
@@ -60,13 +65,16 @@ def build_cmd(
 @app.command("plan")
 def plan_cmd(
     pipeline: Path = typer.Argument(..., help="Pipeline TOML."),
-    workers: Optional[int] = typer.Option(None, "--workers", help="Worker processes for planning (default: one per core)."),
+    workers: Optional[int] = typer.Option(
+        None, "--workers", help="Worker processes for planning (default: one per core)."
+    ),
     as_json: bool = typer.Option(False, "--json", help="The plan as JSON on stdout."),
 ) -> None:
     """Frames, unique tiles to fetch vs cached, download time at the rate limit, SD extracts to clip."""
     cfg = load_pipeline(pipeline)
     console = Console(stderr=True)
     inputs, errors = discover_all(cfg, strict=False)
+    check_inputs_fit(cfg, inputs)
     for e in errors[:20]:
         console.print(f"[yellow]skipped[/yellow] {e['input']}: {e['reason']}")
     plan = run_plan(cfg, inputs, workers or cfg.workers or default_workers(), console)
@@ -76,13 +84,18 @@ def plan_cmd(
     else:
         print_plan(report, Console())
     if report.over_max_tiles:
-        console.print(f"[red]a build would stop[/red]: {report.tiles_to_fetch} tiles to fetch > [imagery] max_tiles = {report.max_tiles}")
+        console.print(
+            f"[red]a build would stop[/red]: {report.tiles_to_fetch} tiles to fetch > "
+            f"[imagery] max_tiles = {report.max_tiles}"
+        )
 
 
 @app.command("split")
 def split_cmd(
     dirs: List[Path] = typer.Argument(..., help="Dataset folders and/or frames JSON lists (smart av2 frames --json)."),
-    out: Optional[Path] = typer.Option(None, "--out", help="SPLITS.json to write (default: <dataset>/splits.json for one dataset)."),
+    out: Optional[Path] = typer.Option(
+        None, "--out", help="SPLITS.json to write (default: <dataset>/splits.json for one dataset)."
+    ),
     geo_disjoint: bool = typer.Option(False, "--geo-disjoint", help="Split by geographic cells (required)."),
     cell_m: float = typer.Option(200.0, "--cell-m"),
     val: float = typer.Option(0.15, "--val"),
@@ -96,18 +109,27 @@ def split_cmd(
     frames = [f for d in dirs for f in footprints_from_path(d)]
     dup = [k for k, n in Counter(f.frame_id for f in frames).items() if n > 1]
     if dup:
-        raise ConfigError(f"frame id {dup[0]!r} appears in more than one input; frame ids must be unique across datasets")
+        raise ConfigError(
+            f"frame id {dup[0]!r} appears in more than one input; frame ids must be unique across datasets"
+        )
     if out is None:
         if len(dirs) != 1 or not dirs[0].is_dir():
-            raise ConfigError("give --out SPLITS.json: the default <dataset>/splits.json needs exactly one dataset folder")
+            raise ConfigError(
+                "give --out SPLITS.json: the default <dataset>/splits.json needs exactly one dataset folder"
+            )
         out = dirs[0] / "splits.json"
     res = geo_disjoint_split(frames, cell_m, val, test, seed, buffer_m)
     for name, wanted in (("val", val), ("test", test)):
         if wanted > 0 and not res.splits.get(name):
-            typer.echo(f"warning: split {name!r} is empty: {len(frames)} frames fall in too few {cell_m:g} m cells to give "
-                       f"{wanted:g} of them to {name}; lower --cell-m or add frames", err=True)
+            typer.echo(
+                f"warning: split {name!r} is empty: {len(frames)} frames fall in too few {cell_m:g} m cells to give "
+                f"{wanted:g} of them to {name}; lower --cell-m or add frames",
+                err=True,
+            )
     if not res.splits.get("train"):
-        typer.echo(f"warning: split 'train' is empty ({len(frames)} frames); lower --val/--test or add frames", err=True)
+        typer.echo(
+            f"warning: split 'train' is empty ({len(frames)} frames); lower --val/--test or add frames", err=True
+        )
     atomic_write_json(out, res.splits)
     typer.echo(json.dumps({"splits": str(out), **res.report()}, indent=1))
 
@@ -118,13 +140,24 @@ def info_cmd(folder: Path = typer.Argument(...), as_json: bool = typer.Option(Fa
     reader = DatasetReader(folder)
     cities = Counter(r["city"] for r in reader.iter_rows(columns=["city", "frame_id"]))
     if as_json:
-        typer.echo(json.dumps({"counts": reader.manifest["counts"], "cities": cities, "sources": reader.manifest["sources"], "skipped": reader.manifest["skipped"]}))
+        typer.echo(
+            json.dumps(
+                {
+                    "counts": reader.manifest["counts"],
+                    "cities": cities,
+                    "sources": reader.manifest["sources"],
+                    "skipped": reader.manifest["skipped"],
+                }
+            )
+        )
         return
     print_summary(reader.manifest, Console(), cities)
 
 
 @app.command("show")
-def show_cmd(folder: Path = typer.Argument(...), frame_id: str = typer.Argument(...), out: Path = typer.Option(..., "--out")) -> None:
+def show_cmd(
+    folder: Path = typer.Argument(...), frame_id: str = typer.Argument(...), out: Path = typer.Option(..., "--out")
+) -> None:
     """PNG of one frame: satellite crop, SD polylines, ground-truth lanes with direction arrows."""
     write_preview(DatasetReader(folder).row(frame_id), out)
 

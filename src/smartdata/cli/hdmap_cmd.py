@@ -44,10 +44,11 @@ def frames_cmd(
     path: Path = MAP_ARG,
     spacing_m: float = typer.Option(10.0, "--spacing-m", help="One frame every this many metres of lane."),
     one_direction: bool = typer.Option(False, "--one-direction", help="One frame per stretch, not per direction."),
+    max_frames: int = typer.Option(0, "--max-frames", help="Keep the N frames nearest the median (0 = all)."),
     as_json: bool = typer.Option(False, "--json", help="One JSON list on stdout (the input of --frames)."),
 ) -> None:
     """Synthetic drive frames along the lane centrelines."""
-    frames = sample_drive_frames(read_hd_map(path), DriveSamplingConfig(spacing_m, not one_direction))
+    frames = sample_drive_frames(read_hd_map(path), DriveSamplingConfig(spacing_m, not one_direction, max_frames))
     if as_json:
         emit_json([f.to_json() for f in frames])
         return

@@ -1,19 +1,23 @@
 """``smart dataset build``: plan → imagery / prefetch / SD extracts → tasks → manifest.
 
-* Tasks: find the inputs under every root, sort them, cut them into tasks of ``inputs_per_task``. Tasks of
-  an earlier build of the same pipeline keep their inputs and ids; inputs added since form new tasks.
+* Tasks: find the inputs under every root (AV2 folders and HD-map files, ``inputs.py``), sort them, cut them
+  into tasks of ``inputs_per_task``. Tasks of an earlier build of the same pipeline keep their inputs and ids;
+  inputs added since form new tasks. Settings that do not suit the inputs found stop the build first
+  (``check_inputs_fit``).
 * Plan (in the worker pool, ``plan.py``): every frame's pose, its city and the tiles its crop reads.
 * Imagery: ``simulated`` renders the project's own imagery per city (cached under
-  ``cache/sim_imagery/<city>-<hash>``); a network source prints the plan (``plan_report.py``), refuses to
-  start when it would fetch more than ``[imagery] max_tiles``, then prefetches the unique tile set of all
-  frames, concurrently and politely, before any task runs.
+  ``cache/sim_imagery/<city>-<hash>``), and per HD map around its planned frames
+  (``cache/sim_imagery/hdmap-<sha8>-<hash>``, ``hdmap/sim_imagery.py``); a network source prints the plan
+  (``plan_report.py``), refuses to start when it would fetch more than ``[imagery] max_tiles``, then
+  prefetches the unique tile set of all frames, concurrently and politely, before any task runs.
 * SD: per-city sources (a file, a folder, an ``[sd.sources]`` table) are clipped once per city to the
   city's footprints (``sd_extracts.py``); workers load only their city's small extract.
 * Tasks: each writes one shard atomically and then a record in ``_progress/``; a rerun of the same command
   skips recorded tasks, so a killed build resumes and ends with the same rows. A rerun on a finished
   dataset of the same pipeline and inputs says "up to date" and changes nothing.
-* Manifest: schema version, pipeline, sources and versions, counts, every shard (rows, bytes, sha256),
-  skipped inputs and frames with reasons; rewritten atomically after every build (appends included).
+* Manifest: schema version, pipeline, sources and versions (each HD map with its format, sha256 and the
+  licence note of its folder), counts, every shard (rows, bytes, sha256), skipped inputs and frames with
+  reasons; rewritten atomically after every build (appends included).
 """
 
 from __future__ import annotations
@@ -29,16 +33,18 @@ from pathlib import Path
 
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+from rich.text import Text
 
 from .. import __version__
 from ..atomic import atomic_write_json
-from ..av2.inputs import AV2Input, discover_inputs
 from ..errors import ConfigError, SmartDataError
+from ..hdmap.licence import licence_note
 from ..shards.schema import SCHEMA_VERSION
 from ..sim import SIMULATED_LABEL
 from ..tiles.redact import redact_text
 from .executors import EXECUTORS, default_workers
-from .pipeline_config import PipelineConfig
+from .inputs import BuildInput, HDMapInput, discover_build_inputs, input_key
+from .pipeline_config import DERIVED, PER_INPUT, PipelineConfig
 from .plan import FramePlan, PlanRequest, plan_frames
 from .plan_report import PlanReport, make_plan_report, print_plan
 from .sd_extracts import SDPlan, prepare_extracts, uses_extracts
@@ -46,6 +52,9 @@ from .task import ImageryPlan, TaskSpec
 
 PLAN_FILE = "_progress/plan.json"
 OURS = ("shards", "_progress", "manifest.json", "preview.png", "splits.json")  # what --overwrite may delete
+AV2_LICENCE = "CC BY-NC-SA 4.0, © 2022 Argo AI, LLC"
+HDMAP_RENDERER_VERSION = 1
+MAX_SKIP_LINES = 50
 
 
 @dataclass
@@ -57,43 +66,74 @@ class BuildResult:
     new_tasks: int = 0
 
 
-def discover_all(cfg: PipelineConfig, strict: bool) -> tuple[list[AV2Input], list[dict]]:
-    """Every input under the roots, sorted by folder, and the folders that could not be read."""
-    inputs: list[AV2Input] = []
+def discover_all(cfg: PipelineConfig, strict: bool) -> tuple[list[BuildInput], list[dict]]:
+    """Every input under the roots, sorted by key (folder or map file), and the folders that could not be read."""
+    inputs: list[BuildInput] = []
     root_errors: list[dict] = []
     for root in cfg.roots:
         folder_errors: list = []
         try:
-            inputs.extend(discover_inputs(root, None if strict else folder_errors))
+            inputs.extend(discover_build_inputs(root, None if strict else folder_errors))
         except SmartDataError as exc:
             if strict:
                 raise
             root_errors.append({"input": root, "frame_id": None, "reason": str(exc)})
         root_errors.extend({"input": str(f), "frame_id": None, "reason": msg} for f, msg in folder_errors)
-    inputs.sort(key=lambda i: str(i.folder))
-    return inputs, root_errors
+    unique = {input_key(i): i for i in inputs}  # a map listed itself and inside a listed folder counts once
+    return [unique[k] for k in sorted(unique)], root_errors
+
+
+def check_inputs_fit(cfg: PipelineConfig, inputs: list[BuildInput]) -> None:
+    """Settings that need HD maps (``drive``, ``derived``) or AV2 folders (``per-input``) against the inputs found."""
+    maps = sum(1 for i in inputs if isinstance(i, HDMapInput))
+    av2 = len(inputs) - maps
+    where = cfg.source_file or "the pipeline"
+    if cfg.drive is not None and maps == 0 and av2:
+        raise ConfigError(
+            f"{where}: [sampling] drive synthesises frames for HD-map inputs, and [inputs] roots hold "
+            f"none ({av2} AV2 inputs keep their own logs); remove drive or add an HD map"
+        )
+    if cfg.sd.source == DERIVED and av2:
+        raise ConfigError(
+            f'{where}: [sd] source = "derived" makes SD roads from HD-map inputs only, and [inputs] '
+            f"roots hold {av2} AV2 inputs; give them an OSM source or build them separately"
+        )
+    if cfg.sd.source == PER_INPUT and maps:
+        raise ConfigError(
+            f'{where}: [sd] source = "per-input" reads the OSM file of each AV2 folder, and [inputs] '
+            f'roots hold {maps} HD map(s); set [sd] source to an OSM file or folder, "overpass" '
+            'or (offline tests) "derived"'
+        )
 
 
 def plan_request(cfg: PipelineConfig) -> PlanRequest:
     from ..tiles.provider import tile_layout
 
     size = tile_layout(cfg.imagery.source).tile_size_px if cfg.imagery.source != "simulated" else 0
-    return PlanRequest(cfg.rate_hz, cfg.drop_still_m, size, cfg.imagery.zoom, cfg.imagery.res_m_per_px)
+    return PlanRequest(cfg.rate_hz, cfg.drop_still_m, size, cfg.imagery.zoom, cfg.imagery.res_m_per_px, cfg.drive)
 
 
-def run_plan(cfg: PipelineConfig, inputs: list[AV2Input], workers: int, console: Console) -> FramePlan:
-    columns = (TextColumn("[bold]planning[/bold]"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(), TimeRemainingColumn())
+def run_plan(cfg: PipelineConfig, inputs: list[BuildInput], workers: int, console: Console) -> FramePlan:
+    columns = (
+        TextColumn("[bold]planning[/bold]"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TimeElapsedColumn(),
+        TimeRemainingColumn(),
+    )
     with Progress(*columns, console=console, transient=True) as bar:
         t = bar.add_task("inputs", total=len(inputs))
         return plan_frames(inputs, plan_request(cfg), workers, on_chunk=lambda n: bar.advance(t, n))
 
 
-def _sim_imagery(cfg: PipelineConfig, inputs: list[AV2Input], city_by_input: dict[str, str], console: Console) -> ImageryPlan:
+def _sim_imagery(cfg: PipelineConfig, inputs: list[BuildInput], plan: FramePlan, console: Console) -> ImageryPlan:
     from ..sim.imagery import render_imagery_for_maps
 
     by_city: dict[str, list[Path]] = {}
     for item in inputs:
-        city = city_by_input.get(str(item.folder))
+        if isinstance(item, HDMapInput):
+            continue
+        city = plan.city_by_input.get(input_key(item))
         if city is not None:
             by_city.setdefault(city, []).append(item.map_path)
     specs, labels = {}, {}
@@ -113,7 +153,35 @@ def _sim_imagery(cfg: PipelineConfig, inputs: list[AV2Input], city_by_input: dic
             tmp.rename(folder)
         specs[city] = str(folder)
         labels[city] = f"{SIMULATED_LABEL}:smart-sim-imagery:{name}"
-    return ImageryPlan(specs, labels, simulated=True)
+    map_specs, map_labels = {}, {}
+    for item in inputs:
+        xy = plan.local_xy_by_map.get(input_key(item)) if isinstance(item, HDMapInput) else None
+        if xy is not None:
+            folder = _hd_map_imagery(cfg, item, xy, console)
+            map_specs[input_key(item)] = str(folder)
+            map_labels[input_key(item)] = f"{SIMULATED_LABEL}:smart-sim-imagery:{folder.name}"
+    return ImageryPlan(specs, labels, simulated=True, spec_by_input=map_specs, label_by_input=map_labels)
+
+
+def _hd_map_imagery(cfg: PipelineConfig, item: HDMapInput, frames_xy_m, console: Console) -> Path:
+    """Tiles rendered from one HD map around its planned frames, cached by (map bytes, frames, seed, zoom)."""
+    from ..hdmap.detect import read_hd_map
+    from ..hdmap.sim_imagery import render_lane_map_imagery
+
+    map_sha = hashlib.sha256(item.path.read_bytes()).hexdigest()
+    h = hashlib.sha256(map_sha.encode())
+    h.update(frames_xy_m.round(3).tobytes())
+    h.update(f"seed={cfg.imagery.seed};zoom={cfg.imagery.zoom};renderer={HDMAP_RENDERER_VERSION}".encode())
+    name = f"hdmap-{map_sha[:8]}-{h.hexdigest()[:12]}"
+    folder = Path(cfg.cache_root) / "sim_imagery" / name
+    if not (folder / "imagery.json").is_file():
+        console.print(f"rendering simulated imagery for {item.path.name} ({len(frames_xy_m)} frames) → {folder}")
+        tmp = folder.with_name(f".tmp-{name}")
+        shutil.rmtree(tmp, ignore_errors=True)
+        render_lane_map_imagery(read_hd_map(item.path), frames_xy_m, tmp, cfg.imagery.seed, cfg.imagery.zoom)
+        shutil.rmtree(folder, ignore_errors=True)
+        tmp.rename(folder)
+    return folder
 
 
 def _network_imagery(cfg: PipelineConfig, plan: FramePlan, report: PlanReport, console: Console) -> ImageryPlan:
@@ -122,16 +190,28 @@ def _network_imagery(cfg: PipelineConfig, plan: FramePlan, report: PlanReport, c
 
     im = cfg.imagery
     policy = RetryPolicy(max_attempts=im.max_attempts, base_delay_s=im.retry_base_delay_s)
-    provider = open_tile_provider(im.source, cfg.cache_root, im.cache_only, im.workers, im.rate_limit_rps, policy=policy, timeout_s=im.timeout_s)
+    provider = open_tile_provider(
+        im.source, cfg.cache_root, im.cache_only, im.workers, im.rate_limit_rps, policy=policy, timeout_s=im.timeout_s
+    )
     if provider.fetcher is not None:
         if report.over_max_tiles:
             raise ConfigError(
-                f"this build would download {report.tiles_to_fetch} tiles, more than [imagery] max_tiles = {im.max_tiles} "
-                f"in {cfg.source_file or 'the pipeline'}; no tile was requested. Raise max_tiles (0 = no limit) or build fewer inputs"
+                f"this build would download {report.tiles_to_fetch} tiles, more than [imagery] max_tiles = "
+                f"{im.max_tiles} in {cfg.source_file or 'the pipeline'}; no tile was requested. "
+                "Raise max_tiles (0 = no limit) or build fewer inputs"
             )
-        console.print(f"prefetching {report.tiles_to_fetch} of {len(plan.tiles)} unique tiles for {plan.frames} frames ({provider.label})")
-        columns = (TextColumn("tiles"), BarColumn(), MofNCompleteColumn(), TextColumn("{task.fields[rate]}"),
-                   TimeElapsedColumn(), TimeRemainingColumn())
+        console.print(
+            f"prefetching {report.tiles_to_fetch} of {len(plan.tiles)} unique tiles for {plan.frames} frames "
+            f"({provider.label})"
+        )
+        columns = (
+            TextColumn("tiles"),
+            BarColumn(),
+            MofNCompleteColumn(),
+            TextColumn("{task.fields[rate]}"),
+            TimeElapsedColumn(),
+            TimeRemainingColumn(),
+        )
         with Progress(*columns, console=console, transient=False) as bar:
             t = bar.add_task("tiles", total=report.tiles_to_fetch, rate="")
             t0 = time.perf_counter()
@@ -143,7 +223,9 @@ def _network_imagery(cfg: PipelineConfig, plan: FramePlan, report: PlanReport, c
 
             fetch = provider.prefetch(plan.tiles, on_done=advance)
         if fetch is not None and fetch.failed:
-            console.print(f"[yellow]{len(fetch.failed)} tiles could not be fetched; their frames will be skipped[/yellow]")
+            console.print(
+                f"[yellow]{len(fetch.failed)} tiles could not be fetched; their frames will be skipped[/yellow]"
+            )
     simulated = _is_simulated_tiles(im.source)
     label = f"{SIMULATED_LABEL}:{provider.label}" if simulated else provider.label
     return ImageryPlan({}, {}, simulated=simulated, default_spec=im.source, default_label=label)
@@ -179,7 +261,9 @@ def _prefetch_overpass(cfg: PipelineConfig, plan: FramePlan) -> None:
     pts = list(plan.points_by_city.values())
     lat = np.concatenate([p[0] for p in pts]) if pts else np.zeros(0)
     lon = np.concatenate([p[1] for p in pts]) if pts else np.zeros(0)
-    load_roads_for_points(cfg.sd.source, lat, lon, cfg.sd.margin_m, Path(cfg.cache_root) / "overpass", cfg.sd.cache_only)
+    load_roads_for_points(
+        cfg.sd.source, lat, lon, cfg.sd.margin_m, Path(cfg.cache_root) / "overpass", cfg.sd.cache_only
+    )
 
 
 def _remove_ours(out: Path) -> None:
@@ -219,13 +303,15 @@ def _prepare_out_dir(out: Path, cfg: PipelineConfig, overwrite: bool) -> dict | 
         fingerprint = json.loads(manifest_path.read_text()).get("pipeline_fingerprint")
     if fingerprint != cfg.fingerprint():
         state = "a finished dataset" if manifest_path.exists() else "an unfinished build"
-        raise ConfigError(f"{out} holds {state} of a different pipeline; pass --overwrite to rebuild it, or pick another --out")
+        raise ConfigError(
+            f"{out} holds {state} of a different pipeline; pass --overwrite to rebuild it, or pick another --out"
+        )
     return plan or {"fingerprint": fingerprint, "tasks": []}
 
 
-def _assign_tasks(previous: dict | None, inputs: list[AV2Input], per_task: int) -> tuple[list[list[str]], int]:
+def _assign_tasks(previous: dict | None, inputs: list[BuildInput], per_task: int) -> tuple[list[list[str]], int]:
     """Earlier tasks keep their inputs and ids; inputs not in any of them form new tasks. Returns (tasks, new)."""
-    folders = [str(i.folder) for i in inputs]
+    folders = [input_key(i) for i in inputs]
     old: list[list[str]] = []
     if previous:
         tasks = previous.get("tasks", [])
@@ -236,8 +322,10 @@ def _assign_tasks(previous: dict | None, inputs: list[AV2Input], per_task: int) 
     known = {f for t in old for f in t}
     removed = sorted(known - set(folders))
     if removed:
-        raise ConfigError(f"{len(removed)} input(s) of the existing dataset are no longer under [inputs] (first: {removed[0]}); "
-                          "pass --overwrite to rebuild without them")
+        raise ConfigError(
+            f"{len(removed)} input(s) of the existing dataset are no longer under [inputs] (first: {removed[0]}); "
+            "pass --overwrite to rebuild without them"
+        )
     new = [f for f in folders if f not in known]
     fresh = [new[i : i + per_task] for i in range(0, len(new), per_task)]
     return old + fresh, len(fresh)
@@ -253,8 +341,15 @@ def _versions() -> dict:
     return out
 
 
-def build_dataset(cfg: PipelineConfig, out: str | Path, workers: int | None = None, executor: str = "local",
-                  overwrite: bool = False, strict: bool = False, console: Console | None = None) -> BuildResult:
+def build_dataset(
+    cfg: PipelineConfig,
+    out: str | Path,
+    workers: int | None = None,
+    executor: str = "local",
+    overwrite: bool = False,
+    strict: bool = False,
+    console: Console | None = None,
+) -> BuildResult:
     console = console or Console(stderr=True)
     t0 = time.perf_counter()
     out = Path(out)
@@ -262,6 +357,7 @@ def build_dataset(cfg: PipelineConfig, out: str | Path, workers: int | None = No
         raise ConfigError(f"unknown executor {executor!r}: use local or ray")
     previous = _prepare_out_dir(out, cfg, overwrite)
     inputs, root_errors = discover_all(cfg, strict)
+    check_inputs_fit(cfg, inputs)
     task_inputs, n_new = _assign_tasks(previous, inputs, cfg.inputs_per_task)
     manifest_path = out / "manifest.json"
     if manifest_path.exists() and n_new == 0 and all(_record_ok(out, k) for k in range(len(task_inputs))):
@@ -273,26 +369,41 @@ def build_dataset(cfg: PipelineConfig, out: str | Path, workers: int | None = No
     if report.tiles_to_fetch or report.over_max_tiles:
         print_plan(report, console)
     if cfg.imagery.source == "simulated":
-        imagery = _sim_imagery(cfg, inputs, plan.city_by_input, console)
+        imagery = _sim_imagery(cfg, inputs, plan, console)
     else:
         imagery = _network_imagery(cfg, plan, report, console)
     if cfg.sd.source.startswith("overpass"):
         _prefetch_overpass(cfg, plan)
     sd = SDPlan()
     if uses_extracts(cfg):
-        sd, clips = prepare_extracts(cfg, plan.points_by_city, on_clip=lambda j: console.print(
-            f"clipping the SD roads of {j.city} ({j.cells} cells ≈ {j.area_km2:.0f} km²) from {j.source}"))
+        sd, clips = prepare_extracts(
+            cfg,
+            plan.points_by_city,
+            on_clip=lambda j: console.print(
+                f"clipping the SD roads of {j.city} ({j.cells} cells ≈ {j.area_km2:.0f} km²) from {j.source}"
+            ),
+        )
         for c in clips:
             console.print(f"  {c.ways_kept} ways, {c.nodes_written} nodes → {c.out} in {c.seconds:.1f} s")
-    by_folder = {str(i.folder): i for i in inputs}
-    specs = [TaskSpec(k, tuple(by_folder[f] for f in fs), cfg, imagery, str(out), strict, sd) for k, fs in enumerate(task_inputs)]
+    by_folder = {input_key(i): i for i in inputs}
+    specs = [
+        TaskSpec(k, tuple(by_folder[f] for f in fs), cfg, imagery, str(out), strict, sd)
+        for k, fs in enumerate(task_inputs)
+    ]
     atomic_write_json(out / PLAN_FILE, {"fingerprint": cfg.fingerprint(), "tasks": task_inputs})
     todo = [s for s in specs if not _record_ok(out, s.task_id)]
     if len(todo) < len(specs):
         verb = "appending" if manifest_path.exists() else "resuming"
         console.print(f"{verb}: {len(specs) - len(todo)} of {len(specs)} tasks already done")
-    columns = (TextColumn("[bold]building[/bold]"), BarColumn(), MofNCompleteColumn(), TextColumn("{task.fields[rows]} rows"),
-               TextColumn("{task.fields[rate]}"), TimeElapsedColumn(), TimeRemainingColumn())
+    columns = (
+        TextColumn("[bold]building[/bold]"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TextColumn("{task.fields[rows]} rows"),
+        TextColumn("{task.fields[rate]}"),
+        TimeElapsedColumn(),
+        TimeRemainingColumn(),
+    )
     with Progress(*columns, console=console) as bar:
         task = bar.add_task("tasks", total=len(specs), completed=len(specs) - len(todo), rows=0, rate="")
         counter = {"rows": 0, "t": time.perf_counter()}
@@ -303,7 +414,14 @@ def build_dataset(cfg: PipelineConfig, out: str | Path, workers: int | None = No
             bar.update(task, advance=1, rows=counter["rows"], rate=f"{counter['rows'] / dt:.1f} frames/s")
 
         EXECUTORS[executor](todo, workers, on_done)
-    manifest = _write_manifest(out, cfg, specs, inputs, imagery, root_errors, time.perf_counter() - t0, workers, executor)
+    manifest = _write_manifest(
+        out, cfg, specs, inputs, imagery, root_errors, time.perf_counter() - t0, workers, executor
+    )
+    input_skips = [s for s in manifest["skipped"] if s["frame_id"] is None]
+    for s in input_skips[:MAX_SKIP_LINES]:
+        console.print(Text.assemble(("skipped input ", "yellow"), s["reason"]), highlight=False, soft_wrap=True)
+    if len(input_skips) > MAX_SKIP_LINES:
+        console.print(f"… and {len(input_skips) - MAX_SKIP_LINES} more skipped inputs (manifest.json: skipped)")
     return BuildResult(out, manifest, time.perf_counter() - t0, new_tasks=len(todo))
 
 
@@ -316,8 +434,10 @@ def quality_problem(manifest: dict, max_skipped_fraction: float) -> str | None:
     if c["frames"] == 0:
         return f"the build produced 0 frames. Top skip reasons: {top or 'no inputs found under [inputs] roots'}"
     if total and c["frames_skipped"] / total > max_skipped_fraction:
-        return (f"{c['frames_skipped']} of {total} frames were skipped, more than [output] max_skipped_fraction = "
-                f"{max_skipped_fraction:g}. Top skip reasons: {top}")
+        return (
+            f"{c['frames_skipped']} of {total} frames were skipped, more than [output] max_skipped_fraction = "
+            f"{max_skipped_fraction:g}. Top skip reasons: {top}"
+        )
     return None
 
 
@@ -329,9 +449,23 @@ def _record_ok(out: Path, task_id: int) -> bool:
     return rec.get("task_id") == task_id and (rec["shard"] is None or (out / rec["shard"]).is_file())
 
 
-def _write_manifest(out: Path, cfg: PipelineConfig, specs, inputs, imagery: ImageryPlan, root_errors, seconds: float, workers: int, executor: str) -> dict:
+def _write_manifest(
+    out: Path,
+    cfg: PipelineConfig,
+    specs,
+    inputs,
+    imagery: ImageryPlan,
+    root_errors,
+    seconds: float,
+    workers: int,
+    executor: str,
+) -> dict:
     records = [json.loads((out / "_progress" / f"task-{s.task_id:05d}.json").read_text()) for s in specs]
-    shards = [{"path": r["shard"], "rows": r["rows"], "bytes": r["bytes"], "sha256": r["sha256"]} for r in records if r["shard"]]
+    shards = [
+        {"path": r["shard"], "rows": r["rows"], "bytes": r["bytes"], "sha256": r["sha256"]}
+        for r in records
+        if r["shard"]
+    ]
     skipped = root_errors + [s for r in records for s in r["skipped"]]
     inputs_skipped = sum(1 for s in skipped if s["frame_id"] is None)
     frames = sum(r["rows"] for r in records)
@@ -341,14 +475,18 @@ def _write_manifest(out: Path, cfg: PipelineConfig, specs, inputs, imagery: Imag
         "pipeline": json.loads(redact_text(json.dumps(cfg.to_json()))),
         "pipeline_fingerprint": cfg.fingerprint(),
         "sources": {
-            "sd": {"source": redact_text(cfg.sd.source), "sources": {c: f for c, f in cfg.sd.sources}, "highways": cfg.sd.highways, "margin_m": cfg.sd.margin_m, "licence": "ODbL 1.0, © OpenStreetMap contributors"},
+            "sd": _sd_section(cfg),
             "imagery": {
                 "simulated": imagery.simulated,
-                "labels": sorted(set(imagery.label_by_city.values()) | ({imagery.default_label} if imagery.default_label else set())),
+                "labels": sorted(
+                    set(imagery.label_by_city.values())
+                    | set(imagery.label_by_input.values())
+                    | ({imagery.default_label} if imagery.default_label else set())
+                ),
                 "zoom": cfg.imagery.zoom,
                 "res_m_per_px": cfg.imagery.res_m_per_px,
             },
-            "hd_maps": {"source": "Argoverse 2", "licence": "CC BY-NC-SA 4.0, © 2022 Argo AI, LLC"},
+            "hd_maps": _hd_maps_section(inputs, records),
         },
         "versions": _versions(),
         "counts": {
@@ -361,8 +499,52 @@ def _write_manifest(out: Path, cfg: PipelineConfig, specs, inputs, imagery: Imag
         },
         "shards": shards,
         "skipped": skipped,
-        "build": {"seconds": round(seconds, 2), "workers": workers, "executor": executor, "frames_per_s": round(frames / max(seconds, 1e-9), 2),
-                  "worker_peak_rss_mb": max((r.get("worker_peak_rss_mb", 0.0) for r in records), default=0.0)},
+        "build": {
+            "seconds": round(seconds, 2),
+            "workers": workers,
+            "executor": executor,
+            "frames_per_s": round(frames / max(seconds, 1e-9), 2),
+            "worker_peak_rss_mb": max((r.get("worker_peak_rss_mb", 0.0) for r in records), default=0.0),
+        },
     }
     atomic_write_json(out / "manifest.json", manifest)
     return manifest
+
+
+def _sd_section(cfg: PipelineConfig) -> dict:
+    derived = cfg.sd.source == DERIVED
+    licence = (
+        "simulated: degraded from each HD map (the map's licence applies)"
+        if derived
+        else "ODbL 1.0, © OpenStreetMap contributors"
+    )
+    out = {
+        "source": redact_text(cfg.sd.source),
+        "sources": {c: f for c, f in cfg.sd.sources},
+        "highways": cfg.sd.highways,
+        "margin_m": cfg.sd.margin_m,
+        "licence": licence,
+    }
+    if derived:
+        out["simulated"] = True
+        out["label"] = f"{SIMULATED_LABEL}:derived-from-hdmap:<format>:<map sha256[:8]> (rows' sd_source)"
+    return out
+
+
+def _hd_maps_section(inputs: list[BuildInput], records: list[dict]) -> dict:
+    """AV2 (when it has inputs) and every HD map that was read: format, map_source, frames, its licence note."""
+    maps = [i for i in inputs if isinstance(i, HDMapInput)]
+    section: dict = {"source": "Argoverse 2", "licence": AV2_LICENCE}
+    if not maps:
+        return section
+    if len(maps) == len(inputs):
+        section = {"source": "HD-map files", "licence": "per map: files[].licence"}
+    read = {m["input"]: m for r in records for m in r.get("hd_maps", [])}
+    files = []
+    for item in maps:
+        if str(item.path) not in read:
+            continue  # malformed: listed under skipped with its reason
+        note = licence_note(item.path)
+        files.append({**read[str(item.path)], "licence": note.to_json() if note else None})
+    section["files"] = files
+    return section

@@ -14,7 +14,10 @@ def split_ids(dataset_dir: Path, split: str | None, splits_file: str | Path | No
         return None
     path = Path(splits_file) if splits_file else dataset_dir / "splits.json"
     if not path.is_file():
-        raise InputFileError(path, f"no splits file; run `smart dataset split {dataset_dir} --geo-disjoint --out {path}` or pass --splits")
+        raise InputFileError(
+            path,
+            f"no splits file; run `smart dataset split {dataset_dir} --geo-disjoint --out {path}` or pass --splits",
+        )
     splits = json.loads(path.read_text())
     if split not in splits:
         raise ConfigError(f"{path} has no split {split!r} (it has {sorted(splits)})")
@@ -34,7 +37,10 @@ def ground_truth_json(dataset_dir: str | Path, split: str | None = None, splits_
                 topo[i][j] = 1
         out[row["frame_id"]] = {
             "city": row["city"],
-            "lane_centerline": [{"id": i, "points": pts, "lane_type": t} for i, (pts, t) in enumerate(zip(row["lane_points"], row["lane_type"]))],
+            "lane_centerline": [
+                {"id": i, "points": pts, "lane_type": t}
+                for i, (pts, t) in enumerate(zip(row["lane_points"], row["lane_type"]))
+            ],
             "topology_lclc": topo,
         }
     return out

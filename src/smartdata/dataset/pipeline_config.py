@@ -2,11 +2,14 @@
 
 ```toml
 [dataset]   name = "sample"   cache_root = "../cache"
-[inputs]    roots = ["../data/samples/av2_sdplusplus"]        # scenario / sensor-log roots or simulated worlds
-[sampling]  rate_hz = 2.0        drop_still_m = 0.0
+[inputs]    roots = ["../data/samples/av2_sdplusplus"]        # scenario / sensor-log roots, simulated worlds,
+                                  # HD-map files (Lanelet2 .osm, OpenDRIVE .xodr, Apollo .bin) or folders of them
+[sampling]  rate_hz = 2.0        drop_still_m = 0.0                # AV2 logs
+            drive = {spacing_m = 10, both_directions = true, max_frames = 0}  # HD maps (hdmap/drive_frames.py)
 [lane_graph] include_bike = false
 [sd]        source = "per-input"  # an OSM file, a folder of OSM files, "overpass[:URL]", "per-input"
-                                  # (the OSM file in each input folder) or "per-city" (the [sd.sources] table)
+                                  # (the OSM file in each input folder), "per-city" (the [sd.sources] table)
+                                  # or "derived" (HD maps only, offline tests: roads degraded from the map itself)
             margin_m = 0.0   highways = "drivable"   cache_only = false
 [sd.sources] ATX = "osm/texas-latest.osm.pbf"          # one OSM file per city code; a file may serve several
 [imagery]   source = "simulated"  # or mapbox, an XYZ template, an .mbtiles file, a tile folder
@@ -17,6 +20,8 @@
 ```
 
 Unknown sections and keys are errors that list the known ones; booleans must be TOML booleans.
+Which settings suit which inputs (``drive`` and ``derived`` need HD maps, ``per-input`` needs AV2 folders) is
+checked once the inputs are known (``build.check_inputs_fit``).
 """
 
 from __future__ import annotations
@@ -29,8 +34,11 @@ from pathlib import Path
 
 from ..errors import ConfigError, InputFileError, UnknownCityError
 from ..geo.cities import city_from_any
+from ..hdmap.drive_frames import HDMAP_CITY, DriveSamplingConfig
 
 PER_CITY = "per-city"
+PER_INPUT = "per-input"
+DERIVED = "derived"
 
 
 @dataclass(frozen=True)
@@ -61,7 +69,15 @@ class ImagerySettings:
     max_tiles: int = 0  # a build that would download more tiles stops before the first request (0 = no limit)
 
 
-_EXECUTION_ONLY_IMAGERY = ("workers", "rate_limit_rps", "cache_only", "max_attempts", "retry_base_delay_s", "timeout_s", "max_tiles")
+_EXECUTION_ONLY_IMAGERY = (
+    "workers",
+    "rate_limit_rps",
+    "cache_only",
+    "max_attempts",
+    "retry_base_delay_s",
+    "timeout_s",
+    "max_tiles",
+)
 
 
 @dataclass(frozen=True)
@@ -70,6 +86,7 @@ class PipelineConfig:
     roots: tuple[str, ...]
     rate_hz: float = 2.0
     drop_still_m: float = 0.0
+    drive: DriveSamplingConfig | None = None  # frames of HD-map inputs ([sampling] drive); None: its defaults
     include_bike: bool = False
     sd: SDSettings = field(default_factory=SDSettings)
     imagery: ImagerySettings = field(default_factory=ImagerySettings)
@@ -91,6 +108,8 @@ class PipelineConfig:
         d = self.to_json()
         for k in ("workers", "source_file", "roots", "name", "max_skipped_fraction"):
             d.pop(k)
+        if d["drive"] is None:  # pipelines without HD maps keep the fingerprint they had before
+            d.pop("drive")
         d["sd"].pop("cache_only")
         d["imagery"] = {k: v for k, v in d["imagery"].items() if k not in _EXECUTION_ONLY_IMAGERY}
         return hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()[:16]
@@ -99,7 +118,7 @@ class PipelineConfig:
 _KEYS = {
     "dataset": {"name", "cache_root"},
     "inputs": {"roots"},
-    "sampling": {"rate_hz", "drop_still_m"},
+    "sampling": {"rate_hz", "drop_still_m", "drive"},
     "lane_graph": {"include_bike"},
     "sd": {f.name for f in fields(SDSettings)},
     "imagery": {f.name for f in fields(ImagerySettings)},
@@ -141,7 +160,12 @@ def load_pipeline(path: str | Path) -> PipelineConfig:
     base = p.resolve().parent
 
     def rel(v: str) -> str:
-        if v.startswith(("http://", "https://", "overpass", "mapbox")) or v in ("simulated", "per-input", PER_CITY):
+        if v.startswith(("http://", "https://", "overpass", "mapbox")) or v in (
+            "simulated",
+            PER_INPUT,
+            PER_CITY,
+            DERIVED,
+        ):
             return v
         q = Path(v)
         return str(q if q.is_absolute() else (base / q).resolve())
@@ -153,32 +177,38 @@ def load_pipeline(path: str | Path) -> PipelineConfig:
     sources = sd_table.pop("sources", None)
     if sources is not None:
         if not isinstance(sources, dict) or not sources:
-            raise InputFileError(p, "[sd.sources] must be a table of city code = \"OSM file\", e.g. ATX = \"texas-latest.osm.pbf\"")
+            raise InputFileError(
+                p, '[sd.sources] must be a table of city code = "OSM file", e.g. ATX = "texas-latest.osm.pbf"'
+            )
         pairs = []
         for code, file in sorted(sources.items()):
             try:
-                city = city_from_any(code).code
+                city = HDMAP_CITY if code.upper() == HDMAP_CITY else city_from_any(code).code
             except UnknownCityError as exc:
-                raise InputFileError(p, f"[sd.sources] {exc}") from None
+                raise InputFileError(p, f"[sd.sources] {exc} (or {HDMAP_CITY} for HD-map inputs)") from None
             if not isinstance(file, str):
                 raise InputFileError(p, f"[sd.sources] {code} must be the path of an OSM file")
             pairs.append((city, rel(file)))
         if sd_table.get("source", PER_CITY) != PER_CITY:
-            raise InputFileError(p, f"[sd.sources] is given, so [sd] source must be \"{PER_CITY}\" or absent")
+            raise InputFileError(p, f'[sd.sources] is given, so [sd] source must be "{PER_CITY}" or absent')
         sd_table["source"] = PER_CITY
         sd_table["sources"] = tuple(pairs)
     elif sd_table.get("source") == PER_CITY:
-        raise InputFileError(p, f"[sd] source = \"{PER_CITY}\" needs an [sd.sources] table (one OSM file per city code)")
+        raise InputFileError(p, f'[sd] source = "{PER_CITY}" needs an [sd.sources] table (one OSM file per city code)')
     try:
         sd = SDSettings(**{**sd_table, "source": rel(sd_table.get("source", "per-input"))})
-        im = ImagerySettings(**{**data.get("imagery", {}), "source": rel(data.get("imagery", {}).get("source", "simulated"))})
+        im = ImagerySettings(
+            **{**data.get("imagery", {}), "source": rel(data.get("imagery", {}).get("source", "simulated"))}
+        )
         out = data.get("output", {})
         smp = data.get("sampling", {})
+        drive = _drive(p, smp["drive"]) if "drive" in smp else None
         cfg = PipelineConfig(
             name=data.get("dataset", {}).get("name", p.stem),
             roots=tuple(rel(r) for r in roots),
             rate_hz=float(smp.get("rate_hz", 2.0)),
             drop_still_m=float(smp.get("drop_still_m", 0.0)),
+            drive=drive,
             include_bike=data.get("lane_graph", {}).get("include_bike", False),
             sd=sd,
             imagery=im,
@@ -195,15 +225,33 @@ def load_pipeline(path: str | Path) -> PipelineConfig:
         raise ConfigError(f"{p}: inputs_per_task, row_group_rows and rate_hz must be positive")
     if not 0.0 <= cfg.max_skipped_fraction <= 1.0:
         raise ConfigError(f"{p}: [output] max_skipped_fraction must lie in [0, 1], got {cfg.max_skipped_fraction}")
+    if not (cfg.imagery.res_m_per_px > 0 and 1 <= cfg.imagery.jpeg_quality <= 100):
+        raise ConfigError(
+            f"{p}: [imagery] res_m_per_px must be > 0 and jpeg_quality in 1–100, got "
+            f"{cfg.imagery.res_m_per_px} and {cfg.imagery.jpeg_quality}"
+        )
     if cfg.imagery.max_tiles < 0:
         raise ConfigError(f"{p}: [imagery] max_tiles must be >= 0 (0 = no limit), got {cfg.imagery.max_tiles}")
     _check_zoom(p, cfg.imagery)
     return cfg
 
 
+def _drive(p: Path, table) -> DriveSamplingConfig:
+    if not isinstance(table, dict):
+        raise InputFileError(
+            p,
+            f"[sampling] drive must be a table, e.g. drive = {{spacing_m = 10, both_directions = true}}, got {table!r}",
+        )
+    try:
+        return DriveSamplingConfig.from_dict(table)
+    except ConfigError as exc:
+        raise InputFileError(p, str(exc)) from None
+
+
 def _check_zoom(p: Path, im: ImagerySettings) -> None:
     """The zoom must lie in the source's range: Mapbox satellite 0–22, other XYZ servers 0–24."""
     top = 22 if im.source.startswith("mapbox") else 24
     if not isinstance(im.zoom, int) or not 0 <= im.zoom <= top:
-        raise ConfigError(f"{p}: [imagery] zoom = {im.zoom!r} is outside the range 0–{top} of source {im.source.split('?')[0]!r}")
-
+        raise ConfigError(
+            f"{p}: [imagery] zoom = {im.zoom!r} is outside the range 0–{top} of source {im.source.split('?')[0]!r}"
+        )

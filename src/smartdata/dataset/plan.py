@@ -3,7 +3,8 @@
 Each worker samples the frames of a chunk of inputs and returns their city, their ego positions (for the
 SD footprint cells) and, for network imagery, the set of tiles their crops read; the main process only
 merges these. This is the same sampling and the same ``SatelliteCropper.tiles_for`` as the build, so the
-planned tile set is exactly what the build reads.
+planned tile set is exactly what the build reads. HD-map inputs are read and their drive frames synthesised
+(``hdmap/drive_frames.py``); their frames' local positions are kept per map, for the simulated imagery.
 """
 
 from __future__ import annotations
@@ -16,13 +17,15 @@ from typing import Callable
 
 import numpy as np
 
-from ..av2.frames import SamplingConfig, sample_frames
-from ..av2.inputs import AV2Input
+from ..av2.frames import Frame, SamplingConfig, sample_frames
 from ..errors import SmartDataError
+from ..hdmap.detect import read_hd_map
+from ..hdmap.drive_frames import DriveSamplingConfig, sample_drive_frames
 from ..raster.bev_grid import BEVGrid
 from ..raster.satellite_crop import SatelliteCropper
 from ..tiles.provider import TileProvider
 from ..tiles.tile_math import TileId
+from .inputs import BuildInput, HDMapInput, input_key
 
 CHUNK_INPUTS = 64
 
@@ -34,6 +37,7 @@ class PlanRequest:
     tile_size_px: int = 0  # 0: no tile set (simulated imagery)
     zoom: int = 20
     res_m_per_px: float = 0.2
+    drive: DriveSamplingConfig | None = None  # HD-map inputs (None: the defaults)
 
 
 @dataclass
@@ -41,7 +45,8 @@ class FramePlan:
     frames: int = 0
     frames_by_city: dict[str, int] = field(default_factory=dict)
     points_by_city: dict[str, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)  # (lat_deg, lon_deg)
-    city_by_input: dict[str, str] = field(default_factory=dict)  # input folder → city code
+    city_by_input: dict[str, str] = field(default_factory=dict)  # input key → city code
+    local_xy_by_map: dict[str, np.ndarray] = field(default_factory=dict)  # HD-map input key → frames' [N, 2] local m
     tiles: set[TileId] = field(default_factory=set)
     unreadable: int = 0
     seconds: float = 0.0
@@ -51,7 +56,14 @@ def _refuse_read(tile: TileId) -> bytes:
     raise SmartDataError(f"planning reads no tiles (asked for {tile})")
 
 
-def _plan_chunk(args: tuple[list[AV2Input], PlanRequest]) -> dict:
+def input_frames(item: BuildInput, sampling: SamplingConfig, drive: DriveSamplingConfig | None) -> list[Frame]:
+    """The frames a build makes of one input (SmartDataError when it cannot be read)."""
+    if isinstance(item, HDMapInput):
+        return sample_drive_frames(read_hd_map(item.path), drive or DriveSamplingConfig())
+    return sample_frames(item, sampling)
+
+
+def _plan_chunk(args: tuple[list[BuildInput], PlanRequest]) -> dict:
     items, req = args
     cropper = None
     if req.tile_size_px:
@@ -62,10 +74,11 @@ def _plan_chunk(args: tuple[list[AV2Input], PlanRequest]) -> dict:
     lon: dict[str, list[float]] = {}
     cities: dict[str, str] = {}
     tiles: set[TileId] = set()
+    local_xy: dict[str, np.ndarray] = {}
     unreadable = 0
     for item in items:
         try:
-            frames = sample_frames(item, sampling)
+            frames = input_frames(item, sampling, req.drive)
         except SmartDataError:
             unreadable += 1  # reported with its reason by the task that reads it
             continue
@@ -75,11 +88,13 @@ def _plan_chunk(args: tuple[list[AV2Input], PlanRequest]) -> dict:
             if cropper is not None:
                 tiles.update(cropper.tiles_for(f.lat_deg, f.lon_deg, f.heading_enu_rad))
         if frames:
-            cities[str(item.folder)] = frames[0].city
-    return {"lat": lat, "lon": lon, "cities": cities, "tiles": tiles, "unreadable": unreadable}
+            cities[input_key(item)] = frames[0].city
+        if frames and isinstance(item, HDMapInput):
+            local_xy[input_key(item)] = np.array([[f.city_x_m, f.city_y_m] for f in frames])
+    return {"lat": lat, "lon": lon, "cities": cities, "tiles": tiles, "unreadable": unreadable, "local_xy": local_xy}
 
 
-def plan_frames(inputs: list[AV2Input], req: PlanRequest, workers: int,
+def plan_frames(inputs: list[BuildInput], req: PlanRequest, workers: int,
                 on_chunk: Callable[[int], None] | None = None) -> FramePlan:
     """Plan every input; chunks of ``CHUNK_INPUTS`` run in a process pool of ``workers``."""
     t0 = time.perf_counter()
@@ -93,6 +108,7 @@ def plan_frames(inputs: list[AV2Input], req: PlanRequest, workers: int,
             lat.setdefault(city, []).append(np.asarray(part["lat"][city]))
             lon.setdefault(city, []).append(np.asarray(part["lon"][city]))
         plan.city_by_input.update(part["cities"])
+        plan.local_xy_by_map.update(part["local_xy"])
         plan.tiles |= part["tiles"]
         plan.unreadable += part["unreadable"]
         if on_chunk:

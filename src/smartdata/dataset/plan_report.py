@@ -50,19 +50,41 @@ class PlanReport:
 
     def to_json(self) -> dict:
         return {
-            "inputs": self.inputs, "frames": self.frames, "frames_by_city": self.frames_by_city,
-            "tiles_total": self.tiles_total, "tiles_cached": self.tiles_cached, "tiles_to_fetch": self.tiles_to_fetch,
-            "download_s": round(self.download_s, 1), "download_bytes_estimate": self.tiles_to_fetch * TILE_BYTES_ESTIMATE,
-            "max_tiles": self.max_tiles, "over_max_tiles": self.over_max_tiles,
-            "sd_extracts": [{"city": j.city, "source": j.source, "extract": j.out, "cached": j.cached, "cells": j.cells,
-                             "area_km2": round(j.area_km2, 1)} for j in self.extracts],
-            "sd_missing": self.sd_missing, "plan_seconds": round(self.plan_seconds, 2),
+            "inputs": self.inputs,
+            "frames": self.frames,
+            "frames_by_city": self.frames_by_city,
+            "tiles_total": self.tiles_total,
+            "tiles_cached": self.tiles_cached,
+            "tiles_to_fetch": self.tiles_to_fetch,
+            "download_s": round(self.download_s, 1),
+            "download_bytes_estimate": self.tiles_to_fetch * TILE_BYTES_ESTIMATE,
+            "max_tiles": self.max_tiles,
+            "over_max_tiles": self.over_max_tiles,
+            "sd_extracts": [
+                {
+                    "city": j.city,
+                    "source": j.source,
+                    "extract": j.out,
+                    "cached": j.cached,
+                    "cells": j.cells,
+                    "area_km2": round(j.area_km2, 1),
+                }
+                for j in self.extracts
+            ],
+            "sd_missing": self.sd_missing,
+            "plan_seconds": round(self.plan_seconds, 2),
         }
 
 
 def make_plan_report(cfg: PipelineConfig, n_inputs: int, plan: FramePlan) -> PlanReport:
-    report = PlanReport(n_inputs, plan.frames, dict(plan.frames_by_city), plan_seconds=plan.seconds,
-                        rate_limit_rps=cfg.imagery.rate_limit_rps, max_tiles=cfg.imagery.max_tiles)
+    report = PlanReport(
+        n_inputs,
+        plan.frames,
+        dict(plan.frames_by_city),
+        plan_seconds=plan.seconds,
+        rate_limit_rps=cfg.imagery.rate_limit_rps,
+        max_tiles=cfg.imagery.max_tiles,
+    )
     if cfg.imagery.source != "simulated":
         layout = tile_layout(cfg.imagery.source)
         report.network = layout.network

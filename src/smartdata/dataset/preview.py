@@ -19,7 +19,10 @@ def _px(grid: BEVGrid, pts: np.ndarray, scale: float) -> np.ndarray:
 
 
 def render_frame(row: dict, scale: float = 2.0, extra_lanes: list[np.ndarray] | None = None) -> np.ndarray:
-    """RGB image (H·scale, W·scale): crop, SD polylines (yellow), GT lanes (cyan, arrows), optional predictions (magenta)."""
+    """RGB image (H·scale, W·scale): crop, SD polylines (yellow), GT lanes (cyan, arrows), predictions (magenta).
+
+    Predictions are drawn when ``extra_lanes`` is given.
+    """
     img = cv2.imdecode(np.frombuffer(row["sat_jpeg"], np.uint8), cv2.IMREAD_COLOR)
     img = cv2.cvtColor(img, cv2.COLOR_BGR2RGB)
     grid = BEVGrid(round(float(row.get("sat_res_m_per_px") or 0.2), 6))
@@ -37,7 +40,9 @@ def render_frame(row: dict, scale: float = 2.0, extra_lanes: list[np.ndarray] | 
         if np.hypot(*d) > 1e-6:  # a fixed-size arrow head at the middle, pointing along the lane
             d = d / np.hypot(*d) * 7 * scale
             tail, head = p[m] - d, p[m] + d
-            cv2.arrowedLine(img, tuple(int(v) for v in tail), tuple(int(v) for v in head), color, 2, cv2.LINE_AA, tipLength=0.5)
+            cv2.arrowedLine(
+                img, tuple(int(v) for v in tail), tuple(int(v) for v in head), color, 2, cv2.LINE_AA, tipLength=0.5
+            )
     for pts in extra_lanes or []:
         p = _px(grid, np.asarray(pts, np.float64)[:, :2], scale)
         cv2.polylines(img, [np.round(p * 16).astype(np.int32)], False, (255, 60, 220), 2, cv2.LINE_AA, 4)

@@ -4,7 +4,7 @@ For every city with frames: the serving file (``sd/city_sources.py``), the union
 footprints as cells (``sd/footprint_cells.py``, reach = footprint radius + margin + segment reach), and the
 clipped extract ``<cache>/sd_clips/<city>-<key>.osm.pbf`` where key = sha256(source sha256, cells, highway
 filter, margin, clip version). An extract already in the cache is reused; workers load only the extract
-of their frames' city. ``per-input`` and ``overpass`` sources need no extracts.
+of their frames' city. ``per-input``, ``derived`` and ``overpass`` sources need no extracts.
 """
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ from ..sd.clip import CLIP_VERSION, ClipReport, clip_osm_file
 from ..sd.footprint_cells import SEGMENT_REACH_M, FootprintCells
 from ..sd.source import is_overpass
 from ..shards.writer import file_sha256
-from .pipeline_config import PipelineConfig
+from .pipeline_config import DERIVED, PER_INPUT, PipelineConfig
 
 
 @dataclass(frozen=True)
@@ -44,12 +44,16 @@ class ExtractJob:
 
 
 def uses_extracts(cfg: PipelineConfig) -> bool:
-    return cfg.sd.source != "per-input" and not is_overpass(cfg.sd.source)
+    return cfg.sd.source not in (PER_INPUT, DERIVED) and not is_overpass(cfg.sd.source)
 
 
-def extract_jobs(cfg: PipelineConfig, points_by_city: dict[str, tuple[np.ndarray, np.ndarray]]) -> tuple[list[ExtractJob], dict[str, str]]:
+def extract_jobs(
+    cfg: PipelineConfig, points_by_city: dict[str, tuple[np.ndarray, np.ndarray]]
+) -> tuple[list[ExtractJob], dict[str, str]]:
     """The extract of each city (cached or to clip) and the reasons of cities without a source."""
-    sources = resolve_city_sources(cfg.sd.source, cfg.sd.source_by_city(), points_by_city, cfg.source_file or "the pipeline")
+    sources = resolve_city_sources(
+        cfg.sd.source, cfg.sd.source_by_city(), points_by_city, cfg.source_file or "the pipeline"
+    )
     reach_m = DEFAULT_REGION.footprint_radius_m + cfg.sd.margin_m + SEGMENT_REACH_M
     digests: dict[str, str] = {}
     jobs, reasons = [], {}
@@ -68,8 +72,9 @@ def extract_jobs(cfg: PipelineConfig, points_by_city: dict[str, tuple[np.ndarray
     return jobs, reasons
 
 
-def prepare_extracts(cfg: PipelineConfig, points_by_city: dict[str, tuple[np.ndarray, np.ndarray]],
-                     on_clip=None) -> tuple[SDPlan, list[ClipReport]]:
+def prepare_extracts(
+    cfg: PipelineConfig, points_by_city: dict[str, tuple[np.ndarray, np.ndarray]], on_clip=None
+) -> tuple[SDPlan, list[ClipReport]]:
     """Clip what is not cached yet (one streaming pass set per city), return the plan for the tasks."""
     jobs, reasons = extract_jobs(cfg, points_by_city)
     reports = []

@@ -8,6 +8,11 @@
 3. A val or test frame whose footprint, grown by ``buffer_m``, intersects a train footprint (or a test
    frame touching a val footprint) straddles a cell border: it is dropped and counted.
 The leakage report states the minimum train–val footprint distance and the overlapping pairs (0).
+
+HD-map frames (city ``HDMAP``) carry each map's own local frame in ``city_*``, which differs from map to map, so
+their footprints are placed from ``lat_deg`` / ``lon_deg`` / ``heading_enu_rad`` in the UTM zone of their
+longitude (city key ``HDMAP:UTM<zone><N|S>``): two maps of one place share cells and their footprints are
+compared, maps far apart never are.
 """
 
 from __future__ import annotations
@@ -20,9 +25,14 @@ from pathlib import Path
 
 import numpy as np
 import shapely
+from pyproj import Geod, Transformer
 
 from ..errors import ConfigError, InputFileError
 from ..geometry.region import DEFAULT_REGION
+from ..hdmap.drive_frames import HDMAP_CITY
+
+_GEOD = Geod(ellps="WGS84")
+_HEADING_STEP_M = 10.0
 
 
 @dataclass(frozen=True)
@@ -72,8 +82,14 @@ def _min_distance(a: list[shapely.Polygon], b: list[shapely.Polygon]) -> float |
     return float(np.min(idx[1]))
 
 
-def geo_disjoint_split(frames: list[FrameFootprint], cell_m: float = 200.0, val: float = 0.15, test: float = 0.0,
-                       seed: int = 0, buffer_m: float = 0.0) -> SplitResult:
+def geo_disjoint_split(
+    frames: list[FrameFootprint],
+    cell_m: float = 200.0,
+    val: float = 0.15,
+    test: float = 0.0,
+    seed: int = 0,
+    buffer_m: float = 0.0,
+) -> SplitResult:
     if not (0 <= val and 0 <= test and val + test < 1):
         raise ConfigError(f"--val {val} and --test {test} must be fractions with val + test < 1")
     if cell_m <= 0:
@@ -119,13 +135,53 @@ def geo_disjoint_split(frames: list[FrameFootprint], cell_m: float = 200.0, val:
         tree = shapely.STRtree(train_p)
         overlaps = sum(len(tree.query(p, predicate="intersects")) for p in val_p + test_p)
     return SplitResult(
-        {"train": sorted(f.frame_id for f in assigned["train"]), "val": sorted(f.frame_id for f in val_f), "test": sorted(f.frame_id for f in test_f)},
+        {
+            "train": sorted(f.frame_id for f in assigned["train"]),
+            "val": sorted(f.frame_id for f in val_f),
+            "test": sorted(f.frame_id for f in test_f),
+        },
         dropped,
         _min_distance(val_p, train_p),
         _min_distance(test_p, train_p),
         overlaps,
         {s: sum(1 for v in split_of_cell.values() if v == s) for s in ("train", "val", "test")},
     )
+
+
+def utm_footprint(
+    frame_id: str, city: str, lat_deg: float, lon_deg: float, heading_enu_rad: float, dataset: str = ""
+) -> FrameFootprint:
+    """A footprint in the UTM zone of the longitude; the grid heading from a point ``_HEADING_STEP_M`` ahead."""
+    zone = min(60, max(1, int(math.floor((lon_deg + 180.0) / 6.0)) + 1))
+    north = lat_deg >= 0
+    to_utm = _utm_transformer(zone, north)
+    az_deg = 90.0 - math.degrees(heading_enu_rad)  # azimuth: clockwise from true north
+    lon2, lat2, _ = _GEOD.fwd(lon_deg, lat_deg, az_deg, _HEADING_STEP_M)
+    x, y = to_utm.transform([lon_deg, lon2], [lat_deg, lat2])
+    heading = math.atan2(y[1] - y[0], x[1] - x[0])
+    return FrameFootprint(
+        frame_id, f"{city}:UTM{zone}{'N' if north else 'S'}", float(x[0]), float(y[0]), heading, dataset
+    )
+
+
+_UTM: dict[tuple[int, bool], Transformer] = {}
+
+
+def _utm_transformer(zone: int, north: bool) -> Transformer:
+    if (zone, north) not in _UTM:
+        _UTM[(zone, north)] = Transformer.from_crs(
+            "EPSG:4326", f"EPSG:{(32600 if north else 32700) + zone}", always_xy=True
+        )
+    return _UTM[(zone, north)]
+
+
+def _footprint(d: dict, dataset: str) -> FrameFootprint:
+    if d["city"] == HDMAP_CITY:
+        return utm_footprint(d["frame_id"], d["city"], d["lat_deg"], d["lon_deg"], d["heading_enu_rad"], dataset)
+    return FrameFootprint(d["frame_id"], d["city"], d["city_x_m"], d["city_y_m"], d["city_heading_rad"], dataset)
+
+
+_COLUMNS = ["frame_id", "city", "city_x_m", "city_y_m", "city_heading_rad", "lat_deg", "lon_deg", "heading_enu_rad"]
 
 
 def footprints_from_path(path: str | Path) -> list[FrameFootprint]:
@@ -135,14 +191,15 @@ def footprints_from_path(path: str | Path) -> list[FrameFootprint]:
         from ..shards.reader import DatasetReader
 
         reader = DatasetReader(p)
-        return [
-            FrameFootprint(r["frame_id"], r["city"], r["city_x_m"], r["city_y_m"], r["city_heading_rad"], str(p))
-            for r in reader.iter_rows(columns=["frame_id", "city", "city_x_m", "city_y_m", "city_heading_rad"])
-        ]
+        return [_footprint(r, str(p)) for r in reader.iter_rows(columns=_COLUMNS)]
     if not p.is_file():
         raise InputFileError(p, "not a dataset folder nor a frames JSON file")
     try:
         data = json.loads(p.read_text())
-        return [FrameFootprint(d["frame_id"], d["city"], d["city_x_m"], d["city_y_m"], d["city_heading_rad"], str(p)) for d in data]
+        return [_footprint(d, str(p)) for d in data]
     except (ValueError, KeyError, TypeError) as exc:
-        raise InputFileError(p, f"not a frames list with frame_id, city, city_x_m, city_y_m, city_heading_rad ({exc})") from None
+        raise InputFileError(
+            p,
+            f"not a frames list with frame_id, city, city_x_m, city_y_m, city_heading_rad "
+            f"(HDMAP frames: lat_deg, lon_deg, heading_enu_rad) ({exc})",
+        ) from None

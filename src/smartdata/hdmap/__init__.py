@@ -9,6 +9,8 @@ Public API (for the dataset build):
 - :class:`DriveSamplingConfig` and :func:`sample_drive_frames` (map → AV2 ``Frame`` list, ids stable);
   :func:`frame_at_pose` (one frame at a WGS84 pose).
 - :func:`derived_sd_roads` (map → ``RoadSet`` of degraded SD roads, labelled simulated).
+- :func:`render_lane_map_imagery` (simulated tiles around given frames) and :func:`licence_note` (the LICENSE /
+  NOTICE / README next to a map, for the manifest).
 """
 
 from .derived_sd import DerivedSDConfig, derived_sd_roads
@@ -17,8 +19,11 @@ from .drive_frames import DriveSamplingConfig, frame_at_pose, sample_drive_frame
 from .errors import HDMapError
 from .georef import MapGeoref
 from .lane_map import LaneMap, MapSummary
+from .licence import LicenceNote, licence_note
+from .sim_imagery import render_lane_map_imagery
 
 __all__ = [
-    "FORMATS", "DerivedSDConfig", "DriveSamplingConfig", "HDMapError", "LaneMap", "MapGeoref", "MapSummary",
-    "derived_sd_roads", "detect_format", "frame_at_pose", "read_hd_map", "sample_drive_frames", "try_read_hd_map",
+    "FORMATS", "DerivedSDConfig", "DriveSamplingConfig", "HDMapError", "LaneMap", "LicenceNote", "MapGeoref",
+    "MapSummary", "derived_sd_roads", "detect_format", "frame_at_pose", "licence_note", "read_hd_map",
+    "render_lane_map_imagery", "sample_drive_frames", "try_read_hd_map",
 ]

@@ -11,6 +11,9 @@ Like ``smart sim city`` turns its HD map into OSM (see :mod:`smartdata.sim.world
    carry a wrong count (±1); one-way roads carry ``oneway=yes``; ``highway`` is primary (≥ 6 lanes), secondary
    (≥ 3) or residential.
 3. WGS84 through the map's georeference. Deterministic for a seed and a map.
+4. Declared extent: the box of the map's vehicle lanes grown by ``extent_margin_m`` (a crop's reach): the
+   derived roads are complete wherever the HD map is, so a frame at the map's edge is covered (its crop sees
+   no roads beyond the map, as its ground truth sees no lanes there).
 """
 
 from __future__ import annotations
@@ -24,6 +27,7 @@ from shapely.geometry import LineString
 
 from ..av2.lane_graph import LaneGraphConfig, build_chains
 from ..geometry.polyline import length_m, resample_by_arc_length
+from ..geometry.region import DEFAULT_REGION
 from ..sd.road import RoadRecord, RoadSet
 from ..sim import SIMULATED_LABEL
 from ..sim.world_map import offset_polyline
@@ -42,6 +46,7 @@ class DerivedSDConfig:
     jitter_m: float = 0.3
     drop_lanes_tag: float = 0.2
     wrong_lanes_tag: float = 0.1
+    extent_margin_m: float = DEFAULT_REGION.footprint_radius_m + 10.0
 
 
 @dataclass(frozen=True)
@@ -104,9 +109,15 @@ def derived_sd_roads(lane_map: LaneMap, config: DerivedSDConfig | None = None) -
             fwd, bwd = (fwd + 1, bwd) if same else (fwd, bwd + 1)
         axis = offset_polyline(ref.xy, 0.5 * (max(offsets) + min(offsets)))
         records.append(_degraded_record(way_id, axis, fwd, bwd, lane_map, config, rng))
-    summary = lane_map.summary()
     return RoadSet(records, [], f"{SIMULATED_LABEL}:derived-from-hdmap:{lane_map.format}:{lane_map.sha8}",
-                   summary.bbox_lonlat)
+                   _grown_box(lane_map.summary().bbox_lonlat, config.extent_margin_m))
+
+
+def _grown_box(box: tuple[float, float, float, float], margin_m: float) -> tuple[float, float, float, float]:
+    w, s, e, n = box
+    dlat = margin_m / 111_000.0
+    dlon = margin_m / (111_000.0 * max(math.cos(math.radians(max(abs(s), abs(n)))), 0.05))
+    return (w - dlon, s - dlat, e + dlon, n + dlat)
 
 
 def _degraded_record(way_id: int, axis: np.ndarray, fwd: int, bwd: int, lane_map: LaneMap, config: DerivedSDConfig,

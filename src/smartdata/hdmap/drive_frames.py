@@ -9,6 +9,9 @@ of one carriageway), or, with ``both_directions = false``, within that distance 
 stretch, one-way or not). Every lane point thus has a kept pose of its direction within 1.25 · spacing_m.
 Chains are visited in id order, so the frames are the same in every run.
 
+``max_frames`` > 0 keeps only the ``max_frames`` frames nearest the median position of all frames (ties by
+frame id), a compact area for small datasets and tests; the kept frames keep their ids and order.
+
 Frame ids: ``<map sha256[:8]>_<lane id>_<s_m>``: the lane segment holding the pose (the map's own id, characters
 other than ``[A-Za-z0-9._-]`` replaced by ``-``) and the distance along it in whole metres.
 """
@@ -35,16 +38,22 @@ _UNSAFE = re.compile(r"[^A-Za-z0-9._-]")
 
 @dataclass(frozen=True)
 class DriveSamplingConfig:
-    """``[sampling] drive = {spacing_m = 10, both_directions = true}``."""
+    """``[sampling] drive = {spacing_m = 10, both_directions = true, max_frames = 0}`` (0: every frame)."""
 
     spacing_m: float = 10.0
     both_directions: bool = True
+    max_frames: int = 0
 
     def __post_init__(self) -> None:
-        if not (self.spacing_m >= 1.0 and math.isfinite(self.spacing_m)):
-            raise ConfigError(f"[sampling] drive.spacing_m must be a number >= 1 (metres), got {self.spacing_m}")
+        ok = isinstance(self.spacing_m, (int, float)) and not isinstance(self.spacing_m, bool)
+        if not (ok and math.isfinite(self.spacing_m) and self.spacing_m >= 1.0):
+            raise ConfigError(f"[sampling] drive.spacing_m must be a number >= 1 (metres), got {self.spacing_m!r}")
+        object.__setattr__(self, "spacing_m", float(self.spacing_m))  # 10 and 10.0 are the same pipeline
         if not isinstance(self.both_directions, bool):
             raise ConfigError(f"[sampling] drive.both_directions must be true or false, got {self.both_directions!r}")
+        if not isinstance(self.max_frames, int) or isinstance(self.max_frames, bool) or self.max_frames < 0:
+            raise ConfigError(f"[sampling] drive.max_frames must be an integer >= 0 (0 = every frame), "
+                              f"got {self.max_frames!r}")
 
     @classmethod
     def from_dict(cls, d: dict | None) -> "DriveSamplingConfig":
@@ -52,7 +61,7 @@ class DriveSamplingConfig:
         unknown = set(d) - {f.name for f in fields(cls)}
         if unknown:
             raise ConfigError(f"[sampling] drive: unknown key(s) {sorted(unknown)}; "
-                              "allowed: spacing_m, both_directions")
+                              "allowed: spacing_m, both_directions, max_frames")
         return cls(**d)
 
 
@@ -124,7 +133,17 @@ def sample_drive_frames(lane_map: LaneMap, config: DriveSamplingConfig | None = 
                 city_heading_rad=heading, lat_deg=lat, lon_deg=lon,
                 heading_enu_rad=georef.local_heading_to_enu(heading, lat, lon),
             ))
-    return frames
+    return _nearest_to_median(frames, config.max_frames) if config.max_frames else frames
+
+
+def _nearest_to_median(frames: list[Frame], n: int) -> list[Frame]:
+    """The ``n`` frames nearest the median frame position (ties by id), in their original order."""
+    if len(frames) <= n:
+        return frames
+    xy = np.array([[f.city_x_m, f.city_y_m] for f in frames])
+    d = np.hypot(*(xy - np.median(xy, axis=0)).T)
+    keep = set(sorted(range(len(frames)), key=lambda i: (round(float(d[i]), 6), frames[i].frame_id))[:n])
+    return [f for i, f in enumerate(frames) if i in keep]
 
 
 def frame_at_pose(

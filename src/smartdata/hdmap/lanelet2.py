@@ -17,8 +17,8 @@
 from __future__ import annotations
 
 import io
-from collections import Counter
 import xml.etree.ElementTree as ET
+from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
 

@@ -6,11 +6,15 @@
 | timestamp_ns | int64 |
 | lat_deg, lon_deg, heading_enu_rad, city_x_m, city_y_m, city_heading_rad | float64 |
 | sat_jpeg, sat_source | binary (JPEG of the BEV raster, RGB), string |
-| sd_points, sd_highway, sd_lanes, sd_oneway | list<list<fixed_size_list<float32, 2>>>, list<string>, list<int16>, list<bool> |
-| lane_points, lane_type, lane_is_intersection, lane_succ | list<list<fixed_size_list<float32, 3>>>, list<string>, list<bool>, list<list<int32>> |
+| sd_points, sd_highway, sd_lanes, sd_oneway | list<list<fixed_size_list<float32, 2>>>, list<string>, list<int16>,
+  list<bool> |
+| lane_points, lane_type, lane_is_intersection, lane_succ | list<list<fixed_size_list<float32, 3>>>, list<string>,
+  list<bool>, list<list<int32>> |
 
 Extra columns: timestep (int16, −1 for sensor logs), sat_res_m_per_px (float32), sd_way_id (list<int64>),
-sd_road_class (list<string>), simulated (bool: imagery rendered by the project, not a real photograph).
+sd_road_class (list<string>), simulated (bool: imagery or SD roads made by the project, not real),
+map_source (string: where the lanes came from, ``av2:sha256:<hex>`` or ``<lanelet2|opendrive|apollo>:sha256:<hex>``
+of the map file), sd_source (string: the SD source's label, or its file name).
 """
 
 from __future__ import annotations
@@ -50,6 +54,8 @@ EXTRA_FIELDS = [
     pa.field("sd_way_id", pa.list_(pa.int64())),
     pa.field("sd_road_class", pa.list_(pa.string())),
     pa.field("simulated", pa.bool_()),
+    pa.field("map_source", pa.string()),
+    pa.field("sd_source", pa.string()),
 ]
 SCHEMA = pa.schema(CORE_FIELDS + EXTRA_FIELDS, metadata={"smart.schema_version": str(SCHEMA_VERSION)})
 CORE_COLUMNS = [f.name for f in CORE_FIELDS]

@@ -1,0 +1,92 @@
+"""The inputs of a build: AV2 scenarios / sensor logs (``av2/inputs.py``) and geo-referenced HD-map files.
+
+* A root that is a file: an AV2 file (``scenario_*.parquet``, ``log_map_archive_*.json``,
+  ``city_SE3_egovehicle.feather``) stands for its folder, as before; any other file is an HD-map input.
+* A root that is a folder: every AV2 input under it, and every file with an HD-map suffix (``.osm``, ``.xodr``,
+  ``.bin``) outside the AV2 input folders (whose ``.osm`` files are SD extracts).
+* An HD map's format is detected from its content when it is read (``hdmap/detect.py``), never from its name:
+  a file that is not a map is skipped with its reason, like any malformed map.
+* :func:`input_key`: an input's identity in the task plan, the skipped list and the manifest (the folder of an
+  AV2 input, the file of an HD map).
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+from ..av2.inputs import POSE_FILE, AV2Input, discover_inputs, input_at
+from ..errors import InputFileError
+
+HDMAP = "hdmap"
+HDMAP_SUFFIXES = (".osm", ".xodr", ".bin")
+
+
+@dataclass(frozen=True)
+class HDMapInput:
+    """One HD-map file (Lanelet2, OpenDRIVE or Apollo) whose frames are synthesised along its lanes."""
+
+    path: Path
+    kind: str = HDMAP
+
+    @property
+    def input_id(self) -> str:
+        return self.path.name
+
+
+BuildInput = AV2Input | HDMapInput
+
+
+def input_key(item: BuildInput) -> str:
+    return str(item.path) if isinstance(item, HDMapInput) else str(item.folder)
+
+
+def is_av2_file(p: Path) -> bool:
+    n = p.name
+    return ((n.startswith("scenario_") and n.endswith(".parquet")) or n == POSE_FILE
+            or (n.startswith("log_map_archive_") and n.endswith(".json")))
+
+
+def _hd_map_files(root: Path) -> list[Path]:
+    """Files with an HD-map suffix under ``root``, outside AV2 input folders, sorted."""
+    out = []
+    for dirpath, dirnames, filenames in os.walk(root):
+        dirnames.sort()
+        dirnames[:] = [d for d in dirnames if not d.startswith(".")]
+        here = Path(dirpath)
+        try:
+            is_input = input_at(here) is not None
+        except InputFileError:
+            is_input = True  # a broken AV2 folder: reported by the AV2 walk
+        if is_input:
+            dirnames.clear()
+            continue
+        out.extend(here / f for f in sorted(filenames) if not f.startswith(".") and f.lower().endswith(HDMAP_SUFFIXES))
+    return out
+
+
+def discover_build_inputs(root: str | Path, errors: list[tuple[Path, str]] | None = None) -> list[BuildInput]:
+    """Every AV2 input and HD-map file at or under ``root``.
+
+    A broken AV2 input folder raises, unless ``errors`` is given (then it is appended there as (folder, message)).
+    """
+    p = Path(root)
+    if not p.exists():
+        raise InputFileError(p, "input not found (an AV2 folder, a folder of HD maps or an HD-map file)")
+    if p.is_file():
+        return list(discover_inputs(p, errors)) if is_av2_file(p) else [HDMapInput(p)]
+    maps = [HDMapInput(f) for f in _hd_map_files(p)]
+    if not maps:
+        return list(discover_inputs(p, errors))
+    av2_errors: list[tuple[Path, str]] = []
+    try:
+        av2 = discover_inputs(p, av2_errors)
+    except InputFileError:  # no AV2 input under the root: it holds HD maps only
+        av2 = []
+    if av2_errors and errors is None:
+        folder, message = av2_errors[0]
+        raise InputFileError(folder, message.split(": ", 1)[-1])
+    if errors is not None:
+        errors.extend(av2_errors)
+    return [*av2, *maps]
