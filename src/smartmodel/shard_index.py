@@ -13,7 +13,7 @@ from typing import NamedTuple
 
 import pyarrow.parquet as pq
 
-from smartdata.dataset.gt_export import split_ids
+from smartdata.dataset.split_file import split_ids
 from smartdata.shards.reader import DatasetReader
 
 from .errors import DataError

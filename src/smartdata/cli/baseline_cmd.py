@@ -7,7 +7,7 @@ from typing import Optional
 
 import typer
 
-from ..dataset.gt_export import split_ids
+from ..dataset.split_file import split_ids
 from ..json_map_writer import JsonMapWriter
 from ..sd.baseline import sd_baseline_dataset
 from ..shards.reader import DatasetReader

@@ -2,26 +2,10 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
-from ..errors import ConfigError, InputFileError
 from ..shards.reader import DatasetReader
-
-
-def split_ids(dataset_dir: Path, split: str | None, splits_file: str | Path | None) -> set[str] | None:
-    if split is None:
-        return None
-    path = Path(splits_file) if splits_file else dataset_dir / "splits.json"
-    if not path.is_file():
-        raise InputFileError(
-            path,
-            f"no splits file; run `smart dataset split {dataset_dir} --geo-disjoint --out {path}` or pass --splits",
-        )
-    splits = json.loads(path.read_text())
-    if split not in splits:
-        raise ConfigError(f"{path} has no split {split!r} (it has {sorted(splits)})")
-    return set(splits[split])
+from .split_file import split_ids
 
 
 def ground_truth_json(dataset_dir: str | Path, split: str | None = None, splits_file: str | Path | None = None) -> dict:
