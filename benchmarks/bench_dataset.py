@@ -79,22 +79,38 @@ def main() -> None:
             for f in sample_frames(item, SamplingConfig(cfg.rate_hz))[:8]:
                 t0 = time.perf_counter()
                 RegionalSDIndex(read_osm_file(osm)).crop(f.lat_deg, f.lon_deg, f.heading_enu_rad)
-                SatelliteCropper(open_tile_provider(imagery.for_city(f.city)[0]), cfg.imagery.zoom, lru_tiles=0).crop(f.lat_deg, f.lon_deg, f.heading_enu_rad)
+                SatelliteCropper(open_tile_provider(imagery.for_city(f.city)[0]), cfg.imagery.zoom, lru_tiles=0).crop(
+                    f.lat_deg, f.lon_deg, f.heading_enu_rad
+                )
                 t_base += time.perf_counter() - t0
                 n_base += 1
         base_extra = t_base / n_base
 
     per_frame_s = 1.0 / fps
     base_fps = 1.0 / (per_frame_s + base_extra)
-    print(f"workload: {len(inputs)} real AV2 scenarios, {rows} frames per pass (2 Hz), simulated imagery, per-scenario OSM extracts")
+    print(
+        f"workload: {len(inputs)} real AV2 scenarios, {rows} frames per pass (2 Hz), simulated imagery, per-scenario "
+        "OSM extracts"
+    )
     print(f"warm-cache build: {fps:.0f} frames/s on one core (goal >= 100); {per_frame_s * 1e3:.1f} ms per frame")
-    print(f"baseline (SD extract re-read + re-indexed per frame, tiles decoded per frame): {base_fps:.1f} frames/s -> {fps / base_fps:.1f}x")
-    print(f"peak memory per worker: {rss1:.0f} MiB after 1 pass, {rss4:.0f} MiB after 4 passes (bounded: no growth with data size)")
+    print(
+        f"baseline (SD extract re-read + re-indexed per frame, tiles decoded per frame): {base_fps:.1f} frames/s -> "
+        f"{fps / base_fps:.1f}x"
+    )
+    print(
+        f"peak memory per worker: {rss1:.0f} MiB after 1 pass, {rss4:.0f} MiB after 4 passes (bounded: no growth with "
+        "data size)"
+    )
     for name, cores in (("one 16-core machine", 16), ("a 10-node Ray cluster (16 cores each)", 160)):
         hours = PAPER_FRAMES / (fps * cores) / 3600
-        print(f"projected for {PAPER_FRAMES:,} frames on {name}: {hours:.2f} h of building (tile downloads not included)")
+        print(
+            f"projected for {PAPER_FRAMES:,} frames on {name}: {hours:.2f} h of building (tile downloads not included)"
+        )
     tiles_per_frame = 3.0  # measured by bench_sat_crop.py for a 0.5 Hz scenario after deduplication
-    print(f"tile downloads at 20 requests/s (polite Mapbox rate): {PAPER_FRAMES * tiles_per_frame / 20 / 3600:.1f} h for ~{tiles_per_frame:.0f} unique tiles per frame")
+    print(
+        f"tile downloads at 20 requests/s (polite Mapbox rate): {PAPER_FRAMES * tiles_per_frame / 20 / 3600:.1f} h "
+        f"for ~{tiles_per_frame:.0f} unique tiles per frame"
+    )
 
 
 if __name__ == "__main__":

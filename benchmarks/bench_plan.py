@@ -54,19 +54,31 @@ def main() -> None:
         t0 = time.perf_counter()
         _make_inputs(Path(tmp), a.scenarios)
         inputs = discover_inputs(tmp)
-        print(f"{len(inputs)} scenario folders (links to the 8 samples) made and discovered in {time.perf_counter() - t0:.1f} s")
+        print(
+            f"{len(inputs)} scenario folders (links to the 8 samples) made and discovered in "
+            f"{time.perf_counter() - t0:.1f} s"
+        )
         base = plan_frames(inputs[: a.baseline_scenarios], req, 1)
         per_1 = base.seconds / a.baseline_scenarios
-        print(f"baseline, 1 core: {a.baseline_scenarios} scenarios in {base.seconds:.1f} s = {per_1 * 1000:.1f} ms/scenario")
+        print(
+            f"baseline, 1 core: {a.baseline_scenarios} scenarios in {base.seconds:.1f} s = {per_1 * 1000:.1f} "
+            "ms/scenario"
+        )
         plan = plan_frames(inputs, req, a.workers)
         per_w = plan.seconds / len(inputs)
         eff = per_1 / (per_w * a.workers)
-        print(f"pool, {a.workers} workers: {len(inputs)} scenarios, {plan.frames} frames, {len(plan.tiles)} unique tiles in "
-              f"{plan.seconds:.1f} s = {len(inputs) / plan.seconds:.0f} scenarios/s; speed-up vs 1 core {per_1 / per_w:.2f}× "
-              f"(efficiency {eff:.2f})")
+        print(
+            f"pool, {a.workers} workers: {len(inputs)} scenarios, {plan.frames} frames, {len(plan.tiles)} unique "
+            "tiles in "
+            f"{plan.seconds:.1f} s = {len(inputs) / plan.seconds:.0f} scenarios/s; speed-up vs 1 core "
+            f"{per_1 / per_w:.2f}× "
+            f"(efficiency {eff:.2f})"
+        )
         t_full = per_1 * FULL_SCENARIOS / (CORES * min(eff, 1.0))
-        print(f"projection: {FULL_SCENARIOS:,} scenarios on {CORES} cores ≈ {per_1 * 1000:.1f} ms × {FULL_SCENARIOS:,} / "
-              f"({CORES} × {min(eff, 1.0):.2f}) = {t_full / 60:.1f} min")
+        print(
+            f"projection: {FULL_SCENARIOS:,} scenarios on {CORES} cores ≈ {per_1 * 1000:.1f} ms × {FULL_SCENARIOS:,} / "
+            f"({CORES} × {min(eff, 1.0):.2f}) = {t_full / 60:.1f} min"
+        )
         print("(2 cores shared with other jobs: timings are noisy)")
 
 

@@ -36,14 +36,19 @@ def textured_jpeg(t) -> bytes:
     rng = np.random.default_rng(t.x * 1_000_003 + t.y)
     base = cv2.resize(rng.integers(60, 200, (32, 32, 3), dtype=np.uint8), (256, 256), interpolation=cv2.INTER_CUBIC)
     noise = rng.normal(0, 12, (256, 256, 3))
-    return cv2.imencode(".jpg", np.clip(base + noise, 0, 255).astype(np.uint8), [cv2.IMWRITE_JPEG_QUALITY, 90])[1].tobytes()
+    return cv2.imencode(".jpg", np.clip(base + noise, 0, 255).astype(np.uint8), [cv2.IMWRITE_JPEG_QUALITY, 90])[
+        1
+    ].tobytes()
 
 
 def main() -> None:
     item = discover_inputs(SCENARIO)[0]
     frames_10hz = sample_frames(item, SamplingConfig(10.0))
     frames_05hz = sample_frames(item, SamplingConfig(0.5))
-    with tempfile.TemporaryDirectory() as tmp, TileServer(TileProvider("tex", "tex", 256, "jpg", textured_jpeg), "jpg") as srv:
+    with (
+        tempfile.TemporaryDirectory() as tmp,
+        TileServer(TileProvider("tex", "tex", 256, "jpg", textured_jpeg), "jpg") as srv,
+    ):
         provider = open_tile_provider(srv.url_template, cache_root=tmp, workers=8, rate_limit_rps=0)
         cropper = SatelliteCropper(provider, zoom=20)
         per_frame = [cropper.tiles_for(f.lat_deg, f.lon_deg, f.heading_enu_rad) for f in frames_05hz]
@@ -68,10 +73,16 @@ def main() -> None:
         t_nolru = (time.perf_counter() - t0) / 60 * len(poses)
 
     rate, base = len(poses) / t_lru, len(poses) / t_nolru
-    print(f"tiles per 0.5 Hz frame ({len(frames_05hz)} frames of scenario {item.input_id[:8]}): "
-          f"{naive / len(frames_05hz):.1f} without dedup, {unique / len(frames_05hz):.1f} after dedup ({naive / unique:.2f}x fewer requests)")
+    print(
+        f"tiles per 0.5 Hz frame ({len(frames_05hz)} frames of scenario {item.input_id[:8]}): "
+        f"{naive / len(frames_05hz):.1f} without dedup, {unique / len(frames_05hz):.1f} after dedup "
+        f"({naive / unique:.2f}x fewer requests)"
+    )
     print(f"prefetch of {len(all_tiles)} tiles over loopback: {t_fetch:.2f} s")
-    print(f"warm-cache crops (500x250, z20, one core): {rate:,.0f} crops/s (goal >= 200); decoded-tile LRU hit rate {cropper.lru.hits / max(1, cropper.lru.hits + cropper.lru.misses):.2f}")
+    print(
+        f"warm-cache crops (500x250, z20, one core): {rate:,.0f} crops/s (goal >= 200); decoded-tile LRU hit rate "
+        f"{cropper.lru.hits / max(1, cropper.lru.hits + cropper.lru.misses):.2f}"
+    )
     print(f"baseline without the LRU: {base:,.0f} crops/s -> LRU speed-up {rate / base:.1f}x")
 
 

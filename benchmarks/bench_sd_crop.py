@@ -58,9 +58,17 @@ def main() -> None:
         t_naive = (time.perf_counter() - t0) / sub
         rate = len(picks) / t_crop
         print(f"{name}: {mb:.3f} MB, {len(index)} drivable roads ({len(roads.records)} highway ways read)")
-        print(f"  read {t_read * 1e3:.0f} ms + index {t_index * 1e3:.0f} ms = {(t_read + t_index) / mb:.2f} s per MB of PBF")
-        print(f"  indexed crops: {rate:,.0f} crops/s on one core ({n_poly / len(picks):.1f} polylines per crop; goal >= 1,000)")
-        print(f"  baseline (no index, scan all roads): {1 / t_naive:,.0f} crops/s -> index speed-up {rate * t_naive:.1f}x")
+        print(
+            f"  read {t_read * 1e3:.0f} ms + index {t_index * 1e3:.0f} ms = {(t_read + t_index) / mb:.2f} s per MB of "
+            "PBF"
+        )
+        print(
+            f"  indexed crops: {rate:,.0f} crops/s on one core ({n_poly / len(picks):.1f} polylines per crop; goal >= "
+            "1,000)"
+        )
+        print(
+            f"  baseline (no index, scan all roads): {1 / t_naive:,.0f} crops/s -> index speed-up {rate * t_naive:.1f}x"
+        )
 
 
 if __name__ == "__main__":

@@ -62,9 +62,9 @@ def _legacy_read(path: str, q) -> None:
 
 
 def _clip(args, q) -> None:
+    from smartdata.dataset.build import discover_all, plan_request
     from smartdata.dataset.pipeline_config import load_pipeline
     from smartdata.dataset.plan import plan_frames
-    from smartdata.dataset.build import discover_all, plan_request
     from smartdata.dataset.sd_extracts import prepare_extracts
 
     cfg = load_pipeline(args)
@@ -73,8 +73,14 @@ def _clip(args, q) -> None:
     rss0 = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     t0 = time.perf_counter()
     _, reports = prepare_extracts(cfg, plan.points_by_city)
-    q.put((time.perf_counter() - t0, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, rss0,
-           reports[0].ways_kept if reports else 0))
+    q.put(
+        (
+            time.perf_counter() - t0,
+            resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+            rss0,
+            reports[0].ways_kept if reports else 0,
+        )
+    )
 
 
 def _in_subprocess(target, arg):
@@ -107,8 +113,24 @@ inputs_per_task = 1
 
 def _build(pipe: Path, out: Path) -> dict:
     t0 = time.perf_counter()
-    r = subprocess.run([sys.executable, "-m", "smartdata.cli", "dataset", "build", str(pipe), "--out", str(out), "--workers", "2",
-                        "--no-preview", "--overwrite"], capture_output=True, text=True)
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "smartdata.cli",
+            "dataset",
+            "build",
+            str(pipe),
+            "--out",
+            str(out),
+            "--workers",
+            "2",
+            "--no-preview",
+            "--overwrite",
+        ],
+        capture_output=True,
+        text=True,
+    )
     if r.returncode != 0:
         raise SystemExit(r.stderr[-3000:])
     m = json.loads((out / "manifest.json").read_text())
@@ -127,8 +149,11 @@ def _polylines(row: dict) -> set:
     of its roads) differs between a scenario's extract and the city's clip, which moves float32 ego points by
     far less than 1 mm."""
     attrs = SD_COLUMNS[2:]
-    return {(json.dumps([[round(v, 3) for v in p] for p in row["sd_points"][i]]),) + tuple(json.dumps(row[c][i]) for c in attrs)
-            for i in range(len(row["sd_way_id"]))}
+    return {
+        (json.dumps([[round(v, 3) for v in p] for p in row["sd_points"][i]]),)
+        + tuple(json.dumps(row[c][i]) for c in attrs)
+        for i in range(len(row["sd_way_id"]))
+    }
 
 
 def main() -> None:
@@ -143,8 +168,12 @@ def main() -> None:
     else:
         t0 = time.perf_counter()
         info = write_synthetic_state(big, _real_roads(), a.filler_ways, span_km=a.span_km)
-        print(f"synthetic state extract: {big} generated in {time.perf_counter() - t0:.1f} s: {info['filler_ways']} filler + "
-              f"{info['real_ways']} real ways, {info['nodes']} nodes, {info['bytes'] / 1e6:.0f} MB, {a.span_km:g} km square")
+        print(
+            f"synthetic state extract: {big} generated in {time.perf_counter() - t0:.1f} s: {info['filler_ways']} "
+            "filler + "
+            f"{info['real_ways']} real ways, {info['nodes']} nodes, {info['bytes'] / 1e6:.0f} MB, {a.span_km:g} km "
+            "square"
+        )
     ways_total = a.filler_ways + len(_real_roads())
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
@@ -164,24 +193,41 @@ def main() -> None:
         same = sum(1 for k in a_rows if k in b_rows and _polylines(a_rows[k]) == _polylines(b_rows[k]))
         subset = all(_polylines(a_rows[k]) <= _polylines(b_rows[k]) for k in a_rows if k in b_rows)
         frames = ref["counts"]["frames"]
-        print(f"frames: {frames} (5 ATX scenarios at 1 Hz); SD columns equal (1 mm) per-input vs state file on {same} of "
-              f"{len(a_rows)} frames; on every frame each per-input polyline is in the state build: {subset} "
-              "(the state build adds the ways a scenario's 200 m extract cut at its edge, which per-input drops)")
-        print(f"clip: {clip_s:.1f} s for {ways_total} highway ways in ({ways_total / clip_s:,.0f} ways/s), {kept} kept; "
-              f"peak RSS {clip_rss:.0f} MB (process before clipping: {rss_before:.0f} MB)")
+        print(
+            f"frames: {frames} (5 ATX scenarios at 1 Hz); SD columns equal (1 mm) per-input vs state file on {same} of "
+            f"{len(a_rows)} frames; on every frame each per-input polyline is in the state build: {subset} "
+            "(the state build adds the ways a scenario's 200 m extract cut at its edge, which per-input drops)"
+        )
+        print(
+            f"clip: {clip_s:.1f} s for {ways_total} highway ways in ({ways_total / clip_s:,.0f} ways/s), {kept} kept; "
+            f"peak RSS {clip_rss:.0f} MB (process before clipping: {rss_before:.0f} MB)"
+        )
         if not a.skip_legacy:
             leg_s, leg_rss, n = _in_subprocess(_legacy_read, str(big))
-            print(f"legacy (before): every worker read {n} ways into Python: {leg_s:.1f} s, peak RSS {leg_rss:.0f} MB per worker "
-                  f"→ one worker's read takes {leg_s / clip_s:.2f}× the clip, which runs once instead of once per worker; "
-                  f"worker RSS ratio legacy / now = {leg_rss / max(warm['build']['worker_peak_rss_mb'], 1):.1f}×")
-        for name, m in (("per-input extracts", ref), ("state file, clip included", cold), ("state file, clip cached", warm)):
-            print(f"build from {name}: {m['wall_s']:.1f} s wall, {frames / m['wall_s']:.2f} frames/s, "
-                  f"worker peak RSS {m['build']['worker_peak_rss_mb']:.0f} MB")
+            print(
+                f"legacy (before): every worker read {n} ways into Python: {leg_s:.1f} s, peak RSS {leg_rss:.0f} MB "
+                "per worker "
+                f"→ one worker's read takes {leg_s / clip_s:.2f}× the clip, which runs once instead of once per "
+                "worker; "
+                f"worker RSS ratio legacy / now = {leg_rss / max(warm['build']['worker_peak_rss_mb'], 1):.1f}×"
+            )
+        for name, m in (
+            ("per-input extracts", ref),
+            ("state file, clip included", cold),
+            ("state file, clip cached", warm),
+        ):
+            print(
+                f"build from {name}: {m['wall_s']:.1f} s wall, {frames / m['wall_s']:.2f} frames/s, "
+                f"worker peak RSS {m['build']['worker_peak_rss_mb']:.0f} MB"
+            )
         print(f"ratio frames/s state (clip cached) / per-input: {ref['wall_s'] / warm['wall_s']:.2f}")
         t_state = clip_s * TEXAS_HIGHWAY_WAYS / ways_total
-        print(f"projection: clipping a {TEXAS_HIGHWAY_WAYS:,}-highway-way state extract ≈ clip_s × {TEXAS_HIGHWAY_WAYS:,} / {ways_total:,}"
-              f" = {t_state / 60:.1f} min once per city (node count scales with it; real files also hold non-highway "
-              "nodes, read in passes 1 and 3 at the same per-node rate)")
+        print(
+            f"projection: clipping a {TEXAS_HIGHWAY_WAYS:,}-highway-way state extract ≈ clip_s × "
+            f"{TEXAS_HIGHWAY_WAYS:,} / {ways_total:,}"
+            f" = {t_state / 60:.1f} min once per city (node count scales with it; real files also hold non-highway "
+            "nodes, read in passes 1 and 3 at the same per-node rate)"
+        )
         print("(2 shared cores: timings are noisy)")
 
 

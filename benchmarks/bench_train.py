@@ -39,14 +39,21 @@ PAPER_FRAMES, PAPER_EPOCHS = 810_000, 8
 
 def ensure_dataset(data: Path) -> None:
     if not (data / "manifest.json").is_file():
-        subprocess.run([sys.executable, "-m", "smartmodel.cli", "dataset", "build", "pipelines/sample.toml", "--out",
-                        str(data)], check=True)
+        subprocess.run(
+            [sys.executable, "-m", "smartmodel.cli", "dataset", "build", "pipelines/sample.toml", "--out", str(data)],
+            check=True,
+        )
 
 
 def stream_for(data: Path, cfg, batch: int, steps: int) -> BatchStream:
     index = RowGroupIndex.build(data, None)
-    return BatchStream(index, ShuffledPlan(index, batch, 0, mix_groups=4), range(steps),
-                       EncodeSettings((cfg.image_h, cfg.image_w), cfg.sd_max_polylines), rot180_prob=0.5)
+    return BatchStream(
+        index,
+        ShuffledPlan(index, batch, 0, mix_groups=4),
+        range(steps),
+        EncodeSettings((cfg.image_h, cfg.image_w), cfg.sd_max_polylines),
+        rot180_prob=0.5,
+    )
 
 
 def loader_rate(stream: BatchStream, workers: int) -> float:
@@ -111,16 +118,20 @@ def main() -> None:
     device = resolve_device(args.device)
     torch.set_num_threads(max(1, min(2, os.cpu_count() or 1)) if device.type == "cpu" else torch.get_num_threads())
     name = torch.cuda.get_device_name(device) if device.type == "cuda" else f"CPU, {torch.get_num_threads()} threads"
-    print(f"device: {name}; dataset {args.data} ({RowGroupIndex.build(args.data, None).num_rows} frames); "
-          f"batch {args.batch}; {args.precision}")
+    print(
+        f"device: {name}; dataset {args.data} ({RowGroupIndex.build(args.data, None).num_rows} frames); "
+        f"batch {args.batch}; {args.precision}"
+    )
     for cname in args.configs:
         cfg = get_config(cname)
         steps = args.steps if cname != "smart_paper" or device.type == "cuda" else max(2, args.steps // 5)
         loader = {w: loader_rate(stream_for(args.data, cfg, args.batch, steps * 2 + 1), w) for w in (0, 1, 2)}
         mem = list(make_loader(stream_for(args.data, cfg, args.batch, 3), 0))
         model = model_rate(cfg, mem, device, args.precision, steps)
-        e2e = {w: end_to_end_rate(cfg, stream_for(args.data, cfg, args.batch, steps + 1), w, device, args.precision)
-               for w in (0, 1, 2)}
+        e2e = {
+            w: end_to_end_rate(cfg, stream_for(args.data, cfg, args.batch, steps + 1), w, device, args.precision)
+            for w in (0, 1, 2)
+        }
         print(f"\n{cname} ({sum(p.numel() for p in build(cfg)[0].parameters()) / 1e6:.1f} M parameters)")
         print("| workers | loader frames/s | per worker | vs 0 workers | end-to-end training frames/s | bottleneck |")
         print("| --- | --- | --- | --- | --- | --- |")
@@ -132,10 +143,12 @@ def main() -> None:
         best = max(e2e.values())
         per_worker = max(loader[1], loader[2] / 2)
         bound = per_worker * args.workers_per_gpu
-        print(f"paper schedule ({PAPER_FRAMES:,} frames × {PAPER_EPOCHS} epochs): {hours(best):,.0f} h here at "
-              f"{best:.1f} frames/s; loader bound with {args.workers_per_gpu} workers per GPU at {per_worker:.1f} "
-              f"frames/s per worker: ≥ {hours(bound):.1f} h on 1 GPU, ≥ {hours(8 * bound):.1f} h on 8 GPUs "
-              f"(the GPU's own model rate adds to this: measure it on the card)")
+        print(
+            f"paper schedule ({PAPER_FRAMES:,} frames × {PAPER_EPOCHS} epochs): {hours(best):,.0f} h here at "
+            f"{best:.1f} frames/s; loader bound with {args.workers_per_gpu} workers per GPU at {per_worker:.1f} "
+            f"frames/s per worker: ≥ {hours(bound):.1f} h on 1 GPU, ≥ {hours(8 * bound):.1f} h on 8 GPUs "
+            f"(the GPU's own model rate adds to this: measure it on the card)"
+        )
 
 
 if __name__ == "__main__":

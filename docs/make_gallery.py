@@ -30,12 +30,18 @@ def main() -> None:
         grid = geotiff_lonlat_transform(IMAGERY / "spacenet_vegas_pan_0p3m.tif")
         pan = cv2.imread(str(IMAGERY / "spacenet_vegas_pan_0p3m.tif"), cv2.IMREAD_UNCHANGED)
         cut_tiles(np.clip(pan / 2047.0 * 255, 0, 255).astype(np.uint8), grid, 20, Path(tmp) / "sn")
-        real = SatelliteCropper(open_tile_provider(str(Path(tmp) / "sn")), 20).crop(36.14038, -115.23172, math.radians(90))
+        real = SatelliteCropper(open_tile_provider(str(Path(tmp) / "sn")), 20).crop(
+            36.14038, -115.23172, math.radians(90)
+        )
     sim_dir = sorted((ROOT / "cache" / "sim_imagery").glob("ATX-*"))[0]
     from smartdata.shards.reader import DatasetReader
 
-    row = DatasetReader(ROOT / "out" / "sample").row("55d42154-7f4e-431f-96db-153885f9adaa_080")  # an Austin intersection
-    sim = SatelliteCropper(open_tile_provider(str(sim_dir)), 20).crop(row["lat_deg"], row["lon_deg"], row["heading_enu_rad"])
+    row = DatasetReader(ROOT / "out" / "sample").row(
+        "55d42154-7f4e-431f-96db-153885f9adaa_080"
+    )  # an Austin intersection
+    sim = SatelliteCropper(open_tile_provider(str(sim_dir)), 20).crop(
+        row["lat_deg"], row["lon_deg"], row["heading_enu_rad"]
+    )
     gap = np.full((500, 12, 3), 255, np.uint8)
     panel = np.concatenate([real, gap, sim], axis=1)
     band = np.full((34, panel.shape[1], 3), 255, np.uint8)

@@ -16,7 +16,7 @@ SMART=$(pwd)/.venv/bin/smart
 mkdir -p "$OUT"
 [ -f "$OUT/world/world.json" ] || $SMART sim city --seed 11 --size-m 1600 --scenarios 1200 --out "$OUT/world" > "$OUT/world.log"
 if [ ! -f "$OUT/ds/manifest.json" ]; then
-  (cd "$OUT/world" && $SMART dataset build pipeline.toml --out ../ds --overwrite --no-preview --workers 2) 2> "$OUT/build.log"
+  (cd "$OUT/world" && $SMART dataset build pipeline.toml --out ../ds --no-preview --workers 2) 2> "$OUT/build.log"
 fi
 $SMART dataset split "$OUT/ds" --geo-disjoint --cell-m 400 --val 0.25 --out "$OUT/ds/splits.json" > "$OUT/split_report.json"
 $SMART dataset gt "$OUT/ds" --split val --out "$OUT/gt_val.json"
@@ -44,9 +44,9 @@ split = "train"
 val_split = ""
 rot180_prob = 0.5
 max_minutes = $MINUTES
+num_workers = 0
 TOML
-  rm -rf "$OUT/run_$MOD"
-  OMP_NUM_THREADS=1 /usr/bin/time -f "%e s wall, %M KB peak" $SMART train "$OUT/train_$MOD.toml" --data "$OUT/ds" --out "$OUT/run_$MOD" > "$OUT/train_$MOD.log" 2>&1
+  OMP_NUM_THREADS=1 /usr/bin/time -f "%e s wall, %M KB peak" $SMART train "$OUT/train_$MOD.toml" --data "$OUT/ds" --out "$OUT/run_$MOD" --overwrite > "$OUT/train_$MOD.log" 2>&1
   OMP_NUM_THREADS=1 $SMART calibrate "$OUT/run_$MOD" --data "$OUT/ds" --split train --frames 400 2> "$OUT/calibrate_$MOD.log"
   OMP_NUM_THREADS=1 $SMART predict "$OUT/run_$MOD" --data "$OUT/ds" --split val --out "$OUT/pred_$MOD.json" > /dev/null
   $SMART eval --gt "$OUT/gt_val.json" --pred "$OUT/pred_$MOD.json" --json > "$OUT/eval_$MOD.json"

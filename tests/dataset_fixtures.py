@@ -18,7 +18,14 @@ def copy_scenarios(dst: Path, which: list[int] | None = None) -> Path:
     return dst
 
 
-def write_pipeline(path: Path, roots: list[Path], cache_root: Path, imagery: str = "simulated", inputs_per_task: int = 1, extra: str = "") -> Path:
+def write_pipeline(
+    path: Path,
+    roots: list[Path],
+    cache_root: Path,
+    imagery: str = "simulated",
+    inputs_per_task: int = 1,
+    extra: str = "",
+) -> Path:
     roots_toml = ", ".join(f'"{r}"' for r in roots)
     path.write_text(
         f"""
@@ -45,4 +52,6 @@ row_group_rows = 8
 
 
 def smart(*args, **kw):
-    return subprocess.run([sys.executable, "-m", "smartdata.cli", *map(str, args)], capture_output=True, text=True, **kw)
+    return subprocess.run(
+        [sys.executable, "-m", "smartdata.cli", *map(str, args)], capture_output=True, text=True, **kw
+    )

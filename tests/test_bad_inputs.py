@@ -59,7 +59,7 @@ def world(tmp_path_factory, sim_cache):
     variants = {
         "unknown_section": pipe_text + "\n[trian]\nx = 1\n",
         "unknown_key": pipe_text.replace("rate_hz = 1.0", "rate_hzz = 1.0"),
-        "string_bool": pipe_text + "\n[lane_graph]\ninclude_bike = \"no\"\n",
+        "string_bool": pipe_text + '\n[lane_graph]\ninclude_bike = "no"\n',
         "zero_res": pipe_text.replace("res_m_per_px = 0.2", "res_m_per_px = 0"),
         "zoom_25": pipe_text.replace("zoom = 20", "zoom = 25"),
         "missing_root": pipe_text.replace(str(root), str(d / "no_such_folder")),
@@ -88,65 +88,213 @@ CASES_TABLE = [
     ("bad_float", ["av2", "frames", str(FORECAST_DIR), "--rate-hz", "abc"], 2, "Invalid value", True),
     ("pipeline_missing", ["dataset", "build", f"{S}/nope.toml"], 2, "nope.toml", False),
     ("pipeline_bad_toml", ["dataset", "build", f"{S}/bad_toml.toml", "--out", f"{S}/o1"], 2, "bad_toml.toml", False),
-    ("pipeline_unknown_section", ["dataset", "build", f"{S}/unknown_section.toml", "--out", f"{S}/o2"], 2, "trian",
-     False),
+    (
+        "pipeline_unknown_section",
+        ["dataset", "build", f"{S}/unknown_section.toml", "--out", f"{S}/o2"],
+        2,
+        "trian",
+        False,
+    ),
     ("pipeline_unknown_key", ["dataset", "build", f"{S}/unknown_key.toml", "--out", f"{S}/o3"], 2, "rate_hzz", False),
-    ("pipeline_string_bool", ["dataset", "build", f"{S}/string_bool.toml", "--out", f"{S}/o4"], 2, "include_bike",
-     False),
+    (
+        "pipeline_string_bool",
+        ["dataset", "build", f"{S}/string_bool.toml", "--out", f"{S}/o4"],
+        2,
+        "include_bike",
+        False,
+    ),
     ("pipeline_zero_res", ["dataset", "build", f"{S}/zero_res.toml", "--out", f"{S}/o5"], 2, "res_m_per_px", False),
     ("pipeline_zoom_25", ["dataset", "build", f"{S}/zoom_25.toml", "--out", f"{S}/o6"], 2, "zoom", False),
-    ("pipeline_missing_root", ["dataset", "build", f"{S}/missing_root.toml", "--out", f"{S}/o7"], 1, "no_such_folder",
-     None),
+    (
+        "pipeline_missing_root",
+        ["dataset", "build", f"{S}/missing_root.toml", "--out", f"{S}/o7"],
+        1,
+        "no_such_folder",
+        None,
+    ),
     ("info_not_a_dataset", ["dataset", "info", f"{S}/in"], 2, "manifest.json", False),
     ("show_unknown_frame", ["dataset", "show", f"{S}/ds", "nope_000", "--out", f"{S}/x.png"], 2, "nope_000", False),
-    ("split_bad_fraction", ["dataset", "split", f"{S}/ds", "--geo-disjoint", "--val", "1.5", "--out", f"{S}/s.json"],
-     2, "--val", False),
+    (
+        "split_bad_fraction",
+        ["dataset", "split", f"{S}/ds", "--geo-disjoint", "--val", "1.5", "--out", f"{S}/s.json"],
+        2,
+        "--val",
+        False,
+    ),
     ("gt_truncated_shard", ["dataset", "gt", f"{S}/truncated", "--out", f"{S}/gt.json"], 2, ".parquet", False),
     ("eval_missing_file", ["eval", "--gt", f"{S}/none.json", "--pred", f"{S}/none.json"], 2, "none.json", False),
-    ("eval_malformed_json", ["eval", "--gt", f"{S}/malformed.json", "--pred", f"{S}/malformed.json"], 2,
-     "malformed.json", False),
+    (
+        "eval_malformed_json",
+        ["eval", "--gt", f"{S}/malformed.json", "--pred", f"{S}/malformed.json"],
+        2,
+        "malformed.json",
+        False,
+    ),
     ("eval_zero_frames", ["eval", "--gt", f"{S}/empty.json", "--pred", f"{S}/empty.json"], 2, "no ground-truth", False),
-    ("baseline_no_splits", ["baseline", "sd", f"{S}/ds", "--split", "val", "--out", f"{S}/b.json"], 2, "splits",
-     False),
-    ("sd_crop_lon_400", ["sd", "crop", str(OSM / "austin_downtown_osmapi_map.osm"), "--lat", "30.27", "--lon", "400",
-                         "--heading-enu-deg", "0"], 2, "longitude 400", False),
-    ("sd_crop_outside", ["sd", "crop", str(OSM / "austin_downtown_osmapi_map.osm"), "--lat", "10", "--lon", "10",
-                         "--heading-enu-deg", "0"], 2, "outside the extract", False),
-    ("sat_crop_lat_95", ["sat", "crop", "--source", f"{S}/in", "--lat", "95", "--lon", "0", "--heading-enu-deg", "0",
-                         "--out", f"{S}/x.png"], 2, "latitude 95", False),
-    ("sat_crop_heading_nan", ["sat", "crop", "--source", f"{S}/in", "--lat", "30", "--lon", "0", "--heading-enu-deg",
-                              "nan", "--out", f"{S}/x.png"], 2, "heading nan", False),
-    ("sat_crop_frames_lat_95", ["sat", "crop", "--source", f"{S}/in", "--frames", f"{S}/frames_bad.json", "--out",
-                                f"{S}/crops"], 2, "frames_bad.json", False),
+    ("baseline_no_splits", ["baseline", "sd", f"{S}/ds", "--split", "val", "--out", f"{S}/b.json"], 2, "splits", False),
+    (
+        "sd_crop_lon_400",
+        [
+            "sd",
+            "crop",
+            str(OSM / "austin_downtown_osmapi_map.osm"),
+            "--lat",
+            "30.27",
+            "--lon",
+            "400",
+            "--heading-enu-deg",
+            "0",
+        ],
+        2,
+        "longitude 400",
+        False,
+    ),
+    (
+        "sd_crop_outside",
+        [
+            "sd",
+            "crop",
+            str(OSM / "austin_downtown_osmapi_map.osm"),
+            "--lat",
+            "10",
+            "--lon",
+            "10",
+            "--heading-enu-deg",
+            "0",
+        ],
+        2,
+        "outside the extract",
+        False,
+    ),
+    (
+        "sat_crop_lat_95",
+        [
+            "sat",
+            "crop",
+            "--source",
+            f"{S}/in",
+            "--lat",
+            "95",
+            "--lon",
+            "0",
+            "--heading-enu-deg",
+            "0",
+            "--out",
+            f"{S}/x.png",
+        ],
+        2,
+        "latitude 95",
+        False,
+    ),
+    (
+        "sat_crop_heading_nan",
+        [
+            "sat",
+            "crop",
+            "--source",
+            f"{S}/in",
+            "--lat",
+            "30",
+            "--lon",
+            "0",
+            "--heading-enu-deg",
+            "nan",
+            "--out",
+            f"{S}/x.png",
+        ],
+        2,
+        "heading nan",
+        False,
+    ),
+    (
+        "sat_crop_frames_lat_95",
+        ["sat", "crop", "--source", f"{S}/in", "--frames", f"{S}/frames_bad.json", "--out", f"{S}/crops"],
+        2,
+        "frames_bad.json",
+        False,
+    ),
     ("sim_city_lat0_95", ["sim", "city", "--lat0", "95", "--out", f"{S}/sim"], 2, "latitude 95", False),
     ("hdmap_not_a_map", ["hdmap", "info", f"{S}/user_notes.txt"], 2, "user_notes.txt", False),
     ("hdmap_truncated", ["hdmap", "info", f"{S}/truncated.osm"], 2, "truncated.osm", False),
-    ("train_missing_pipeline", ["train", f"{S}/none.toml", "--data", f"{S}/ds", "--out", f"{S}/r1"], 2, "none.toml",
-     False),
-    ("train_unknown_section", ["train", f"{S}/train_bad_section.toml", "--data", f"{S}/ds", "--out", f"{S}/r2"], 2,
-     "trian", False),
-    ("train_bad_type", ["train", f"{S}/train_bad_type.toml", "--data", f"{S}/ds", "--out", f"{S}/r3"], 2,
-     "batch_size", False),
-    ("train_cuda_absent", ["train", f"{S}/train.toml", "--data", f"{S}/ds", "--out", f"{S}/r4", "--device", "cuda"],
-     2, "CUDA", False),
-    ("train_bad_device", ["train", f"{S}/train.toml", "--data", f"{S}/ds", "--out", f"{S}/r5", "--device", "tpu"], 2,
-     "--device", False),
-    ("train_resume_nothing", ["train", f"{S}/train.toml", "--data", f"{S}/ds", "--out", f"{S}/r6", "--resume"], 2,
-     "no checkpoint", False),
-    ("train_into_a_run", ["train", f"{S}/train.toml", "--data", f"{S}/ds", "--out", f"{S}/run"], 2,
-     "already holds a run", False),
-    ("predict_not_a_checkpoint", ["predict", f"{S}/junk.pt", "--data", f"{S}/ds", "--out", f"{S}/p.json"], 2,
-     "not a smart checkpoint", False),
-    ("predict_stale_calibration", ["predict", f"{S}/run", "--data", f"{S}/ds", "--out", f"{S}/p.json"], 2,
-     "another checkpoint", False),
-    ("predict_no_dataset", ["predict", f"{S}/run", "--data", f"{S}/in", "--out", f"{S}/p.json",
-                            "--topology-threshold", "0.3"], 2, "manifest.json", False),
+    (
+        "train_missing_pipeline",
+        ["train", f"{S}/none.toml", "--data", f"{S}/ds", "--out", f"{S}/r1"],
+        2,
+        "none.toml",
+        False,
+    ),
+    (
+        "train_unknown_section",
+        ["train", f"{S}/train_bad_section.toml", "--data", f"{S}/ds", "--out", f"{S}/r2"],
+        2,
+        "trian",
+        False,
+    ),
+    (
+        "train_bad_type",
+        ["train", f"{S}/train_bad_type.toml", "--data", f"{S}/ds", "--out", f"{S}/r3"],
+        2,
+        "batch_size",
+        False,
+    ),
+    (
+        "train_cuda_absent",
+        ["train", f"{S}/train.toml", "--data", f"{S}/ds", "--out", f"{S}/r4", "--device", "cuda"],
+        2,
+        "CUDA",
+        False,
+    ),
+    (
+        "train_bad_device",
+        ["train", f"{S}/train.toml", "--data", f"{S}/ds", "--out", f"{S}/r5", "--device", "tpu"],
+        2,
+        "--device",
+        False,
+    ),
+    (
+        "train_resume_nothing",
+        ["train", f"{S}/train.toml", "--data", f"{S}/ds", "--out", f"{S}/r6", "--resume"],
+        2,
+        "no checkpoint",
+        False,
+    ),
+    (
+        "train_into_a_run",
+        ["train", f"{S}/train.toml", "--data", f"{S}/ds", "--out", f"{S}/run"],
+        2,
+        "already holds a run",
+        False,
+    ),
+    (
+        "predict_not_a_checkpoint",
+        ["predict", f"{S}/junk.pt", "--data", f"{S}/ds", "--out", f"{S}/p.json"],
+        2,
+        "not a smart checkpoint",
+        False,
+    ),
+    (
+        "predict_stale_calibration",
+        ["predict", f"{S}/run", "--data", f"{S}/ds", "--out", f"{S}/p.json"],
+        2,
+        "another checkpoint",
+        False,
+    ),
+    (
+        "predict_no_dataset",
+        ["predict", f"{S}/run", "--data", f"{S}/in", "--out", f"{S}/p.json", "--topology-threshold", "0.3"],
+        2,
+        "manifest.json",
+        False,
+    ),
 ]
 
 
 def _checksums(root: Path) -> dict[str, str]:
-    return {str(p.relative_to(root)): hashlib.sha256(p.read_bytes()).hexdigest()
-            for p in sorted(root.rglob("*")) if p.is_file()}
+    return {
+        str(p.relative_to(root)): hashlib.sha256(p.read_bytes()).hexdigest()
+        for p in sorted(root.rglob("*"))
+        if p.is_file()
+    }
 
 
 @pytest.mark.parametrize("case", CASES_TABLE, ids=[c[0] for c in CASES_TABLE])
@@ -176,8 +324,12 @@ def _interrupt_when(argv: list[str], ready, timeout_s: float = 120) -> subproces
     import signal
     import time
 
-    proc = subprocess.Popen([sys.executable, "-m", "smartmodel.cli", *map(str, argv)], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "smartmodel.cli", *map(str, argv)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     deadline = time.time() + timeout_s
     while time.time() < deadline and proc.poll() is None and not ready():
         time.sleep(0.05)
@@ -192,8 +344,10 @@ def test_ctrl_c_during_build_and_predict_exits_130_and_reruns_complete(world, tm
     r = smart("dataset", "build", pipe, "--out", tmp_path / "whole", "--workers", "1", "--no-preview")
     assert r.returncode == 0, r.stderr
     cut = tmp_path / "cut"
-    r = _interrupt_when(["dataset", "build", pipe, "--out", cut, "--workers", "1", "--no-preview"],
-                        lambda: len(list(cut.glob("shards/*.parquet"))) >= 1)
+    r = _interrupt_when(
+        ["dataset", "build", pipe, "--out", cut, "--workers", "1", "--no-preview"],
+        lambda: len(list(cut.glob("shards/*.parquet"))) >= 1,
+    )
     assert r.returncode == 130 and "interrupted" in r.stderr, r.stderr[-1500:]
     assert not list(cut.rglob(".tmp-*"))
     r = smart("dataset", "build", pipe, "--out", cut, "--workers", "1", "--no-preview")
@@ -203,8 +357,19 @@ def test_ctrl_c_during_build_and_predict_exits_130_and_reruns_complete(world, tm
         return sorted(s["sha256"] for s in json.loads((d / "manifest.json").read_text())["shards"])
 
     assert shard_digests(cut) == shard_digests(tmp_path / "whole")  # the same rows as an uninterrupted build
-    args = ["predict", world / "run", "--data", tmp_path / "whole", "--topology-threshold", "0.5", "--batch-size", "1",
-            "--workers", "0", "--no-progress"]
+    args = [
+        "predict",
+        world / "run",
+        "--data",
+        tmp_path / "whole",
+        "--topology-threshold",
+        "0.5",
+        "--batch-size",
+        "1",
+        "--workers",
+        "0",
+        "--no-progress",
+    ]
     r = smart(*args, "--out", tmp_path / "p_whole.json")
     assert r.returncode == 0, r.stderr
     r = _interrupt_when([*args, "--out", tmp_path / "p_cut.json"], lambda: any(tmp_path.glob(".tmp-p_cut.json*")))

@@ -26,7 +26,10 @@ def test_lanes_follow_counts_and_direction():
     assert all(np.median(l[:, 1]) > 0 for l in back)
     along_y = [l for l in L if abs(l[-1, 1] - l[0, 1]) > 10 and abs(l[-1, 0] - l[0, 0]) < 1]
     assert along_y and all(l[-1, 1] < l[0, 1] for l in along_y)  # the one-way road's direction
-    assert sorted({round(float(np.median(l[:, 0])), 1) for l in along_y}) == [-1.8, 1.8]  # two lanes around the polyline
+    assert sorted({round(float(np.median(l[:, 0])), 1) for l in along_y}) == [
+        -1.8,
+        1.8,
+    ]  # two lanes around the polyline
     topo = np.array(out["topology_lclc"])
     n = len(L)
     assert topo.shape == (n, n) and topo.sum() > 0
@@ -40,7 +43,12 @@ def test_baseline_scores_against_its_own_geometry():
     """Ground truth made from the same heuristic is recovered exactly: the output is evaluator-ready."""
     pts, hw, lanes, oneway = crossing()
     out = sd_baseline_frame(pts, hw, lanes, oneway)
-    gt = {"f": {"lane_centerline": [{"id": l["id"], "points": l["points"]} for l in out["lane_centerline"]], "topology_lclc": out["topology_lclc"]}}
+    gt = {
+        "f": {
+            "lane_centerline": [{"id": l["id"], "points": l["points"]} for l in out["lane_centerline"]],
+            "topology_lclc": out["topology_lclc"],
+        }
+    }
     res = evaluate(lane_sets_from_mapping(gt, True, "gt"), lane_sets_from_mapping({"f": out}, False, "pred"))
     assert res.DET_l == 1.0 and res.TOP_ll == 1.0
 

@@ -20,7 +20,17 @@ def test_frames_json_2hz():
     assert r.returncode == 0, r.stderr
     frames = json.loads(r.stdout)
     assert [f["timestep"] for f in frames] == list(range(0, 110, 5))
-    for key in ("frame_id", "scenario_id", "city", "city_x_m", "city_y_m", "city_heading_rad", "lat_deg", "lon_deg", "heading_enu_rad"):
+    for key in (
+        "frame_id",
+        "scenario_id",
+        "city",
+        "city_x_m",
+        "city_y_m",
+        "city_heading_rad",
+        "lat_deg",
+        "lon_deg",
+        "heading_enu_rad",
+    ):
         assert key in frames[0]
     assert frames[0]["frame_id"] == "0a1e6f0a-1817-4a98-b02e-db8c9327d151_000"
     assert frames[0]["city"] == "ATX"
@@ -95,7 +105,9 @@ def _rewrite_scenario(d, fn):
 
 def test_unknown_city(tmp_path):
     d = _copy_scenario(tmp_path)
-    p = _rewrite_scenario(d, lambda t: t.set_column(t.column_names.index("city"), "city", pa.array(["gotham"] * t.num_rows)))
+    p = _rewrite_scenario(
+        d, lambda t: t.set_column(t.column_names.index("city"), "city", pa.array(["gotham"] * t.num_rows))
+    )
     _assert_one_line_error(smart("av2", "frames", d), p.name, "unknown city 'gotham'")
 
 

@@ -82,8 +82,11 @@ def test_rerun_of_a_finished_dataset_is_up_to_date(reference, tmp_path):
 def test_kill_9_then_resume_gives_the_same_rows(tmp_path, reference, sim_cache, scenarios):
     ds_ref, pipe = reference
     out = tmp_path / "ds"
-    proc = subprocess.Popen([sys.executable, "-m", "smartdata.cli", "dataset", "build", pipe, "--out", out, "--workers", "1"],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "smartdata.cli", "dataset", "build", pipe, "--out", out, "--workers", "1"],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
     deadline = time.time() + 120
     while time.time() < deadline and len(list((out / "_progress").glob("task-*.json"))) < 2:
         time.sleep(0.005)
@@ -97,7 +100,9 @@ def test_kill_9_then_resume_gives_the_same_rows(tmp_path, reference, sim_cache, 
     assert r.returncode == 0, r.stderr
     assert "resuming" in r.stderr
     assert rows_of(out) == rows_of(ds_ref)
-    assert sorted(p.name for p in (out / "shards").glob("*.parquet")) == sorted(p.name for p in (ds_ref / "shards").glob("*.parquet"))
+    assert sorted(p.name for p in (out / "shards").glob("*.parquet")) == sorted(
+        p.name for p in (ds_ref / "shards").glob("*.parquet")
+    )
 
 
 def test_faulty_tile_server_gives_byte_identical_imagery(tmp_path, reference, sim_cache, scenarios):
@@ -111,12 +116,19 @@ def test_faulty_tile_server_gives_byte_identical_imagery(tmp_path, reference, si
         if city == "austin":
             (atx_root / s.name).symlink_to(s, target_is_directory=True)
     results = {}
-    for name, faults in (("clean", FaultConfig()), ("faulty", FaultConfig(fail_rate=0.2, rate_429=0.1, truncate_rate=0.1, html_rate=0.1, seed=3))):
+    for name, faults in (
+        ("clean", FaultConfig()),
+        ("faulty", FaultConfig(fail_rate=0.2, rate_429=0.1, truncate_rate=0.1, html_rate=0.1, seed=3)),
+    ):
         with TileServer(folder_provider, "jpg", faults=faults) as srv:
             roots = [atx_root / s for s in sorted(os.listdir(atx_root))]
-            pipe = write_pipeline(tmp_path / f"{name}.toml", roots, tmp_path / f"cache-{name}", imagery=srv.url_template)
+            pipe = write_pipeline(
+                tmp_path / f"{name}.toml", roots, tmp_path / f"cache-{name}", imagery=srv.url_template
+            )
             # fault-tolerant fetching: more attempts, short waits
-            text = pipe.read_text().replace("res_m_per_px = 0.2", "res_m_per_px = 0.2\nmax_attempts = 30\nretry_base_delay_s = 0.005")
+            text = pipe.read_text().replace(
+                "res_m_per_px = 0.2", "res_m_per_px = 0.2\nmax_attempts = 30\nretry_base_delay_s = 0.005"
+            )
             pipe.write_text(text)
             r = smart("dataset", "build", pipe, "--out", tmp_path / name, "--workers", "2")
             assert r.returncode == 0, r.stderr
@@ -159,8 +171,15 @@ def test_frame_outside_osm_extract_is_skipped(tmp_path, sim_cache):
     text = osm.read_text()
     # cut the extract at the ego's mean latitude: the northern half of every footprint leaves it
     cut = float(np.mean([f.lat_deg for f in sample_frames(discover_inputs(scen)[0], SamplingConfig(1.0))]))
-    lines = [l for l in text.splitlines()
-             if not (l.strip().startswith("<node") and l.strip().endswith("/>") and float(re.search(r'lat="([-0-9.]+)"', l).group(1)) > cut)]
+    lines = [
+        l
+        for l in text.splitlines()
+        if not (
+            l.strip().startswith("<node")
+            and l.strip().endswith("/>")
+            and float(re.search(r'lat="([-0-9.]+)"', l).group(1)) > cut
+        )
+    ]
     (scen / osm.name).write_text("\n".join(lines))
     pipe = write_pipeline(tmp_path / "p.toml", [root], sim_cache)
     r = smart("dataset", "build", pipe, "--out", tmp_path / "ds", "--workers", "1")

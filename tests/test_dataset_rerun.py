@@ -8,7 +8,11 @@ from .dataset_fixtures import copy_scenarios, smart, write_pipeline
 
 
 def _state(ds):
-    return {p.relative_to(ds).as_posix(): (file_sha256(p), p.stat().st_mtime_ns) for p in sorted(ds.rglob("*")) if p.is_file()}
+    return {
+        p.relative_to(ds).as_posix(): (file_sha256(p), p.stat().st_mtime_ns)
+        for p in sorted(ds.rglob("*"))
+        if p.is_file()
+    }
 
 
 def test_rerun_is_up_to_date_and_appending_builds_only_new_tasks(tmp_path, sim_cache):

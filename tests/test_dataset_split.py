@@ -21,7 +21,9 @@ def sample_ds(tmp_path_factory, sim_cache):
 
 
 def test_split_of_the_sample_has_no_overlapping_footprints(sample_ds, tmp_path):
-    r = smart("dataset", "split", sample_ds, "--geo-disjoint", "--cell-m", "200", "--val", "0.3", "--out", tmp_path / "s.json")
+    r = smart(
+        "dataset", "split", sample_ds, "--geo-disjoint", "--cell-m", "200", "--val", "0.3", "--out", tmp_path / "s.json"
+    )
     assert r.returncode == 0, r.stderr
     report = json.loads(r.stdout)
     assert report["overlapping_train_eval_pairs"] == 0
@@ -44,7 +46,18 @@ def test_split_warns_when_a_split_comes_out_empty(tmp_path):
     one = copy_scenarios(tmp_path / "in", which=[5])  # one Miami scenario: all its frames in one 1000 km cell
     frames = smart("av2", "frames", one, "--json", "--rate-hz", "1").stdout
     (tmp_path / "f.json").write_text(frames)
-    r = smart("dataset", "split", tmp_path / "f.json", "--geo-disjoint", "--cell-m", "1000000", "--val", "0.3", "--out", tmp_path / "s.json")
+    r = smart(
+        "dataset",
+        "split",
+        tmp_path / "f.json",
+        "--geo-disjoint",
+        "--cell-m",
+        "1000000",
+        "--val",
+        "0.3",
+        "--out",
+        tmp_path / "s.json",
+    )
     assert r.returncode == 0, r.stderr
     assert "split 'val' is empty" in r.stderr and "--cell-m" in r.stderr
 
@@ -55,7 +68,19 @@ def test_buffer_and_consistency_across_datasets(sample_ds, tmp_path):
     fl = tmp_path / "ol2_frames.json"
     renamed = [dict(f, frame_id="ol2_" + f["frame_id"]) for f in json.loads(frames)]
     fl.write_text(json.dumps(renamed))
-    r = smart("dataset", "split", sample_ds, fl, "--geo-disjoint", "--val", "0.3", "--buffer-m", "10", "--out", tmp_path / "s.json")
+    r = smart(
+        "dataset",
+        "split",
+        sample_ds,
+        fl,
+        "--geo-disjoint",
+        "--val",
+        "0.3",
+        "--buffer-m",
+        "10",
+        "--out",
+        tmp_path / "s.json",
+    )
     assert r.returncode == 0, r.stderr
     rep = json.loads(r.stdout)
     splits = json.loads((tmp_path / "s.json").read_text())
@@ -96,7 +121,13 @@ def test_info_show_gt(sample_ds, tmp_path):
     gt = json.loads((tmp_path / "gt.json").read_text())
     assert len(gt) == 88 and all(len(l["points"]) == 11 for f in gt.values() for l in f["lane_centerline"])
     # the ground truth evaluates perfectly against itself (confidences added)
-    pred = {k: {"lane_centerline": [dict(l, confidence=1.0 - 0.001 * i) for i, l in enumerate(v["lane_centerline"])], "topology_lclc": v["topology_lclc"]} for k, v in gt.items()}
+    pred = {
+        k: {
+            "lane_centerline": [dict(l, confidence=1.0 - 0.001 * i) for i, l in enumerate(v["lane_centerline"])],
+            "topology_lclc": v["topology_lclc"],
+        }
+        for k, v in gt.items()
+    }
     (tmp_path / "pred.json").write_text(json.dumps(pred))
     r = smart("eval", "--gt", sample_ds, "--pred", tmp_path / "pred.json", "--json")
     assert r.returncode == 0, r.stderr

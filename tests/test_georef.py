@@ -17,8 +17,17 @@ from smartdata.geo.georef import CityGeoref
 from .conftest import FORECAST_DIR, SENSOR_DIR
 
 # (timestep, lat, lon) from data/samples/av2/README.md
-FORECAST_REF = [(0, 30.2866527, -97.7448016), (55, 30.2868212, -97.7447865), (49, 30.2868109, -97.7447875), (109, 30.2871466, -97.7447422)]
-SENSOR_REF = [(315973157899927214, 40.4435351, -79.9955979), (315973165872412940, 40.4435577, -79.9955141), (315973173842441186, 40.4436574, -79.9951503)]
+FORECAST_REF = [
+    (0, 30.2866527, -97.7448016),
+    (55, 30.2868212, -97.7447865),
+    (49, 30.2868109, -97.7447875),
+    (109, 30.2871466, -97.7447422),
+]
+SENSOR_REF = [
+    (315973157899927214, 40.4435351, -79.9955979),
+    (315973165872412940, 40.4435577, -79.9955141),
+    (315973173842441186, 40.4436574, -79.9951503),
+]
 
 
 def test_forecasting_ego_latlon_matches_readme():
@@ -40,7 +49,9 @@ def test_sensor_log_ego_latlon_matches_readme():
         assert f.city == "PIT"
 
 
-@pytest.mark.parametrize("city,lat,lon,gamma_deg", [("ATX", 30.2866527, -97.7448016, 0.633), ("PIT", 40.4435351, -79.9955979, 0.652)])
+@pytest.mark.parametrize(
+    "city,lat,lon,gamma_deg", [("ATX", 30.2866527, -97.7448016, 0.633), ("PIT", 40.4435351, -79.9955979, 0.652)]
+)
 def test_convergence_matches_readme(city, lat, lon, gamma_deg):
     assert math.degrees(CityGeoref.for_city(city).convergence_rad(lat, lon)) == pytest.approx(gamma_deg, abs=5e-4)
 

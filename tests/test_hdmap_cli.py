@@ -42,8 +42,19 @@ def test_lanegraph_by_pose_and_by_frames_file(tmp_path):
     assert by_file["frame_id"] == f["frame_id"]
     assert set(by_file) == {"frame_id", "lane_centerline", "topology_lclc"}
     assert all(len(ln["points"]) == 11 for ln in by_file["lane_centerline"])
-    by_pose = _json(["lanegraph", str(KASHIWA), "--lat", repr(f["lat_deg"]), "--lon", repr(f["lon_deg"]),
-                     "--heading-enu-deg", repr(math.degrees(f["heading_enu_rad"])), "--json"])
+    by_pose = _json(
+        [
+            "lanegraph",
+            str(KASHIWA),
+            "--lat",
+            repr(f["lat_deg"]),
+            "--lon",
+            repr(f["lon_deg"]),
+            "--heading-enu-deg",
+            repr(math.degrees(f["heading_enu_rad"])),
+            "--json",
+        ]
+    )
     assert len(by_pose["lane_centerline"]) == len(by_file["lane_centerline"])
     a = sorted(ln["points"][0] for ln in by_pose["lane_centerline"])
     b = sorted(ln["points"][0] for ln in by_file["lane_centerline"])

@@ -69,8 +69,12 @@ row_group_rows = 8
 
 
 def test_karlsruhe_lanelet2_to_dataset_split_train_predict_eval(tmp_path):
-    pipe = _pipeline(tmp_path / "p.toml", [KARLSRUHE], tmp_path / "cache",
-                     "{spacing_m = 40, both_directions = true, max_frames = 30}")
+    pipe = _pipeline(
+        tmp_path / "p.toml",
+        [KARLSRUHE],
+        tmp_path / "cache",
+        "{spacing_m = 40, both_directions = true, max_frames = 30}",
+    )
     ds = tmp_path / "ds"
     r = smart("dataset", "build", pipe, "--out", ds, "--workers", "1", "--no-preview")
     assert r.returncode == 0, r.stderr
@@ -91,14 +95,18 @@ def test_karlsruhe_lanelet2_to_dataset_split_train_predict_eval(tmp_path):
         assert math.isclose(enu, row["heading_enu_rad"], abs_tol=1e-9)
     # a pose on a lane sees that lane (ego frame, through the origin) and the rendered road is asphalt-grey
     ego = shapely.Point(0.0, 0.0)
-    assert all(min(shapely.LineString(np.asarray(lp)[:, :2]).distance(ego) for lp in row["lane_points"]) < 0.5
-               for row in rows)
+    assert all(
+        min(shapely.LineString(np.asarray(lp)[:, :2]).distance(ego) for lp in row["lane_points"]) < 0.5 for row in rows
+    )
     assert sum(_asphalt_at_ego(row["sat_jpeg"]) for row in rows) >= 0.8 * len(rows)  # imagery registered to the map
     assert all(row["sd_points"] for row in rows)
     files = reader.manifest["sources"]["hd_maps"]["files"]
     assert [f["map_source"] for f in files] == [source] and files[0]["frames"] == 30
-    assert files[0]["licence"] == {"file": "LICENSE", "first_line": "Copyright 2018 FZI Forschungszentrum Informatik",
-                                   "text": None}
+    assert files[0]["licence"] == {
+        "file": "LICENSE",
+        "first_line": "Copyright 2018 FZI Forschungszentrum Informatik",
+        "text": None,
+    }
     assert reader.manifest["sources"]["sd"]["simulated"] is True
     # frame ids are stable: sampling again in this process (another hash seed) gives the build's frames
     drive = DriveSamplingConfig(40.0, True, 30)
@@ -156,8 +164,12 @@ def _bad_maps(folder: Path) -> dict[Path, str]:
     empty_lane.write_bytes(apollo_fixture.apollo_map_bytes() + apollo_fixture.f_bytes(4, lane))
     not_map = folder / "sim_map.bin"
     not_map.write_bytes(b"\x08\x96\x01 not a protobuf map \xff\xfe")
-    return {truncated: "malformed or truncated Lanelet2 XML", nogeo: "the header has no <geoReference>",
-            empty_lane: "lane 'empty' has no geometry", not_map: "not an HD map"}
+    return {
+        truncated: "malformed or truncated Lanelet2 XML",
+        nogeo: "the header has no <geoReference>",
+        empty_lane: "lane 'empty' has no geometry",
+        not_map: "not an HD map",
+    }
 
 
 def test_malformed_maps_are_skipped_with_their_reason_and_the_good_map_builds(tmp_path):
@@ -168,8 +180,9 @@ def test_malformed_maps_are_skipped_with_their_reason_and_the_good_map_builds(tm
     listed = tmp_path / "listed_by_name.xodr"  # a file listed by name is an input whatever its suffix says
     listed.write_bytes(b"<?xml version='1.0'?><gpx><trk/></gpx>")
     bad[listed] = "root is <gpx>"
-    pipe = _pipeline(tmp_path / "p.toml", [good, tmp_path / "bad", listed], tmp_path / "cache",
-                     "{spacing_m = 60, max_frames = 6}")
+    pipe = _pipeline(
+        tmp_path / "p.toml", [good, tmp_path / "bad", listed], tmp_path / "cache", "{spacing_m = 60, max_frames = 6}"
+    )
     ds = tmp_path / "ds"
     r = smart("dataset", "build", pipe, "--out", ds, "--workers", "1", "--no-preview")
     assert r.returncode == 0, r.stderr
@@ -192,8 +205,16 @@ def test_malformed_maps_are_skipped_with_their_reason_and_the_good_map_builds(tm
     # a tile source given by path (as any XYZ / MBTiles / folder source) crops the same pixels for these frames
     tiles = next((tmp_path / "cache" / "sim_imagery").glob("hdmap-*"))
     by_path = pipe.read_text().replace('source = "simulated"', f'source = "{tiles}"')
-    r = smart("dataset", "build", _write(tmp_path / "tiles.toml", by_path), "--out", tmp_path / "ds2", "--workers", "1",
-              "--no-preview")
+    r = smart(
+        "dataset",
+        "build",
+        _write(tmp_path / "tiles.toml", by_path),
+        "--out",
+        tmp_path / "ds2",
+        "--workers",
+        "1",
+        "--no-preview",
+    )
     assert r.returncode == 0, r.stderr
     first = {x["frame_id"]: x for x in DatasetReader(ds).iter_rows(columns=["frame_id", "sat_jpeg"])}
     second = list(DatasetReader(tmp_path / "ds2").iter_rows(columns=["frame_id", "sat_jpeg", "sat_source"]))
@@ -217,24 +238,30 @@ def test_folder_walk_finds_maps_by_suffix_and_leaves_av2_folders_alone(tmp_path)
     assert discover_build_inputs(KARLSRUHE) == [HDMapInput(KARLSRUHE)]
 
 
-@pytest.mark.parametrize("drive, sd, problem", [
-    ("{spacing = 10}", '"derived"', "unknown key(s) ['spacing']"),
-    ("{spacing_m = true}", '"derived"', "drive.spacing_m must be a number >= 1"),
-    ("{spacing_m = 0.5}", '"derived"', "drive.spacing_m must be a number >= 1"),
-    ("{both_directions = 1}", '"derived"', "both_directions must be true or false"),
-    ("{max_frames = -1}", '"derived"', "max_frames must be an integer >= 0"),
-    ("10", '"derived"', "[sampling] drive must be a table"),
-])
+@pytest.mark.parametrize(
+    "drive, sd, problem",
+    [
+        ("{spacing = 10}", '"derived"', "unknown key(s) ['spacing']"),
+        ("{spacing_m = true}", '"derived"', "drive.spacing_m must be a number >= 1"),
+        ("{spacing_m = 0.5}", '"derived"', "drive.spacing_m must be a number >= 1"),
+        ("{both_directions = 1}", '"derived"', "both_directions must be true or false"),
+        ("{max_frames = -1}", '"derived"', "max_frames must be an integer >= 0"),
+        ("10", '"derived"', "[sampling] drive must be a table"),
+    ],
+)
 def test_drive_table_is_validated(tmp_path, drive, sd, problem):
     pipe = _pipeline(tmp_path / "p.toml", [KASHIWA], tmp_path / "cache", drive, sd)
     r = smart("dataset", "plan", pipe)
     assert r.returncode == 2 and problem in r.stderr and str(pipe) in r.stderr, r.stderr
 
 
-@pytest.mark.parametrize("roots, sd, problem", [
-    ([AV2_SDPP], '"derived"', "[sampling] drive synthesises frames for HD-map inputs"),
-    ([KASHIWA], '"per-input"', '[sd] source = "per-input" reads the OSM file of each AV2 folder'),
-])
+@pytest.mark.parametrize(
+    "roots, sd, problem",
+    [
+        ([AV2_SDPP], '"derived"', "[sampling] drive synthesises frames for HD-map inputs"),
+        ([KASHIWA], '"per-input"', '[sd] source = "per-input" reads the OSM file of each AV2 folder'),
+    ],
+)
 def test_settings_that_do_not_suit_the_inputs_stop_the_build(tmp_path, roots, sd, problem):
     pipe = _pipeline(tmp_path / "p.toml", roots, tmp_path / "cache", "{spacing_m = 20}", sd)
     r = smart("dataset", "build", pipe, "--out", tmp_path / "ds")

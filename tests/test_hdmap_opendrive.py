@@ -24,8 +24,10 @@ def od(tmp_path_factory):
 
 
 def _heading_integral(theta, ds):
-    return (np.array([quad(lambda s: math.cos(theta(s)), 0, d)[0] for d in ds]),
-            np.array([quad(lambda s: math.sin(theta(s)), 0, d)[0] for d in ds]))
+    return (
+        np.array([quad(lambda s: math.cos(theta(s)), 0, d)[0] for d in ds]),
+        np.array([quad(lambda s: math.sin(theta(s)), 0, d)[0] for d in ds]),
+    )
 
 
 def test_spiral_matches_numerical_integration_and_curvature_is_linear():
@@ -148,7 +150,7 @@ def test_road_without_geometry_and_truncated_file(tmp_path):
     text = fx.opendrive_xml()
     start = text.index('<planView><geometry s="0" x="0" y="-100"')
     p = tmp_path / "nogeom.xodr"
-    p.write_text(text[:start] + "<planView>" + text[text.index("</planView>", start):])
+    p.write_text(text[:start] + "<planView>" + text[text.index("</planView>", start) :])
     with pytest.raises(HDMapError, match="road 2 has no planView geometry"):
         read_opendrive(p)
     p.write_text(text[: len(text) // 2])

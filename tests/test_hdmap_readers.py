@@ -54,7 +54,9 @@ def test_karlsruhe_successors_are_the_shared_end_node_relation():
     ends = {k: (ls.left_boundary[-1], ls.right_boundary[-1]) for k, ls in lanes.items()}
     starts = {k: (ls.left_boundary[0], ls.right_boundary[0]) for k, ls in lanes.items()}
     expected = {
-        (a, b) for a in lanes for b in lanes
+        (a, b)
+        for a in lanes
+        for b in lanes
         if b != -a and np.array_equal(ends[a][0], starts[b][0]) and np.array_equal(ends[a][1], starts[b][1])
     }
     got = {(a, s) for a, ls in lanes.items() for s in ls.successors}
@@ -113,11 +115,15 @@ def test_detection_by_content_not_name(tmp_path):
         (lambda: b"", "empty"),
         (lambda: b"\x08\x96\x01 not a protobuf map \xff\xfe", "not an HD map"),
         (lambda: b"<osm version='0.6'><node id='1' lat='49' lon='8'/></osm>", "no relation tagged type=lanelet"),
-        (lambda: b"<osm><node id='1' lat='49' lon='8'/><node id='2' lat='49.1' lon='8'/><way id='5'><nd ref='1'/></way>"
-                 b"<way id='6'><nd ref='1'/><nd ref='2'/></way>"
-                 b"<relation id='9'><member type='way' ref='5' role='left'/>"
-                 b"<member type='way' ref='6' role='right'/><tag k='type' v='lanelet'/></relation></osm>",
-         "lanelet 9: its left bound, way 5, has 1 node(s); no geometry"),
+        (
+            lambda: (
+                b"<osm><node id='1' lat='49' lon='8'/><node id='2' lat='49.1' lon='8'/><way id='5'><nd ref='1'/></way>"
+                b"<way id='6'><nd ref='1'/><nd ref='2'/></way>"
+                b"<relation id='9'><member type='way' ref='5' role='left'/>"
+                b"<member type='way' ref='6' role='right'/><tag k='type' v='lanelet'/></relation></osm>"
+            ),
+            "lanelet 9: its left bound, way 5, has 1 node(s); no geometry",
+        ),
     ],
 )
 def test_malformed_maps_give_one_error_naming_file_and_problem(tmp_path, content, problem):

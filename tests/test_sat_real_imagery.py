@@ -23,14 +23,26 @@ def _on_road_fraction(tmp_path, zoom, heading_deg, offset_m=0.0):
     grid = BEVGrid(0.2)
     h = math.radians(heading_deg)
     lat, lon = CENTER
-    with TileServer(open_tile_provider(str(img_dir)), "jpg") as img_srv, TileServer(open_tile_provider(str(mask_dir)), "png") as mask_srv:
-        img = SatelliteCropper(open_tile_provider(img_srv.url_template, cache_root=tmp_path), zoom, grid).crop(lat, lon, h)
-        mask = SatelliteCropper(open_tile_provider(mask_srv.url_template, cache_root=tmp_path), zoom, grid, interpolation=cv2.INTER_NEAREST).crop(lat, lon, h)
+    with (
+        TileServer(open_tile_provider(str(img_dir)), "jpg") as img_srv,
+        TileServer(open_tile_provider(str(mask_dir)), "png") as mask_srv,
+    ):
+        img = SatelliteCropper(open_tile_provider(img_srv.url_template, cache_root=tmp_path), zoom, grid).crop(
+            lat, lon, h
+        )
+        mask = SatelliteCropper(
+            open_tile_provider(mask_srv.url_template, cache_root=tmp_path), zoom, grid, interpolation=cv2.INTER_NEAREST
+        ).crop(lat, lon, h)
     assert img.shape == (500, 250, 3) and img.std() > 10  # real texture, not a blank
     hits, total = 0, 0
     for line in lines:
-        steps = [max(2, int(np.hypot((b[0] - a[0]) * 90_000, (b[1] - a[1]) * 111_000) / 0.5)) for a, b in zip(line[:-1], line[1:])]
-        dense = np.concatenate([np.linspace(a, b, n, endpoint=False) for a, b, n in zip(line[:-1], line[1:], steps)])  # every ~0.5 m
+        steps = [
+            max(2, int(np.hypot((b[0] - a[0]) * 90_000, (b[1] - a[1]) * 111_000) / 0.5))
+            for a, b in zip(line[:-1], line[1:])
+        ]
+        dense = np.concatenate(
+            [np.linspace(a, b, n, endpoint=False) for a, b, n in zip(line[:-1], line[1:], steps)]
+        )  # every ~0.5 m
         x, y = lonlat_to_ego(dense[:, 0], dense[:, 1], lat, lon, h)
         y = y + offset_m
         r, c = grid.ego_to_pixel(x, y)

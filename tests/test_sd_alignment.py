@@ -50,9 +50,28 @@ def test_a_wrong_heading_is_detected():
 
 def test_cli_crop_from_frames_file(tmp_path):
     folder = sdpp_scenarios()[0]
-    frames = subprocess.run([sys.executable, "-m", "smartdata.cli", "av2", "frames", folder, "--json", "--rate-hz", "0.5"], capture_output=True, text=True, check=True).stdout
+    frames = subprocess.run(
+        [sys.executable, "-m", "smartdata.cli", "av2", "frames", folder, "--json", "--rate-hz", "0.5"],
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout
     (tmp_path / "frames.json").write_text(frames)
-    r = subprocess.run([sys.executable, "-m", "smartdata.cli", "sd", "crop", next(folder.glob("*.osm")), "--frames", tmp_path / "frames.json", "--json"], capture_output=True, text=True)
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "smartdata.cli",
+            "sd",
+            "crop",
+            next(folder.glob("*.osm")),
+            "--frames",
+            tmp_path / "frames.json",
+            "--json",
+        ],
+        capture_output=True,
+        text=True,
+    )
     assert r.returncode == 0, r.stderr
     crops = json.loads(r.stdout)
     assert [c["frame_id"] for c in crops] == [f["frame_id"] for f in json.loads(frames)]

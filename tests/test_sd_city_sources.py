@@ -64,7 +64,10 @@ def test_state_file_per_city_table_gives_the_per_input_sd_columns(tmp_path, two_
     a, b = _sd_rows(ref), _sd_rows(ds)
     assert a and set(a) <= set(b)
     assert all(a[k] == b[k] for k in a)
-    assert m["sources"]["sd"]["sources"] == {"ATX": str(osm / "texas.osm.pbf"), "PIT": str(osm / "pennsylvania.osm.pbf")}
+    assert m["sources"]["sd"]["sources"] == {
+        "ATX": str(osm / "texas.osm.pbf"),
+        "PIT": str(osm / "pennsylvania.osm.pbf"),
+    }
     clips = sorted((sim_cache / "sd_clips").glob("*.osm.pbf"))
     assert {p.name[:3] for p in clips} >= {"ATX", "PIT"}
     # a folder of the two files: each city picks the file whose header box holds its frames
@@ -75,13 +78,17 @@ def test_state_file_per_city_table_gives_the_per_input_sd_columns(tmp_path, two_
 def test_frames_of_a_city_without_a_source_are_skipped_with_the_reason(tmp_path, two_cities, sim_cache):
     d, root, osm = two_cities
     pipe = write_pipeline(tmp_path / "p.toml", [root], sim_cache)
-    pipe.write_text(pipe.read_text().replace('[sd]\nsource = "per-input"\n', f'[sd.sources]\nATX = "{osm / "texas.osm.pbf"}"\n')
-                    + "max_skipped_fraction = 0.9\n")
+    pipe.write_text(
+        pipe.read_text().replace('[sd]\nsource = "per-input"\n', f'[sd.sources]\nATX = "{osm / "texas.osm.pbf"}"\n')
+        + "max_skipped_fraction = 0.9\n"
+    )
     r = smart("dataset", "build", pipe, "--out", tmp_path / "ds", "--workers", 1, "--no-preview")
     assert r.returncode == 0, r.stderr
     m = json.loads((tmp_path / "ds" / "manifest.json").read_text())
     reasons = [s for s in m["skipped"] if s["frame_id"]]
-    assert reasons and all("no SD source for city PIT" in s["reason"] and "[sd.sources]" in s["reason"] for s in reasons)
+    assert reasons and all(
+        "no SD source for city PIT" in s["reason"] and "[sd.sources]" in s["reason"] for s in reasons
+    )
     assert {r["city"] for r in DatasetReader(tmp_path / "ds").iter_rows(columns=["city", "frame_id"])} == {"ATX"}
 
 

@@ -43,7 +43,9 @@ def test_pittsburgh_gz_attributes():
     assert all(RoadAttributes.from_tags(r.tags).lanes >= 1 for r in rs.records)
 
 
-@pytest.mark.parametrize("name,content", [("missing.osm.pbf", None), ("empty.osm", b""), ("junk.osm.pbf", b"junk" * 100)])
+@pytest.mark.parametrize(
+    "name,content", [("missing.osm.pbf", None), ("empty.osm", b""), ("junk.osm.pbf", b"junk" * 100)]
+)
 def test_bad_files(tmp_path, name, content):
     p = tmp_path / name
     if content is not None:
@@ -59,7 +61,9 @@ def test_truncated_file(tmp_path):
         read_osm_file(p)
 
 
-@pytest.mark.parametrize("value,expected", [("2", 2), ("2;3", 3), ("2.5", 2), (None, -1), ("", -1), ("many", -1), ("1.0", 1)])
+@pytest.mark.parametrize(
+    "value,expected", [("2", 2), ("2;3", 3), ("2.5", 2), (None, -1), ("", -1), ("many", -1), ("1.0", 1)]
+)
 def test_parse_lanes(value, expected):
     assert parse_lanes(value) == expected
 
@@ -73,8 +77,17 @@ def test_lanes_forward_backward():
 
 @pytest.mark.parametrize(
     "tags,expected",
-    [({"oneway": "yes"}, 1), ({"oneway": "true"}, 1), ({"oneway": "1"}, 1), ({"oneway": "-1"}, -1), ({"oneway": "no"}, 0),
-     ({"highway": "motorway"}, 1), ({"junction": "roundabout"}, 1), ({"highway": "residential"}, 0), ({"highway": "motorway", "oneway": "no"}, 0)],
+    [
+        ({"oneway": "yes"}, 1),
+        ({"oneway": "true"}, 1),
+        ({"oneway": "1"}, 1),
+        ({"oneway": "-1"}, -1),
+        ({"oneway": "no"}, 0),
+        ({"highway": "motorway"}, 1),
+        ({"junction": "roundabout"}, 1),
+        ({"highway": "residential"}, 0),
+        ({"highway": "motorway", "oneway": "no"}, 0),
+    ],
 )
 def test_oneway(tags, expected):
     assert oneway_direction(tags) == expected
@@ -94,7 +107,12 @@ def overpass_json_from_osm(path):
         "version": 0.6,
         "generator": "test loopback",
         "elements": [
-            {"type": "way", "id": r.way_id, "tags": r.tags, "geometry": [{"lat": la, "lon": lo} for lo, la in r.lonlat_deg]}
+            {
+                "type": "way",
+                "id": r.way_id,
+                "tags": r.tags,
+                "geometry": [{"lat": la, "lon": lo} for lo, la in r.lonlat_deg],
+            }
             for r in rs.records
         ],
     }
@@ -115,7 +133,12 @@ def test_overpass_cache_and_429(tmp_path):
 
     slept = []
     with LoopbackServer(respond) as srv:
-        src = OverpassSource(url=srv.url + "/api/interpreter", cache_dir=tmp_path, sleep=slept.append, policy=RetryPolicy(base_delay_s=0.01))
+        src = OverpassSource(
+            url=srv.url + "/api/interpreter",
+            cache_dir=tmp_path,
+            sleep=slept.append,
+            policy=RetryPolicy(base_delay_s=0.01),
+        )
         rs = src.fetch_bbox(40.447, -80.027, 40.451, -80.024)
         assert len(rs.records) == 15 and calls["n"] == 3
         assert slept[0] == 0.0  # Retry-After honoured
@@ -130,7 +153,12 @@ def test_overpass_cache_and_429(tmp_path):
 
 
 def test_overpass_unreachable(tmp_path):
-    src = OverpassSource(url=closed_port_url(), cache_dir=tmp_path, policy=RetryPolicy(max_attempts=2, base_delay_s=0.0), sleep=lambda s: None)
+    src = OverpassSource(
+        url=closed_port_url(),
+        cache_dir=tmp_path,
+        policy=RetryPolicy(max_attempts=2, base_delay_s=0.0),
+        sleep=lambda s: None,
+    )
     with pytest.raises(NetworkError, match="cannot get an answer from Overpass"):
         src.fetch_bbox(1, 2, 3, 4)
     assert not list(tmp_path.iterdir())  # nothing cached
@@ -148,17 +176,55 @@ def smart(*args):
 
 
 def test_cli_crop_point_empty_and_errors(tmp_path):
-    r = smart("sd", "crop", OSM / "austin_downtown_osmapi_map.osm.pbf", "--lat", "30.28", "--lon", "-97.742", "--heading-enu-deg", "90", "--json")
+    r = smart(
+        "sd",
+        "crop",
+        OSM / "austin_downtown_osmapi_map.osm.pbf",
+        "--lat",
+        "30.28",
+        "--lon",
+        "-97.742",
+        "--heading-enu-deg",
+        "90",
+        "--json",
+    )
     assert r.returncode == 0, r.stderr
     (crop,) = json.loads(r.stdout)
-    assert crop["polylines"] and {"way_id", "points", "highway", "road_class", "lanes", "oneway"} <= set(crop["polylines"][0])
+    assert crop["polylines"] and {"way_id", "points", "highway", "road_class", "lanes", "oneway"} <= set(
+        crop["polylines"][0]
+    )
     for pl in crop["polylines"]:
         pts = np.array(pl["points"])
         assert (np.abs(pts[:, 0]) <= 50 + 1e-3).all() and (np.abs(pts[:, 1]) <= 25 + 1e-3).all()
-    r = smart("sd", "crop", OSM / "austin_downtown_osmapi_map.osm.pbf", "--lat", "10", "--lon", "10", "--heading-enu-deg", "0", "--json")
+    r = smart(
+        "sd",
+        "crop",
+        OSM / "austin_downtown_osmapi_map.osm.pbf",
+        "--lat",
+        "10",
+        "--lon",
+        "10",
+        "--heading-enu-deg",
+        "0",
+        "--json",
+    )
     assert r.returncode == 2 and "outside the extract" in r.stderr and not r.stdout  # not "0 polylines"
     for bad in (tmp_path / "none.osm.pbf",):
         r = smart("sd", "crop", bad, "--lat", "1", "--lon", "1", "--heading-enu-deg", "0")
         assert r.returncode == 2 and "none.osm.pbf" in r.stderr and len(r.stderr.strip().splitlines()) == 1
-    r = smart("sd", "crop", "overpass:" + closed_port_url(), "--lat", "1", "--lon", "1", "--heading-enu-deg", "0", "--cache-dir", tmp_path, "--max-attempts", "2")
+    r = smart(
+        "sd",
+        "crop",
+        "overpass:" + closed_port_url(),
+        "--lat",
+        "1",
+        "--lon",
+        "1",
+        "--heading-enu-deg",
+        "0",
+        "--cache-dir",
+        tmp_path,
+        "--max-attempts",
+        "2",
+    )
     assert r.returncode == 2 and "Overpass" in r.stderr and len(r.stderr.strip().splitlines()) == 1

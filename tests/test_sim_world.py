@@ -34,7 +34,9 @@ def test_world_layout_and_labels(world):
     m = json.loads((world / "map" / "log_map_archive_SIM_world.json").read_text())
     types = {l["lane_type"] for l in m["lane_segments"].values()}
     assert "VEHICLE" in types
-    marks = {l["left_lane_mark_type"] for l in m["lane_segments"].values()} | {l["right_lane_mark_type"] for l in m["lane_segments"].values()}
+    marks = {l["left_lane_mark_type"] for l in m["lane_segments"].values()} | {
+        l["right_lane_mark_type"] for l in m["lane_segments"].values()
+    }
     assert {"SOLID_WHITE", "DASHED_WHITE", "NONE"} <= marks
     assert any(l["is_intersection"] for l in m["lane_segments"].values())
 
@@ -46,7 +48,9 @@ def test_real_readers_consume_the_world(world, tmp_path):
     assert len(frames) == 6 * 6 and {f["city"] for f in frames} == {"SIM"}
     w = json.loads((world / "world.json").read_text())
     assert abs(frames[0]["lat_deg"] - w["georeference"]["lat0_deg"]) < 0.01
-    moving = json.loads(smart("av2", "frames", world / "scenarios", "--json", "--rate-hz", "10", "--drop-still-m", "0.5").stdout)
+    moving = json.loads(
+        smart("av2", "frames", world / "scenarios", "--json", "--rate-hz", "10", "--drop-still-m", "0.5").stdout
+    )
     assert len(moving) < 6 * 110  # some still periods
     (tmp_path / "frames.json").write_text(r.stdout)
     sd = smart("sd", "crop", world / "osm" / "world.osm.pbf", "--frames", tmp_path / "frames.json", "--json")
@@ -54,10 +58,23 @@ def test_real_readers_consume_the_world(world, tmp_path):
     assert sum(len(c["polylines"]) > 0 for c in json.loads(sd.stdout)) >= len(frames) * 0.9
     lg = smart("av2", "lanegraph", sorted((world / "scenarios").iterdir())[0], "--timestep", "30", "--json")
     assert lg.returncode == 0 and json.loads(lg.stdout)["lane_centerline"]
-    server = subprocess.Popen([sys.executable, "-m", "smartdata.cli", "tiles", "serve", world / "tiles"], stdout=subprocess.PIPE, text=True)
+    server = subprocess.Popen(
+        [sys.executable, "-m", "smartdata.cli", "tiles", "serve", world / "tiles"], stdout=subprocess.PIPE, text=True
+    )
     try:
         template = server.stdout.readline().strip()
-        sat = smart("sat", "crop", "--source", template, "--frames", tmp_path / "frames.json", "--out", tmp_path / "crops", "--cache-dir", tmp_path / "cache")
+        sat = smart(
+            "sat",
+            "crop",
+            "--source",
+            template,
+            "--frames",
+            tmp_path / "frames.json",
+            "--out",
+            tmp_path / "crops",
+            "--cache-dir",
+            tmp_path / "cache",
+        )
         assert sat.returncode == 0, sat.stderr
     finally:
         server.terminate()
@@ -118,7 +135,9 @@ def test_same_seed_same_world(world, tmp_path):
     r = smart("sim", "city", "--seed", "3", "--size-m", "500", "--scenarios", "6", "--out", tmp_path / "w2")
     assert r.returncode == 0, r.stderr
     digest = lambda p: hashlib.sha256(p.read_bytes()).hexdigest()  # noqa: E731
-    assert digest(world / "map" / "log_map_archive_SIM_world.json") == digest(tmp_path / "w2" / "map" / "log_map_archive_SIM_world.json")
+    assert digest(world / "map" / "log_map_archive_SIM_world.json") == digest(
+        tmp_path / "w2" / "map" / "log_map_archive_SIM_world.json"
+    )
     tiles = sorted((world / "tiles").rglob("*.jpg"))[:5]
     for t in tiles:
         assert digest(t) == digest(tmp_path / "w2" / t.relative_to(world))
@@ -128,10 +147,29 @@ def test_same_seed_same_world(world, tmp_path):
 
 
 def test_world_dataset_rows_are_labelled_simulated(world, tmp_path):
-    r = subprocess.run([sys.executable, "-m", "smartdata.cli", "dataset", "build", "pipeline.toml", "--out", tmp_path / "ds", "--workers", "1"],
-                       capture_output=True, text=True, cwd=world)
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "smartdata.cli",
+            "dataset",
+            "build",
+            "pipeline.toml",
+            "--out",
+            tmp_path / "ds",
+            "--workers",
+            "1",
+        ],
+        capture_output=True,
+        text=True,
+        cwd=world,
+    )
     assert r.returncode == 0, r.stderr
     from smartdata.shards.reader import DatasetReader
 
-    rows = list(DatasetReader(tmp_path / "ds").iter_rows(columns=["frame_id", "sat_source", "simulated", "city", "lane_points"]))
-    assert rows and all(x["simulated"] and x["sat_source"].startswith("simulated:") and x["city"] == "SIM" for x in rows)
+    rows = list(
+        DatasetReader(tmp_path / "ds").iter_rows(columns=["frame_id", "sat_source", "simulated", "city", "lane_points"])
+    )
+    assert rows and all(
+        x["simulated"] and x["sat_source"].startswith("simulated:") and x["city"] == "SIM" for x in rows
+    )

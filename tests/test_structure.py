@@ -56,17 +56,26 @@ def _graph() -> dict[str, set[str]]:
 
 
 def test_smartdata_never_imports_smartmodel():
-    offenders = {m: sorted(d for d in deps if d.startswith("smartmodel"))
-                 for m, deps in _graph().items() if m.startswith("smartdata")}
+    offenders = {
+        m: sorted(d for d in deps if d.startswith("smartmodel"))
+        for m, deps in _graph().items()
+        if m.startswith("smartdata")
+    }
     assert not {m: d for m, d in offenders.items() if d}
 
 
 def test_no_import_cycles():
     graph = _graph()
     # a package's __init__ importing its own submodules is how packages re-export; only module ↔ module counts
-    edges = {m: {d for d in deps if not (m.startswith(d + ".") and SRC.joinpath(*d.split("."), "__init__.py").is_file())
-                 and not (d.startswith(m + ".") and SRC.joinpath(*m.split("."), "__init__.py").is_file())}
-             for m, deps in graph.items()}
+    edges = {
+        m: {
+            d
+            for d in deps
+            if not (m.startswith(d + ".") and SRC.joinpath(*d.split("."), "__init__.py").is_file())
+            and not (d.startswith(m + ".") and SRC.joinpath(*m.split("."), "__init__.py").is_file())
+        }
+        for m, deps in graph.items()
+    }
     state: dict[str, int] = {}
     cycles = []
 
@@ -74,7 +83,7 @@ def test_no_import_cycles():
         state[m] = 1
         for d in sorted(edges.get(m, ())):
             if state.get(d) == 1:
-                cycles.append(stack[stack.index(d):] + [d] if d in stack else [m, d])
+                cycles.append(stack[stack.index(d) :] + [d] if d in stack else [m, d])
             elif d not in state:
                 visit(d, stack + [d])
         state[m] = 2
@@ -85,10 +94,13 @@ def test_no_import_cycles():
     assert not cycles, cycles
 
 
-@pytest.mark.parametrize("args", [
-    ["eval", "--gt", "{tmp}/gt.json", "--pred", "{tmp}/pred.json", "--json"],
-    ["baseline", "sd", "{ds}", "--out", "{tmp}/sd.json"],
-])
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["eval", "--gt", "{tmp}/gt.json", "--pred", "{tmp}/pred.json", "--json"],
+        ["baseline", "sd", "{ds}", "--out", "{tmp}/sd.json"],
+    ],
+)
 def test_eval_and_sd_baseline_never_import_torch(args, tmp_path):
     import json
 
@@ -102,12 +114,21 @@ def test_eval_and_sd_baseline_never_import_torch(args, tmp_path):
         from .dataset_fixtures import copy_scenarios, smart, write_pipeline
 
         root = copy_scenarios(tmp_path / "in", which=[0])
-        r = smart("dataset", "build", write_pipeline(tmp_path / "p.toml", [root], tmp_path / "cache"), "--out", ds,
-                  "--workers", "1", "--no-preview")
+        r = smart(
+            "dataset",
+            "build",
+            write_pipeline(tmp_path / "p.toml", [root], tmp_path / "cache"),
+            "--out",
+            ds,
+            "--workers",
+            "1",
+            "--no-preview",
+        )
         assert r.returncode == 0, r.stderr
     argv = [a.format(cases=CASES, ds=ds, tmp=tmp_path) for a in args]
-    r = subprocess.run([sys.executable, "-X", "importtime", "-m", "smartmodel.cli", *argv], capture_output=True,
-                       text=True)
+    r = subprocess.run(
+        [sys.executable, "-X", "importtime", "-m", "smartmodel.cli", *argv], capture_output=True, text=True
+    )
     assert r.returncode == 0, r.stderr[-2000:]
     imported = {line.split("|")[-1].strip() for line in r.stderr.splitlines() if line.startswith("import time:")}
     assert "smartmodel.cli.app" in imported and "torch" not in imported

@@ -40,12 +40,23 @@ def jpeg_provider():
 
 
 def cache_files(root):
-    return {str(p.relative_to(root)): hashlib.sha256(p.read_bytes()).hexdigest() for p in sorted(root.rglob("*")) if p.is_file()}
+    return {
+        str(p.relative_to(root)): hashlib.sha256(p.read_bytes()).hexdigest()
+        for p in sorted(root.rglob("*"))
+        if p.is_file()
+    }
 
 
 def fetch_all(url_template, cache_root, **kw):
     src = XYZTemplateSource(url_template, subdomains=())
-    fetcher = TileFetcher(src, TileCache(cache_root, src.name, "jpg"), workers=4, rate_limit_rps=0, sleep=lambda s: time.sleep(min(s, 0.01)), **kw)
+    fetcher = TileFetcher(
+        src,
+        TileCache(cache_root, src.name, "jpg"),
+        workers=4,
+        rate_limit_rps=0,
+        sleep=lambda s: time.sleep(min(s, 0.01)),
+        **kw,
+    )
     return fetcher.prefetch(TILES), src
 
 
@@ -53,9 +64,23 @@ def test_faults_end_with_the_same_tiles_and_a_clean_cache(tmp_path):
     with TileServer(jpeg_provider(), "jpg") as clean:
         ref_report, _ = fetch_all(clean.url_template, tmp_path / "ref")
     assert ref_report.ok and ref_report.downloaded == len(TILES)
-    faults = FaultConfig(fail_rate=0.15, rate_429=0.15, truncate_rate=0.1, html_rate=0.1, slow_rate=0.05, slow_ms=800, retry_after_s=0.01, seed=1)
+    faults = FaultConfig(
+        fail_rate=0.15,
+        rate_429=0.15,
+        truncate_rate=0.1,
+        html_rate=0.1,
+        slow_rate=0.05,
+        slow_ms=800,
+        retry_after_s=0.01,
+        seed=1,
+    )
     with TileServer(jpeg_provider(), "jpg", faults=faults) as bad:
-        report, src = fetch_all(bad.url_template, tmp_path / "faulty", timeout_s=0.3, policy=RetryPolicy(max_attempts=30, base_delay_s=0.001))
+        report, src = fetch_all(
+            bad.url_template,
+            tmp_path / "faulty",
+            timeout_s=0.3,
+            policy=RetryPolicy(max_attempts=30, base_delay_s=0.001),
+        )
         outcomes = bad.log.outcomes
     assert report.ok and report.downloaded == len(TILES), report.failed
     assert report.retries > 0 and all(outcomes[k] > 0 for k in ("500", "429", "truncate", "html"))
@@ -98,9 +123,28 @@ def test_token_absent_from_cli_output_logs_and_cache(tmp_path):
     with TileServer(TileProvider("c", "c", 256, "png", coordinate_tile_png), "png") as srv:
         template = srv.url_template + "?access_token=" + token
         r = subprocess.run(
-            [sys.executable, "-m", "smartdata.cli", "sat", "crop", "--source", template, "--lat", "30.2866", "--lon", "-97.7448",
-             "--heading-enu-deg", "90", "--out", tmp_path / "crop.png", "--cache-dir", tmp_path / "cache"],
-            capture_output=True, text=True, env={**os.environ, "PYTHONWARNINGS": "ignore"},
+            [
+                sys.executable,
+                "-m",
+                "smartdata.cli",
+                "sat",
+                "crop",
+                "--source",
+                template,
+                "--lat",
+                "30.2866",
+                "--lon",
+                "-97.7448",
+                "--heading-enu-deg",
+                "90",
+                "--out",
+                tmp_path / "crop.png",
+                "--cache-dir",
+                tmp_path / "cache",
+            ],
+            capture_output=True,
+            text=True,
+            env={**os.environ, "PYTHONWARNINGS": "ignore"},
         )
     assert r.returncode == 0, r.stderr
     assert token not in r.stdout + r.stderr
@@ -140,7 +184,8 @@ def test_template_placeholders():
     t = TileId(20, 246213, 427001)
     src = XYZTemplateSource("https://{s}.example.com/{z}/{x}/{-y}/{q}.png", subdomains=("a", "b"))
     url = src.url_for(t)
-    assert url == f"https://{'ab'[(t.x + t.y) % 2]}.example.com/20/246213/{2**20 - 1 - 427001}/{mercantile.quadkey(t.x, t.y, t.z)}.png"
+    sub = "ab"[(t.x + t.y) % 2]
+    assert url == f"https://{sub}.example.com/20/246213/{2**20 - 1 - 427001}/{mercantile.quadkey(t.x, t.y, t.z)}.png"
     assert quadkey(t) == mercantile.quadkey(t.x, t.y, t.z)
     assert src.ext == "png"
     m = mapbox_source(hires=True, token="pk.x")
@@ -169,7 +214,11 @@ def test_tiles_serve_cli_prints_template_first(tmp_path):
     for t in TILES[:2]:
         (tmp_path / str(t.z) / str(t.x)).mkdir(parents=True, exist_ok=True)
         (tmp_path / str(t.z) / str(t.x) / f"{t.y}.png").write_bytes(coordinate_tile_png(t))
-    proc = subprocess.Popen([sys.executable, "-m", "smartdata.cli", "tiles", "serve", tmp_path, "--port", "0"], stdout=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "smartdata.cli", "tiles", "serve", tmp_path, "--port", "0"],
+        stdout=subprocess.PIPE,
+        text=True,
+    )
     try:
         line = proc.stdout.readline().strip()
         assert line.startswith("http://127.0.0.1:") and line.endswith("/{z}/{x}/{y}.png")

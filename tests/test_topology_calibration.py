@@ -9,11 +9,16 @@ import pytest
 import torch
 
 from smartmodel.errors import DataError
+from smartmodel.model.postprocess import to_predictions
 from smartmodel.point_norm import normalise_points
 from smartmodel.samples import collate
-from smartmodel.model.postprocess import to_predictions
-from smartmodel.topology_calibration import (CALIBRATION_FILE, TopologyCalibration, calibrate_topology_threshold,
-                                             read_threshold, write_calibration)
+from smartmodel.topology_calibration import (
+    CALIBRATION_FILE,
+    TopologyCalibration,
+    calibrate_topology_threshold,
+    read_threshold,
+    write_calibration,
+)
 
 
 def _logit(p: float) -> float:
@@ -24,8 +29,11 @@ def _outputs(topology_probs: torch.Tensor, n: int) -> dict:
     pts = torch.zeros(1, n, 11, 3)
     pts[0, :, :, 0] = torch.linspace(-40, 40, 11)
     pts[0, :, :, 1] = torch.linspace(-20, 20, n)[:, None]
-    return {"pred_logits": torch.linspace(3, 1, n)[None], "pred_points": normalise_points(pts),
-            "pred_topology": torch.logit(topology_probs)[None]}
+    return {
+        "pred_logits": torch.linspace(3, 1, n)[None],
+        "pred_points": normalise_points(pts),
+        "pred_topology": torch.logit(topology_probs)[None],
+    }
 
 
 def test_threshold_maps_to_one_half_and_keeps_the_order():
@@ -67,11 +75,19 @@ def _sample(fid: str, n: int) -> dict:
     topo = torch.zeros(n, n)
     for i in range(n - 1):
         topo[i, i + 1] = 1
-    return {"frame_id": fid, "city": "sim", "image": torch.zeros(3, 8, 16), "sd_points": torch.zeros(4, 11, 2),
-            "sd_attrs": torch.zeros(4, 13), "sd_mask": torch.zeros(4, dtype=torch.bool),
-            "proposals": torch.zeros(2, 11, 3), "proposal_mask": torch.zeros(2, dtype=torch.bool),
-            "proposal_conf": torch.zeros(2), "proposal_topology": torch.zeros(2, 2),
-            "target": {"points": normalise_points(pts), "topology": topo}}
+    return {
+        "frame_id": fid,
+        "city": "sim",
+        "image": torch.zeros(3, 8, 16),
+        "sd_points": torch.zeros(4, 11, 2),
+        "sd_attrs": torch.zeros(4, 13),
+        "sd_mask": torch.zeros(4, dtype=torch.bool),
+        "proposals": torch.zeros(2, 11, 3),
+        "proposal_mask": torch.zeros(2, dtype=torch.bool),
+        "proposal_conf": torch.zeros(2),
+        "proposal_topology": torch.zeros(2, 2),
+        "target": {"points": normalise_points(pts), "topology": topo},
+    }
 
 
 def test_calibration_finds_the_under_confident_links():
@@ -90,8 +106,9 @@ def test_run_file_round_trip_and_bad_file(tmp_path):
 
     (tmp_path / "last.pt").write_bytes(b"weights")
     assert read_threshold(tmp_path) == 0.5
-    write_calibration(tmp_path, TopologyCalibration(0.15, "train", 10, {"0.5": 0.1, "0.15": 0.2},
-                                                    file_digest(tmp_path)))
+    write_calibration(
+        tmp_path, TopologyCalibration(0.15, "train", 10, {"0.5": 0.1, "0.15": 0.2}, file_digest(tmp_path))
+    )
     assert read_threshold(tmp_path) == 0.15
     assert read_threshold(tmp_path / "last.pt") == 0.15
     (tmp_path / "last.pt").write_bytes(b"other weights")  # trained further: the calibration no longer applies

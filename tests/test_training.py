@@ -27,8 +27,18 @@ from smartmodel.training import TrainConfig, train
 from .dataset_fixtures import copy_scenarios, smart, write_pipeline
 
 OVERFIT = dict(d_model=64, bev_h=50, bev_w=25, num_queries=32, image_h=100, image_w=50, w_pts=10.0)
-MICRO = dict(d_model=32, n_heads=4, bev_h=20, bev_w=10, num_queries=12, image_h=64, image_w=32, ffn_dim=64,
-             backbone_width=8, num_proposals=8)
+MICRO = dict(
+    d_model=32,
+    n_heads=4,
+    bev_h=20,
+    bev_w=10,
+    num_queries=12,
+    image_h=64,
+    image_w=32,
+    ffn_dim=64,
+    backbone_width=8,
+    num_proposals=8,
+)
 TINY_TOML = """[model]
 config = "smart_tiny"
 [model.overrides]
@@ -51,8 +61,18 @@ def small_ds(tmp_path_factory, sim_cache):
     pipe = write_pipeline(d / "p.toml", [root], sim_cache, inputs_per_task=3)
     r = smart("dataset", "build", pipe, "--out", d / "ds", "--workers", "1", "--no-preview")
     assert r.returncode == 0, r.stderr
-    r = smart("dataset", "split", d / "ds", "--geo-disjoint", "--cell-m", "500", "--val", "0.3", "--out",
-              d / "ds" / "splits.json")
+    r = smart(
+        "dataset",
+        "split",
+        d / "ds",
+        "--geo-disjoint",
+        "--cell-m",
+        "500",
+        "--val",
+        "0.3",
+        "--out",
+        d / "ds" / "splits.json",
+    )
     assert r.returncode == 0, r.stderr
     return d / "ds"
 
@@ -65,10 +85,20 @@ def _losses(run: Path) -> list[tuple[int, float]]:
 def _stream(ds, plan_kind="shuffled", world=1, rank=0, batch=3, steps=range(12), seed=5):
     mc = get_config("smart_tiny")
     index = RowGroupIndex.build(ds, None)
-    plan = (ShuffledPlan(index, batch, seed, rank, world, mix_groups=2) if plan_kind == "shuffled"
-            else SequentialPlan(index, batch))
-    return BatchStream(index, plan, steps, EncodeSettings((mc.image_h, mc.image_w), mc.sd_max_polylines),
-                       rot180_prob=0.5, seed=seed, rank=rank)
+    plan = (
+        ShuffledPlan(index, batch, seed, rank, world, mix_groups=2)
+        if plan_kind == "shuffled"
+        else SequentialPlan(index, batch)
+    )
+    return BatchStream(
+        index,
+        plan,
+        steps,
+        EncodeSettings((mc.image_h, mc.image_w), mc.sd_max_polylines),
+        rot180_prob=0.5,
+        seed=seed,
+        rank=rank,
+    )
 
 
 def test_batches_are_a_function_of_the_step_whatever_the_workers(small_ds):
@@ -111,8 +141,20 @@ def test_tiny_model_overfits_a_handful_of_frames(small_ds, tmp_path):
     torch.set_num_threads(2)
     ids = sorted(json.loads((small_ds / "splits.json").read_text())["train"])
     keep = {ids[0], ids[len(ids) // 2]}
-    cfg = TrainConfig(model="smart_tiny", overrides=OVERFIT, max_steps=1000, split=None, val_split=None, batch_size=2,
-                      lr=2e-3, warmup_steps=20, log_every=100, ckpt_every=10_000, num_workers=1, device="cpu")
+    cfg = TrainConfig(
+        model="smart_tiny",
+        overrides=OVERFIT,
+        max_steps=1000,
+        split=None,
+        val_split=None,
+        batch_size=2,
+        lr=2e-3,
+        warmup_steps=20,
+        log_every=100,
+        ckpt_every=10_000,
+        num_workers=1,
+        device="cpu",
+    )
     train(cfg, small_ds, tmp_path / "run", frame_ids=keep, progress=False)
     model, mc, post = load_model(tmp_path / "run")
     loader, _ = inference_loader(small_ds, None, None, mc, 2, 0, frame_ids=keep)
@@ -123,8 +165,20 @@ def test_tiny_model_overfits_a_handful_of_frames(small_ds, tmp_path):
 
 
 def test_resume_mid_epoch_with_two_workers_matches_the_uninterrupted_run(small_ds, tmp_path):
-    cfg = TrainConfig(model="smart_tiny", overrides=MICRO, batch_size=2, max_steps=10, warmup_steps=2, log_every=1,
-                      ckpt_every=100, split=None, val_split=None, num_workers=2, rot180_prob=0.5, shuffle_groups=2)
+    cfg = TrainConfig(
+        model="smart_tiny",
+        overrides=MICRO,
+        batch_size=2,
+        max_steps=10,
+        warmup_steps=2,
+        log_every=1,
+        ckpt_every=100,
+        split=None,
+        val_split=None,
+        num_workers=2,
+        rot180_prob=0.5,
+        shuffle_groups=2,
+    )
     full = train(cfg, small_ds, tmp_path / "a", progress=False)
     train(replace(cfg, stop_at=7), small_ds, tmp_path / "b", progress=False)
     resumed = train(cfg, small_ds, tmp_path / "b", resume=True, progress=False)
@@ -137,16 +191,33 @@ def test_resume_mid_epoch_with_two_workers_matches_the_uninterrupted_run(small_d
 
 def _torchrun(*args, **kw):
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
-    return subprocess.run([sys.executable, "-m", "torch.distributed.run", "--standalone", "--nproc-per-node", "2",
-                           "-m", "smartmodel.cli", *map(str, args)], capture_output=True, text=True, env=env, **kw)
+    return subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "torch.distributed.run",
+            "--standalone",
+            "--nproc-per-node",
+            "2",
+            "-m",
+            "smartmodel.cli",
+            *map(str, args),
+        ],
+        capture_output=True,
+        text=True,
+        env=env,
+        **kw,
+    )
 
 
 def test_two_gloo_ranks_under_torchrun_resume_exactly(small_ds, tmp_path):
     toml = tmp_path / "ddp.toml"
-    toml.write_text('[model]\nconfig = "smart_tiny"\n[model.overrides]\n'
-                    + "".join(f"{k} = {v}\n" for k, v in MICRO.items())
-                    + '[train]\nbatch_size = 2\nmax_steps = 10\nwarmup_steps = 2\nlog_every = 1\nckpt_every = 100\n'
-                      'split = "all"\nval_split = ""\nnum_workers = 2\nshuffle_groups = 1\ndevice = "cpu"\n')
+    toml.write_text(
+        '[model]\nconfig = "smart_tiny"\n[model.overrides]\n'
+        + "".join(f"{k} = {v}\n" for k, v in MICRO.items())
+        + "[train]\nbatch_size = 2\nmax_steps = 10\nwarmup_steps = 2\nlog_every = 1\nckpt_every = 100\n"
+        'split = "all"\nval_split = ""\nnum_workers = 2\nshuffle_groups = 1\ndevice = "cpu"\n'
+    )
     r = _torchrun("train", toml, "--data", small_ds, "--out", tmp_path / "a", timeout=300)
     assert r.returncode == 0, r.stderr[-3000:]
     stop = tmp_path / "stop.toml"
@@ -164,10 +235,20 @@ def test_two_gloo_ranks_under_torchrun_resume_exactly(small_ds, tmp_path):
 
 
 def test_devices_precisions_and_accumulation(small_ds, tmp_path):
-    base = TrainConfig(model="smart_tiny", overrides=MICRO, batch_size=2, max_steps=3, warmup_steps=1, log_every=1,
-                       split=None, val_split=None, num_workers=0)
-    for k, cfg in enumerate([replace(base, device="auto"), replace(base, precision="bf16"),
-                             replace(base, accumulate=2, device="cpu")]):
+    base = TrainConfig(
+        model="smart_tiny",
+        overrides=MICRO,
+        batch_size=2,
+        max_steps=3,
+        warmup_steps=1,
+        log_every=1,
+        split=None,
+        val_split=None,
+        num_workers=0,
+    )
+    for k, cfg in enumerate(
+        [replace(base, device="auto"), replace(base, precision="bf16"), replace(base, accumulate=2, device="cpu")]
+    ):
         res = train(cfg, small_ds, tmp_path / f"r{k}", progress=False)
         assert res["step"] == 3 and np.isfinite(res["loss"]), (cfg, res)
     if not torch.cuda.is_available():
@@ -204,12 +285,30 @@ def test_run_folder_is_never_mixed_or_lost(small_ds, tmp_path):
 
 def test_ctrl_c_exits_130_and_the_resumed_run_matches(small_ds, tmp_path):
     toml = tmp_path / "t.toml"
-    toml.write_text(TINY_TOML.replace("max_steps = 6", "max_steps = 20").replace("val_every = 3", "val_every = 0")
-                    .replace("ckpt_every = 3", "ckpt_every = 4") + 'val_split = ""\nnum_workers = 1\n')
+    toml.write_text(
+        TINY_TOML.replace("max_steps = 6", "max_steps = 20")
+        .replace("val_every = 3", "val_every = 0")
+        .replace("ckpt_every = 3", "ckpt_every = 4")
+        + 'val_split = ""\nnum_workers = 1\n'
+    )
     r = smart("train", toml, "--data", small_ds, "--out", tmp_path / "a")
     assert r.returncode == 0, r.stderr
-    proc = subprocess.Popen([sys.executable, "-m", "smartmodel.cli", "train", str(toml), "--data", str(small_ds),
-                             "--out", str(tmp_path / "b")], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "smartmodel.cli",
+            "train",
+            str(toml),
+            "--data",
+            str(small_ds),
+            "--out",
+            str(tmp_path / "b"),
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     metrics = tmp_path / "b" / "metrics.jsonl"
     deadline = time.time() + 120
     while time.time() < deadline and not (metrics.is_file() and len(metrics.read_text().splitlines()) >= 7):
@@ -237,12 +336,34 @@ def test_train_predict_eval_priors_cli(small_ds, tmp_path):
     assert r.returncode == 0, r.stderr
     cal = json.loads((tmp_path / "run" / "topology_calibration.json").read_text())
     assert cal["split"] == "train" and cal["n_frames"] == 6 and 0 < cal["threshold"] < 1
-    r = smart("predict", tmp_path / "run", "--data", small_ds, "--split", "val", "--out", tmp_path / "pred.json",
-              "--workers", "0")
+    r = smart(
+        "predict",
+        tmp_path / "run",
+        "--data",
+        small_ds,
+        "--split",
+        "val",
+        "--out",
+        tmp_path / "pred.json",
+        "--workers",
+        "0",
+    )
     assert r.returncode == 0, r.stderr
     assert f"topology threshold {cal['threshold']:g}" in r.stderr and "frames/s" in r.stderr
-    r2 = smart("predict", tmp_path / "run", "--data", small_ds, "--split", "val", "--out", tmp_path / "pred2.json",
-               "--workers", "2", "--device", "auto")
+    r2 = smart(
+        "predict",
+        tmp_path / "run",
+        "--data",
+        small_ds,
+        "--split",
+        "val",
+        "--out",
+        tmp_path / "pred2.json",
+        "--workers",
+        "2",
+        "--device",
+        "auto",
+    )
     assert r2.returncode == 0, r2.stderr
     assert (tmp_path / "pred.json").read_bytes() == (tmp_path / "pred2.json").read_bytes()
     r = smart("eval", "--gt", small_ds, "--split", "val", "--pred", tmp_path / "pred.json", "--json")
@@ -284,8 +405,9 @@ def _duplicated(src: Path, dst: Path, copies: int) -> Path:
         for s in manifest["shards"]:
             table = pq.read_table(src / s["path"])
             ids = [f"{f}_copy{k}" for f in table.column("frame_id").to_pylist()]
-            table = table.set_column(table.schema.get_field_index("frame_id"), "frame_id",
-                                     __import__("pyarrow").array(ids))
+            table = table.set_column(
+                table.schema.get_field_index("frame_id"), "frame_id", __import__("pyarrow").array(ids)
+            )
             rel = f"shards/copy{k}-{Path(s['path']).name}"
             (dst / rel).parent.mkdir(exist_ok=True)
             pq.write_table(table, dst / rel, row_group_size=8, compression="zstd")
@@ -331,21 +453,45 @@ def test_memory_is_bounded_by_the_loader_not_the_dataset(small_ds, tmp_path):
     small = _duplicated(small_ds, tmp_path / "small", 5)
     large = _duplicated(small_ds, tmp_path / "large", 50)
     toml = tmp_path / "t.toml"
-    toml.write_text('[model]\nconfig = "smart_tiny"\n[train]\nbatch_size = 4\nmax_steps = 12\nwarmup_steps = 2\n'
-                    'log_every = 5\nckpt_every = 100\nsplit = "all"\nval_split = ""\nnum_workers = 2\n')
+    toml.write_text(
+        '[model]\nconfig = "smart_tiny"\n[train]\nbatch_size = 4\nmax_steps = 12\nwarmup_steps = 2\n'
+        'log_every = 5\nckpt_every = 100\nsplit = "all"\nval_split = ""\nnum_workers = 2\n'
+    )
     peaks = {}
     for name, ds in (("small", small), ("large", large)):
-        rc, peaks[name] = _peak_tree_rss_mb([sys.executable, "-m", "smartmodel.cli", "train", str(toml), "--data",
-                                             str(ds), "--out", str(tmp_path / f"run_{name}")])
+        rc, peaks[name] = _peak_tree_rss_mb(
+            [
+                sys.executable,
+                "-m",
+                "smartmodel.cli",
+                "train",
+                str(toml),
+                "--data",
+                str(ds),
+                "--out",
+                str(tmp_path / f"run_{name}"),
+            ]
+        )
         assert rc == 0
     assert RowGroupIndex.build(large, None).num_rows == 10 * RowGroupIndex.build(small, None).num_rows
     assert abs(peaks["large"] - peaks["small"]) < 0.25 * peaks["small"], peaks
 
 
 def test_budget_schedule_ends_annealed_when_the_budget_stops_the_run(small_ds, tmp_path):
-    cfg = TrainConfig(model="smart_tiny", overrides=MICRO, batch_size=2, max_steps=100_000, warmup_steps=2,
-                      log_every=1, split=None, val_split=None, num_workers=0, lr=1e-3, max_minutes=0.1,
-                      schedule="budget")
+    cfg = TrainConfig(
+        model="smart_tiny",
+        overrides=MICRO,
+        batch_size=2,
+        max_steps=100_000,
+        warmup_steps=2,
+        log_every=1,
+        split=None,
+        val_split=None,
+        num_workers=0,
+        lr=1e-3,
+        max_minutes=0.1,
+        schedule="budget",
+    )
     train(cfg, small_ds, tmp_path / "run", progress=False)
     rows = [json.loads(line) for line in (tmp_path / "run" / "metrics.jsonl").read_text().splitlines()]
     assert "stopped" in rows[-1] and rows[-2]["step"] < 100_000

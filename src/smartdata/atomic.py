@@ -38,8 +38,9 @@ def make_temp(target: Path) -> tuple[int, str]:
     except PermissionError:
         from .errors import InputFileError
 
-        raise InputFileError(target.parent, f"cannot write {target.name} here (permission denied); "
-                                            "choose a writable output folder") from None
+        raise InputFileError(
+            target.parent, f"cannot write {target.name} here (permission denied); choose a writable output folder"
+        ) from None
 
 
 def default_file_mode() -> int:

@@ -43,9 +43,11 @@ class ShuffledPlan:
 
     def __post_init__(self) -> None:
         if len(self.index.groups) < self.world_size:
-            raise DataError(f"{self.index.data_dir}: {len(self.index.groups)} row groups for {self.world_size} ranks; "
-                            "every rank needs at least one: use fewer ranks or rebuild with a smaller [output] "
-                            "row_group_rows")
+            raise DataError(
+                f"{self.index.data_dir}: {len(self.index.groups)} row groups for {self.world_size} ranks; "
+                "every rank needs at least one: use fewer ranks or rebuild with a smaller [output] "
+                "row_group_rows"
+            )
         if self.batch_size < 1 or self.mix_groups < 1:
             raise DataError(f"batch_size ({self.batch_size}) and mix_groups ({self.mix_groups}) must be ≥ 1")
 
@@ -66,7 +68,7 @@ class ShuffledPlan:
         steps = max(1, min(loads) // self.batch_size)
         gs, rs = [], []
         for w, start in enumerate(range(0, len(mine), self.mix_groups)):
-            window = mine[start: start + self.mix_groups]
+            window = mine[start : start + self.mix_groups]
             g = np.concatenate([np.full(counts[i], i, np.int64) for i in window])
             r = np.concatenate([np.asarray(self.index.groups[i].rows, np.int64) for i in window])
             order = np.random.default_rng([self.seed, epoch, self.rank, w, 29]).permutation(len(g))
@@ -105,4 +107,4 @@ class SequentialPlan:
         return -(-len(self._refs) // self.batch_size)
 
     def batch(self, step: int) -> list[RowRef]:
-        return self._refs[step * self.batch_size: (step + 1) * self.batch_size]
+        return self._refs[step * self.batch_size : (step + 1) * self.batch_size]

@@ -34,13 +34,23 @@ class EncodeSettings:
     @classmethod
     def for_model(cls, mcfg) -> "EncodeSettings":
         dense = getattr(mcfg, "dense_hw", None)
-        return cls((mcfg.image_h, mcfg.image_w), mcfg.sd_max_polylines, mcfg.num_points,
-                   tuple(dense) if dense else None)
+        return cls(
+            (mcfg.image_h, mcfg.image_w), mcfg.sd_max_polylines, mcfg.num_points, tuple(dense) if dense else None
+        )
 
 
 class BatchStream(IterableDataset):
-    def __init__(self, index: RowGroupIndex, plan, steps: range, encode: EncodeSettings, rot180_prob: float = 0.0,
-                 seed: int = 0, rank: int = 0, cache_groups: int = 16) -> None:
+    def __init__(
+        self,
+        index: RowGroupIndex,
+        plan,
+        steps: range,
+        encode: EncodeSettings,
+        rot180_prob: float = 0.0,
+        seed: int = 0,
+        rank: int = 0,
+        cache_groups: int = 16,
+    ) -> None:
         super().__init__()
         self.index, self.plan, self.steps, self.encode = index, plan, steps, encode
         self.rot180_prob, self.seed, self.rank, self.cache_groups = rot180_prob, seed, rank, cache_groups
@@ -57,8 +67,10 @@ class BatchStream(IterableDataset):
                 try:
                     table = pq.ParquetFile(g.shard).read_row_group(g.group, columns=COLUMNS)
                 except (OSError, ValueError) as exc:
-                    raise DataError(f"{g.shard}: row group {g.group} cannot be read ({type(exc).__name__}: {exc}); "
-                                    "rebuild the dataset") from None
+                    raise DataError(
+                        f"{g.shard}: row group {g.group} cannot be read ({type(exc).__name__}: {exc}); "
+                        "rebuild the dataset"
+                    ) from None
                 cache[ref.group] = table
                 while len(cache) > self.cache_groups:
                     cache.popitem(last=False)
@@ -73,8 +85,15 @@ class BatchStream(IterableDataset):
         samples = []
         for ref, row in zip(refs, rows):
             try:
-                samples.append(encode_row(row, self.encode.image_hw, self.encode.max_polylines, self.encode.num_points,
-                                          self.encode.dense_hw))
+                samples.append(
+                    encode_row(
+                        row,
+                        self.encode.image_hw,
+                        self.encode.max_polylines,
+                        self.encode.num_points,
+                        self.encode.dense_hw,
+                    )
+                )
             except DataError as exc:
                 raise DataError(f"{self.index.groups[ref.group].shard}: {exc}") from None
         if self.rot180_prob > 0:
@@ -112,8 +131,17 @@ def make_loader(stream: BatchStream, num_workers: int, prefetch: int = 2, pin_me
     return DataLoader(stream, batch_size=None, num_workers=num_workers, pin_memory=pin_memory, **kwargs)
 
 
-def inference_loader(data_dir, split: str | None, splits_file, mcfg, batch_size: int = 8, workers: int | None = None,
-                     frame_ids: set[str] | None = None, prefetch: int = 2, pin_memory: bool = False):
+def inference_loader(
+    data_dir,
+    split: str | None,
+    splits_file,
+    mcfg,
+    batch_size: int = 8,
+    workers: int | None = None,
+    frame_ids: set[str] | None = None,
+    prefetch: int = 2,
+    pin_memory: bool = False,
+):
     """(loader, number of frames): a split's frames in file order, batched, for predict / calibrate / priors."""
     from .batch_plans import SequentialPlan
 

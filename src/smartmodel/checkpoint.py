@@ -32,9 +32,17 @@ def checkpoint_path(ckpt: str | Path) -> Path:
 
 def save_checkpoint(path: Path, model, opt, sched, scaler, step: int, mcfg, tcfg, elapsed_s: float = 0.0) -> None:
     core = model.module if hasattr(model, "module") else model
-    state = {"format": FORMAT, "model": core.state_dict(), "optimizer": opt.state_dict(),
-             "scheduler": sched.state_dict(), "scaler": scaler.state_dict(), "step": step, "elapsed_s": elapsed_s,
-             "model_config": mcfg.to_json(), "train_config": asdict(tcfg)}
+    state = {
+        "format": FORMAT,
+        "model": core.state_dict(),
+        "optimizer": opt.state_dict(),
+        "scheduler": sched.state_dict(),
+        "scaler": scaler.state_dict(),
+        "step": step,
+        "elapsed_s": elapsed_s,
+        "model_config": mcfg.to_json(),
+        "train_config": asdict(tcfg),
+    }
     fd, tmp = make_temp(path)
     os.close(fd)
     try:

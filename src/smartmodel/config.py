@@ -3,8 +3,8 @@
 | name | backbone | D | BEV grid | queries (SD proposals) | SD layers | decoder layers | SD field | use |
 | --- | --- | --- | --- | --- | --- | --- | --- | --- |
 | smart_paper | ResNet-50 | 256 | 200 × 100 | 200 (0) | 3 | 6 | no | the paper's sizes |
-| smart_small | ResNet-18 (half width) | 128 | 50 × 25 | 100 (64) | 2 | 3 | yes | CPU experiments (≈ 4–5 frames/s on one core) |
-| smart_tiny | ResNet-18 (quarter width) | 64 | 50 × 25 | 48 (32) | 1 | 2 | yes | tests, trains on 2 CPU cores in minutes |
+| smart_small | ResNet-18 (half width) | 128 | 50 × 25 | 100 (64) | 2 | 3 | yes | CPU experiments (≈ 5 frames/s/core) |
+| smart_tiny | ResNet-18 (quarter width) | 64 | 50 × 25 | 48 (32) | 1 | 2 | yes | tests; trains on 2 cores in minutes |
 
 All use the decoder's iterative reference refinement and auxiliary per-layer losses (``refine_reference``,
 ``aux_loss``). Two additions beyond the paper are on for the CPU sizes and can be switched on for
@@ -43,16 +43,20 @@ class ModelConfig:
     modality: str = "both"  # both | sd | sat  (the paper's ablation)
     ffn_dim: int = 512
     dropout: float = 0.1
-    sd_field: bool = False  # add the explicit SD geometry of each BEV cell (SDField) to the BEV queries; beyond the paper
+    sd_field: bool = (
+        False  # add the explicit SD geometry of each BEV cell (SDField) to the BEV queries; beyond the paper
+    )
     decoder_sat_levels: int = 0  # decoder layers also sample this many finest satellite levels directly (0: BEV only)
     num_proposals: int = 0  # query slots seeded with SD-baseline lane proposals (SD modality only); beyond the paper
     refine_reference: bool = True  # decoder layers sample around the previous layer's lane (Deformable DETR refinement)
-    aux_loss: bool = True
-    quality_cls: bool = True  # lane scores trained to the match quality exp(−d / 2 m) (quality focal loss), not 0/1  # losses on every decoder layer's prediction, not only the last
+    aux_loss: bool = True  # losses on every decoder layer's prediction, not only the last
+    quality_cls: bool = True  # lane scores trained to the match quality exp(−d / 2 m) (quality focal loss), not 0/1
+    dense_aux: bool = False  # dense heads (lane heatmap, direction, offset) on the finest satellite level or the BEV
     # loss weights
     w_cls: float = 2.0
     w_pts: float = 5.0
     w_topo: float = 1.0
+    w_dense: float = 1.0
 
     def __post_init__(self) -> None:
         if self.modality not in MODALITIES:
@@ -62,18 +66,61 @@ class ModelConfig:
         if self.backbone not in ("resnet18", "resnet34", "resnet50"):
             raise ModelConfigError(f"unknown backbone {self.backbone!r}: use resnet18, resnet34 or resnet50")
 
+    @property
+    def dense_hw(self) -> tuple[int, int] | None:
+        """The grid of the dense targets: stride 4 of the satellite input, else the BEV grid (None: no dense heads)."""
+        if not self.dense_aux:
+            return None
+        if self.modality in ("both", "sat"):
+            return (self.image_h // 4, self.image_w // 4)
+        return (self.bev_h, self.bev_w)
+
     def to_json(self) -> dict:
         return asdict(self)
 
 
 REGISTRY: dict[str, ModelConfig] = {
     "smart_paper": ModelConfig("smart_paper"),
-    "smart_small": ModelConfig("smart_small", backbone="resnet18", backbone_width=32, d_model=128, n_heads=4, bev_h=50, bev_w=25,
-                               num_queries=100, sd_layers=2, decoder_layers=3, ffn_dim=256, topo_dim=64, image_h=250, image_w=125,
-                               sd_field=True, num_proposals=64, decoder_sat_levels=2),
-    "smart_tiny": ModelConfig("smart_tiny", backbone="resnet18", backbone_width=16, d_model=64, n_heads=4, bev_h=50, bev_w=25,
-                              num_queries=48, sd_layers=1, decoder_layers=2, deform_points=4, ffn_dim=128, topo_dim=64, image_h=200,
-                              image_w=100, dropout=0.0, sd_field=True, num_proposals=32, decoder_sat_levels=2),
+    "smart_small": ModelConfig(
+        "smart_small",
+        backbone="resnet18",
+        backbone_width=32,
+        d_model=128,
+        n_heads=4,
+        bev_h=50,
+        bev_w=25,
+        num_queries=100,
+        sd_layers=2,
+        decoder_layers=3,
+        ffn_dim=256,
+        topo_dim=64,
+        image_h=250,
+        image_w=125,
+        sd_field=True,
+        num_proposals=64,
+        decoder_sat_levels=2,
+    ),
+    "smart_tiny": ModelConfig(
+        "smart_tiny",
+        backbone="resnet18",
+        backbone_width=16,
+        d_model=64,
+        n_heads=4,
+        bev_h=50,
+        bev_w=25,
+        num_queries=48,
+        sd_layers=1,
+        decoder_layers=2,
+        deform_points=4,
+        ffn_dim=128,
+        topo_dim=64,
+        image_h=200,
+        image_w=100,
+        dropout=0.0,
+        sd_field=True,
+        num_proposals=32,
+        decoder_sat_levels=2,
+    ),
 }
 
 

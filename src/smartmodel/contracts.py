@@ -69,5 +69,13 @@ class ModelOutputs(TypedDict, total=False):
     aux: list[dict]
 
 
-BATCH_TENSOR_KEYS = ("image", "sd_points", "sd_attrs", "sd_mask", "proposals", "proposal_mask", "proposal_conf",
-                     "proposal_topology")
+BATCH_TENSOR_KEYS = (
+    "image",
+    "sd_points",
+    "sd_attrs",
+    "sd_mask",
+    "proposals",
+    "proposal_mask",
+    "proposal_conf",
+    "proposal_topology",
+)

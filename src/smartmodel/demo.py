@@ -14,8 +14,10 @@ from .demo_report import loss_curve_png, write_report
 
 def main(out: str, data: str = "out/sample") -> None:
     d = Path(out)
-    results = {"SMART (smart_tiny, SD + satellite)": json.loads((d / "eval_smart.json").read_text()),
-               "SD-only heuristic baseline": json.loads((d / "eval_sd.json").read_text())}
+    results = {
+        "SMART (smart_tiny, SD + satellite)": json.loads((d / "eval_smart.json").read_text()),
+        "SD-only heuristic baseline": json.loads((d / "eval_sd.json").read_text()),
+    }
     loss_curve_png(d / "run" / "metrics.jsonl", d / "loss_curve.png")
     pred = json.loads((d / "pred_smart.json").read_text())
     reader = DatasetReader(data)

@@ -21,16 +21,40 @@ def loss_curve_png(metrics_jsonl: Path, out: Path, size=(640, 320)) -> None:
         x = 40 + (steps - steps.min()) / max(np.ptp(steps), 1) * (w - 60)
         y = h - 30 - (loss - loss.min()) / max(np.ptp(loss), 1e-9) * (h - 60)
         cv2.polylines(img, [np.stack([x, y], 1).astype(np.int32)], False, (200, 60, 30), 2, cv2.LINE_AA)
-        cv2.putText(img, f"log10 loss: {loss.max():.2f} -> {loss.min():.2f}", (45, 20), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (0, 0, 0), 1, cv2.LINE_AA)
-        cv2.putText(img, f"steps {int(steps.min())}..{int(steps.max())}", (45, h - 8), cv2.FONT_HERSHEY_SIMPLEX, 0.45, (0, 0, 0), 1, cv2.LINE_AA)
+        cv2.putText(
+            img,
+            f"log10 loss: {loss.max():.2f} -> {loss.min():.2f}",
+            (45, 20),
+            cv2.FONT_HERSHEY_SIMPLEX,
+            0.5,
+            (0, 0, 0),
+            1,
+            cv2.LINE_AA,
+        )
+        cv2.putText(
+            img,
+            f"steps {int(steps.min())}..{int(steps.max())}",
+            (45, h - 8),
+            cv2.FONT_HERSHEY_SIMPLEX,
+            0.45,
+            (0, 0, 0),
+            1,
+            cv2.LINE_AA,
+        )
     cv2.line(img, (40, h - 30), (w - 20, h - 30), (0, 0, 0), 1)
     cv2.line(img, (40, 20), (40, h - 30), (0, 0, 0), 1)
     cv2.imwrite(str(out), img)
 
 
 def write_report(out_dir: Path, results: dict[str, dict], pngs: list[str]) -> Path:
-    lines = ["# smart demo report", "", "Dataset: the embedded sample (real AV2 scenarios + real OSM, **simulated** imagery); geo-disjoint val split.", "",
-             "| method | DET_l | TOP_ll | DET_l @1/2/3 m |", "| --- | --- | --- | --- |"]
+    lines = [
+        "# smart demo report",
+        "",
+        "Dataset: the embedded sample (real AV2 scenarios + real OSM, **simulated** imagery); geo-disjoint val split.",
+        "",
+        "| method | DET_l | TOP_ll | DET_l @1/2/3 m |",
+        "| --- | --- | --- | --- |",
+    ]
     for name, r in results.items():
         per = " / ".join(f"{v:.3f}" for v in r["DET_l_per_threshold"].values())
         lines.append(f"| {name} | {r['DET_l']:.4f} | {r['TOP_ll']:.4f} | {per} |")

@@ -37,16 +37,25 @@ def cell_centres(h: int, w: int, region: EgoRegion = DEFAULT_REGION) -> np.ndarr
     return np.stack(np.meshgrid(x, y, indexing="ij"), axis=-1)
 
 
-def rasterise_lanes(lanes_m: np.ndarray, h: int, w: int, cfg: DenseTargetConfig = DenseTargetConfig(),
-                    region: EgoRegion = DEFAULT_REGION) -> dict[str, np.ndarray]:
+def rasterise_lanes(
+    lanes_m: np.ndarray,
+    h: int,
+    w: int,
+    cfg: DenseTargetConfig = DenseTargetConfig(),
+    region: EgoRegion = DEFAULT_REGION,
+) -> dict[str, np.ndarray]:
     """``lanes_m`` [G, P, ≥2] centrelines in ego metres → ``heat`` [H, W], ``direction`` [2, H, W],
     ``offset`` [2, H, W] (metres), ``band`` [H, W] bool; all float32 but ``band``."""
     centres = cell_centres(h, w, region).reshape(-1, 2)  # [N, 2]
     n = len(centres)
     if len(lanes_m) == 0:
         zeros = np.zeros((2, h, w), np.float32)
-        return {"heat": np.zeros((h, w), np.float32), "direction": zeros, "offset": zeros.copy(),
-                "band": np.zeros((h, w), bool)}
+        return {
+            "heat": np.zeros((h, w), np.float32),
+            "direction": zeros,
+            "offset": zeros.copy(),
+            "band": np.zeros((h, w), bool),
+        }
     pts = np.asarray(lanes_m, np.float64)[..., :2]
     a = pts[:, :-1].reshape(-1, 2)  # [S, 2] segment starts
     b = pts[:, 1:].reshape(-1, 2)
@@ -61,10 +70,12 @@ def rasterise_lanes(lanes_m: np.ndarray, h: int, w: int, cfg: DenseTargetConfig 
     offset = nearest[np.arange(n), k] - centres
     band = d <= cfg.band_m
     heat = np.exp(-(d**2) / (2 * cfg.sigma_m**2))
-    return {"heat": heat.reshape(h, w).astype(np.float32),
-            "direction": (tangent * band[:, None]).T.reshape(2, h, w).astype(np.float32),
-            "offset": (offset * band[:, None]).T.reshape(2, h, w).astype(np.float32),
-            "band": band.reshape(h, w)}
+    return {
+        "heat": heat.reshape(h, w).astype(np.float32),
+        "direction": (tangent * band[:, None]).T.reshape(2, h, w).astype(np.float32),
+        "offset": (offset * band[:, None]).T.reshape(2, h, w).astype(np.float32),
+        "band": band.reshape(h, w),
+    }
 
 
 def rotate_dense_180(dense: dict) -> dict:

@@ -27,8 +27,10 @@ def resolve_device(spec: str = "auto", local_rank: int | None = None) -> torch.d
         return torch.device("cpu")
     if spec == "cuda" or spec.startswith("cuda:"):
         if not torch.cuda.is_available():
-            raise ModelConfigError(f"--device {spec}: CUDA is not available on this machine (torch "
-                                   f"{torch.__version__}); use --device cpu or --device auto")
+            raise ModelConfigError(
+                f"--device {spec}: CUDA is not available on this machine (torch "
+                f"{torch.__version__}); use --device cpu or --device auto"
+            )
         tail = spec[5:]
         if spec != "cuda" and not tail.isdigit():
             raise ModelConfigError(f"--device {spec!r}: use auto, cpu, cuda or cuda:N")

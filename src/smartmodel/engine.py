@@ -16,8 +16,19 @@ from .device import autocast, to_device
 from .inference import batched_outputs, targets_as_gt
 
 
-def train_one_step(model, criterion, opt, sched, scaler, micro_batches: list[dict], device: torch.device,
-                   precision: str, grad_clip: float, seed: int, step: int) -> dict:
+def train_one_step(
+    model,
+    criterion,
+    opt,
+    sched,
+    scaler,
+    micro_batches: list[dict],
+    device: torch.device,
+    precision: str,
+    grad_clip: float,
+    seed: int,
+    step: int,
+) -> dict:
     """One optimiser step; returns the mean losses over the micro-batches, the gradient norm and the lr used."""
     opt.zero_grad(set_to_none=True)
     totals: dict[str, float] = {}
@@ -26,7 +37,7 @@ def train_one_step(model, criterion, opt, sched, scaler, micro_batches: list[dic
         torch.manual_seed(seed + step * n + a)
         batch = to_device(batch, device)
         sync = a == n - 1 or not hasattr(model, "no_sync")
-        with (contextlib.nullcontext() if sync else model.no_sync()):
+        with contextlib.nullcontext() if sync else model.no_sync():
             with autocast(device, precision):
                 outputs = model(batch)
             losses = criterion(as_float32(outputs), batch["targets"])  # matching and losses in fp32
@@ -65,5 +76,9 @@ def evaluate(model, postprocess, batches: Iterable[dict], device: torch.device, 
     if not gts:
         return {"frames": 0}
     res = evaluate_sets(lane_sets_from_mapping(gts, True, "val"), lane_sets_from_mapping(preds, False, "pred"))
-    return {"DET_l": res.DET_l, "TOP_ll": res.TOP_ll, "DET_l_per_threshold": res.DET_l_per_threshold,
-            "frames": res.n_frames}
+    return {
+        "DET_l": res.DET_l,
+        "TOP_ll": res.TOP_ll,
+        "DET_l_per_threshold": res.DET_l_per_threshold,
+        "frames": res.n_frames,
+    }

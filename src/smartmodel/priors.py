@@ -69,9 +69,17 @@ class SmartPrior(nn.Module):
         return torch.stack(out)
 
 
-def export_priors(checkpoint: str | Path, data_dir: str | Path, split: str | None, splits_file, out: str | Path,
-                  frames_per_part: int = 256, batch_size: int = 4, device: str = "auto",
-                  workers: int | None = None) -> dict:
+def export_priors(
+    checkpoint: str | Path,
+    data_dir: str | Path,
+    split: str | None,
+    splits_file,
+    out: str | Path,
+    frames_per_part: int = 256,
+    batch_size: int = 4,
+    device: str = "auto",
+    workers: int | None = None,
+) -> dict:
     """Stream the split through the frozen model; write ``part-XXXXX.npz`` files of ``frames_per_part`` frames
     (each written atomically) and ``index.json`` last."""
     from smartdata.atomic import atomic_write_json
@@ -82,9 +90,13 @@ def export_priors(checkpoint: str | Path, data_dir: str | Path, split: str | Non
     loader, _ = inference_loader(data_dir, split, splits_file, prior.config, batch_size, workers)
     root = Path(out)
     root.mkdir(parents=True, exist_ok=True)
-    index = {"api_version": API_VERSION, "dtype": "float16",
-             "layout": "[D, H, W]: H along x (row 0 = front), W along y (column 0 = left)",
-             "model_config": prior.config.to_json(), "frames": {}}
+    index = {
+        "api_version": API_VERSION,
+        "dtype": "float16",
+        "layout": "[D, H, W]: H along x (row 0 = front), W along y (column 0 = left)",
+        "model_config": prior.config.to_json(),
+        "frames": {},
+    }
     part: dict[str, np.ndarray] = {}
     n_part = 0
 

@@ -21,8 +21,17 @@ from .errors import DataError
 from .point_norm import HALF_EXTENT_M, normalise_points
 
 MAX_PROPOSALS = 64  # SD-baseline lane proposals kept per frame (highest confidence first)
-COLUMNS = ["frame_id", "city", "sat_jpeg", "sd_points", "sd_highway", "sd_lanes", "sd_oneway", "lane_points",
-           "lane_succ"]
+COLUMNS = [
+    "frame_id",
+    "city",
+    "sat_jpeg",
+    "sd_points",
+    "sd_highway",
+    "sd_lanes",
+    "sd_oneway",
+    "lane_points",
+    "lane_succ",
+]
 
 
 def decode_image(row: dict, image_hw: tuple[int, int]) -> torch.Tensor:
@@ -53,12 +62,19 @@ def _proposals(row: dict, num_points: int) -> dict:
     return {"proposals": proposals, "proposal_mask": mask, "proposal_conf": conf, "proposal_topology": topo}
 
 
-def encode_row(row: dict, image_hw: tuple[int, int], max_polylines: int, num_points: int = 11,
-               dense_hw: tuple[int, int] | None = None) -> Sample:
+def encode_row(
+    row: dict,
+    image_hw: tuple[int, int],
+    max_polylines: int,
+    num_points: int = 11,
+    dense_hw: tuple[int, int] | None = None,
+) -> Sample:
     """``dense_hw``: also rasterise the dense lane targets (``dense_targets``) on an H × W ego grid."""
     polys = [np.asarray(p, np.float32) for p in row["sd_points"]]
-    attrs = [attribute_vector(road_class_index(h), n, o)
-             for h, n, o in zip(row["sd_highway"], row["sd_lanes"], row["sd_oneway"])]
+    attrs = [
+        attribute_vector(road_class_index(h), n, o)
+        for h, n, o in zip(row["sd_highway"], row["sd_lanes"], row["sd_oneway"])
+    ]
     enc = encode_sd(polys, attrs, max_polylines, num_points)
     lanes = torch.tensor(np.asarray(row["lane_points"], np.float32).reshape(-1, num_points, 3))
     n = len(lanes)
@@ -93,11 +109,13 @@ def rotate_180(sample: Sample) -> Sample:
     target = {"points": pts, "topology": sample["target"]["topology"]}
     if "dense" in sample["target"]:
         target["dense"] = rotate_dense_180(sample["target"]["dense"])
-    return {**sample,
-            "image": torch.flip(sample["image"], dims=(1, 2)),
-            "sd_points": -sample["sd_points"] * sample["sd_mask"][:, None, None],
-            "proposals": prop,
-            "target": target}
+    return {
+        **sample,
+        "image": torch.flip(sample["image"], dims=(1, 2)),
+        "sd_points": -sample["sd_points"] * sample["sd_mask"][:, None, None],
+        "proposals": prop,
+        "target": target,
+    }
 
 
 def collate(samples: list[Sample]) -> Batch:

@@ -38,8 +38,15 @@ def budget_lr_factor(step: int, warmup: int, fraction: float) -> float:
     return min(1.0, (step + 1) / max(1, warmup)) * 0.5 * (1 + math.cos(math.pi * min(1.0, fraction)))
 
 
-def make_optimizer(model, lr: float, backbone_lr_scale: float, weight_decay: float, warmup_steps: int,
-                   max_steps: int, clock: BudgetClock | None = None):
+def make_optimizer(
+    model,
+    lr: float,
+    backbone_lr_scale: float,
+    weight_decay: float,
+    warmup_steps: int,
+    max_steps: int,
+    clock: BudgetClock | None = None,
+):
     """AdamW with the backbone at ``lr × backbone_lr_scale``, and the warm-up + cosine schedule (over steps, or over
     the time budget when ``clock`` is given)."""
     backbone = [p for n, p in model.named_parameters() if n.startswith(("backbone.", "module.backbone."))]

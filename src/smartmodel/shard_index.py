@@ -53,8 +53,13 @@ class RowGroupIndex:
         return out
 
     @classmethod
-    def build(cls, data_dir: str | Path, split: str | None, splits_file: str | Path | None = None,
-              frame_ids: set[str] | None = None) -> "RowGroupIndex":
+    def build(
+        cls,
+        data_dir: str | Path,
+        split: str | None,
+        splits_file: str | Path | None = None,
+        frame_ids: set[str] | None = None,
+    ) -> "RowGroupIndex":
         """``split`` (from ``splits_file``, default ``<data_dir>/splits.json``; None: every frame), optionally
         narrowed to ``frame_ids``."""
         d = Path(data_dir)
@@ -71,6 +76,8 @@ class RowGroupIndex:
                     if rows:
                         groups.append(RowGroup(shard, g, rows))
             except (OSError, ValueError) as exc:  # pyarrow's ArrowInvalid is a ValueError
-                raise DataError(f"{shard}: cannot read the shard ({type(exc).__name__}: {exc}); "
-                                "rebuild the dataset or remove the shard from its manifest") from None
+                raise DataError(
+                    f"{shard}: cannot read the shard ({type(exc).__name__}: {exc}); "
+                    "rebuild the dataset or remove the shard from its manifest"
+                ) from None
         return cls(d, tuple(groups))

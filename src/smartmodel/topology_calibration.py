@@ -35,8 +35,9 @@ class TopologyCalibration:
     checkpoint_sha256: str = ""  # the checkpoint it was computed for; predict refuses another one
 
 
-def calibrate_topology_threshold(model, batches, split: str, device=None, precision: str = "fp32",
-                                 grid: tuple[float, ...] = THRESHOLD_GRID) -> TopologyCalibration:
+def calibrate_topology_threshold(
+    model, batches, split: str, device=None, precision: str = "fp32", grid: tuple[float, ...] = THRESHOLD_GRID
+) -> TopologyCalibration:
     """Best TOP_ll threshold of ``grid`` on the frames of ``batches`` (ties go to the threshold nearest 0.5)."""
     from .evaluation.evaluate import evaluate
     from .evaluation.io import lane_sets_from_mapping
@@ -58,8 +59,16 @@ def calibrate_topology_threshold(model, batches, split: str, device=None, precis
     return TopologyCalibration(best, split, len(gts), {f"{t:g}": scores[t] for t in grid})
 
 
-def calibrate_run(ckpt, data, split: str, splits_file, frames: int, device: str = "auto", precision: str = "fp32",
-                  workers: int | None = None) -> tuple[TopologyCalibration, Path]:
+def calibrate_run(
+    ckpt,
+    data,
+    split: str,
+    splits_file,
+    frames: int,
+    device: str = "auto",
+    precision: str = "fp32",
+    workers: int | None = None,
+) -> tuple[TopologyCalibration, Path]:
     """Calibrate the run at ``ckpt`` on ``frames`` frames spread evenly over ``split``; write the calibration
     next to the checkpoint, tied to it by its sha256."""
     from .batch_stream import inference_loader
@@ -72,8 +81,9 @@ def calibrate_run(ckpt, data, split: str, splits_file, frames: int, device: str 
     ids = RowGroupIndex.build(data, split, splits_file).frame_ids()
     step = max(1, len(ids) // frames)
     chosen = set(ids[::step][:frames])
-    loader, _ = inference_loader(data, split, splits_file, mcfg, 8, workers, frame_ids=chosen,
-                                 pin_memory=dev.type == "cuda")
+    loader, _ = inference_loader(
+        data, split, splits_file, mcfg, 8, workers, frame_ids=chosen, pin_memory=dev.type == "cuda"
+    )
     cal = calibrate_topology_threshold(model, loader, split, dev, precision)
     cal = replace(cal, checkpoint_sha256=file_digest(ckpt))
     return cal, write_calibration(checkpoint_path(ckpt).parent, cal)
@@ -103,6 +113,8 @@ def read_threshold(ckpt: str | Path) -> float:
         raise DataError(f"{path}: threshold {t} is outside (0, 1); {again}")
     digest = data.get("checkpoint_sha256", "")
     if digest != file_digest(ckpt):
-        raise DataError(f"{path}: computed for another checkpoint than {checkpoint_path(ckpt)} (sha256 "
-                        f"{digest[:12] or 'missing'}); rerun `smart calibrate` or pass --topology-threshold")
+        raise DataError(
+            f"{path}: computed for another checkpoint than {checkpoint_path(ckpt)} (sha256 "
+            f"{digest[:12] or 'missing'}); rerun `smart calibrate` or pass --topology-threshold"
+        )
     return t

@@ -45,8 +45,16 @@ class TrainConfig:
     shuffle_groups: int = 8  # row groups whose rows are shuffled together (block shuffle window)
 
     def __post_init__(self) -> None:
-        positive = ("batch_size", "accumulate", "max_steps", "log_every", "ckpt_every", "max_val_frames", "prefetch",
-                    "shuffle_groups")
+        positive = (
+            "batch_size",
+            "accumulate",
+            "max_steps",
+            "log_every",
+            "ckpt_every",
+            "max_val_frames",
+            "prefetch",
+            "shuffle_groups",
+        )
         for name in positive:
             if getattr(self, name) < 1:
                 raise ModelConfigError(f"[train] {name} must be ≥ 1, got {getattr(self, name)}")

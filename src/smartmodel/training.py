@@ -44,8 +44,10 @@ def prepare_run_folder(out: Path, resume: bool, overwrite: bool, ctx: DistContex
         return
     present = [n for n in RUN_FILES if (out / n).exists()]
     if present and not overwrite:
-        raise DataError(f"{out}: already holds a run ({', '.join(present)}); pass --resume to continue it, "
-                        "--overwrite to start it over, or choose another --out")
+        raise DataError(
+            f"{out}: already holds a run ({', '.join(present)}); pass --resume to continue it, "
+            "--overwrite to start it over, or choose another --out"
+        )
     barrier(ctx)  # every rank has looked before rank 0 deletes anything
     if ctx.is_main:
         out.mkdir(parents=True, exist_ok=True)
@@ -76,8 +78,9 @@ class MetricsLog:
         """Drop the lines of steps after ``step`` (written after the checkpoint that a resume restarts from)."""
         if not path.is_file():
             return
-        keep = [line for line in path.read_text().splitlines()
-                if line.strip() and json.loads(line).get("step", 0) <= step]
+        keep = [
+            line for line in path.read_text().splitlines() if line.strip() and json.loads(line).get("step", 0) <= step
+        ]
         atomic_write_text(path, "".join(line + "\n" for line in keep))
 
 
@@ -106,8 +109,15 @@ def build_run(tcfg: TrainConfig, device: torch.device, ctx: DistContext, out: Pa
     core.to(device)
     state = load_checkpoint(out) if resume else {}
     clock = BudgetClock(tcfg.max_minutes, float(state.get("elapsed_s", 0.0)))
-    opt, sched = make_optimizer(core, tcfg.lr, tcfg.backbone_lr_scale, tcfg.weight_decay, tcfg.warmup_steps,
-                                tcfg.max_steps, clock if tcfg.schedule == "budget" else None)
+    opt, sched = make_optimizer(
+        core,
+        tcfg.lr,
+        tcfg.backbone_lr_scale,
+        tcfg.weight_decay,
+        tcfg.warmup_steps,
+        tcfg.max_steps,
+        clock if tcfg.schedule == "budget" else None,
+    )
     scaler = grad_scaler(device, tcfg.precision)
     step = 0
     if resume:
@@ -119,8 +129,9 @@ def build_run(tcfg: TrainConfig, device: torch.device, ctx: DistContext, out: Pa
         step = int(state["step"])
     model = core
     if ctx.enabled:
-        model = torch.nn.parallel.DistributedDataParallel(core, device_ids=[device.index] if device.type == "cuda"
-                                                          else None)
+        model = torch.nn.parallel.DistributedDataParallel(
+            core, device_ids=[device.index] if device.type == "cuda" else None
+        )
     model.train()
     return RunParts(mcfg, core, model, criterion, postprocess, opt, sched, scaler, step, clock)
 
@@ -128,15 +139,29 @@ def build_run(tcfg: TrainConfig, device: torch.device, ctx: DistContext, out: Pa
 def _progress(total: int, start: int):
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
 
-    bar = Progress(TextColumn("train"), BarColumn(), MofNCompleteColumn(), TextColumn("loss {task.fields[loss]:.3f}"),
-                   TextColumn("{task.fields[rate]:.1f} frames/s"), TimeRemainingColumn())
+    bar = Progress(
+        TextColumn("train"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TextColumn("loss {task.fields[loss]:.3f}"),
+        TextColumn("{task.fields[rate]:.1f} frames/s"),
+        TimeRemainingColumn(),
+    )
     task = bar.add_task("train", total=total, completed=start, loss=float("nan"), rate=0.0)
     bar.start()
     return bar, task
 
 
-def train(tcfg: TrainConfig, data_dir: str | Path, out: str | Path, resume: bool = False, overwrite: bool = False,
-          splits_file: str | None = None, progress: bool = True, frame_ids: set[str] | None = None) -> dict:
+def train(
+    tcfg: TrainConfig,
+    data_dir: str | Path,
+    out: str | Path,
+    resume: bool = False,
+    overwrite: bool = False,
+    splits_file: str | None = None,
+    progress: bool = True,
+    frame_ids: set[str] | None = None,
+) -> dict:
     """Train ``tcfg`` on ``data_dir`` into the run folder ``out``; returns the last logged record.
     ``frame_ids`` narrows the training split to those frames (tests, overfitting checks)."""
     check_precision(tcfg.precision)
@@ -154,8 +179,9 @@ def train(tcfg: TrainConfig, data_dir: str | Path, out: str | Path, resume: bool
         MetricsLog.cut(out / METRICS, run.step)
     step, end, acc = run.step, min(tcfg.max_steps, tcfg.stop_at or tcfg.max_steps), tcfg.accumulate
     plan = ShuffledPlan(index, tcfg.batch_size, tcfg.seed, ctx.rank, ctx.world_size, tcfg.shuffle_groups)
-    stream = BatchStream(index, plan, range(step * acc, max(step, end) * acc), enc, tcfg.rot180_prob, tcfg.seed,
-                         ctx.rank)
+    stream = BatchStream(
+        index, plan, range(step * acc, max(step, end) * acc), enc, tcfg.rot180_prob, tcfg.seed, ctx.rank
+    )
     workers = default_workers() if tcfg.num_workers < 0 else tcfg.num_workers
     batches = iter(make_loader(stream, workers, tcfg.prefetch, pin_memory=device.type == "cuda"))
     log = MetricsLog(out / METRICS, ctx.is_main)
@@ -166,8 +192,19 @@ def train(tcfg: TrainConfig, data_dir: str | Path, out: str | Path, resume: bool
             t_wait = time.perf_counter()
             micro = [next(batches) for _ in range(acc)]
             wait_s += time.perf_counter() - t_wait
-            res = train_one_step(run.model, run.criterion, run.opt, run.sched, run.scaler, micro, device,
-                                 tcfg.precision, tcfg.grad_clip, tcfg.seed, step)
+            res = train_one_step(
+                run.model,
+                run.criterion,
+                run.opt,
+                run.sched,
+                run.scaler,
+                micro,
+                device,
+                tcfg.precision,
+                tcfg.grad_clip,
+                tcfg.seed,
+                step,
+            )
             step += 1
             frames_done += sum(len(b["frame_ids"]) for b in micro) * ctx.world_size
             elapsed = max(time.perf_counter() - t0, 1e-9)
@@ -178,8 +215,9 @@ def train(tcfg: TrainConfig, data_dir: str | Path, out: str | Path, resume: bool
                 log.write(last)
             out_of_time = bool(tcfg.max_minutes) and any_rank(run.clock.fraction() >= 1.0, ctx, device)
             if ctx.is_main and (step % tcfg.ckpt_every == 0 or step == end or out_of_time):
-                save_checkpoint(out / LAST, run.model, run.opt, run.sched, run.scaler, step, run.mcfg, tcfg,
-                                run.clock.elapsed_s())
+                save_checkpoint(
+                    out / LAST, run.model, run.opt, run.sched, run.scaler, step, run.mcfg, tcfg, run.clock.elapsed_s()
+                )
             if val_loader is not None and ((tcfg.val_every and step % tcfg.val_every == 0) or step == tcfg.max_steps):
                 if ctx.is_main:
                     last["val"] = evaluate(run.core, run.postprocess, val_loader, device, tcfg.precision)

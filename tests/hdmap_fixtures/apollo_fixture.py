@@ -61,8 +61,10 @@ def _curve(points: list[tuple[float, float, float]]) -> bytes:
 def lane_points() -> dict[str, list[tuple[float, float, float]]]:
     a = [(E0 + x, N0, 1.0) for x in range(0, 51, 5)]
     b = [(E0 + x, N0, 1.0) for x in range(50, 101, 5)]
-    c = [(E0 + 100 + R_M * math.sin(t), N0 + R_M - R_M * math.cos(t), 1.0)
-         for t in [k * math.pi / 2 / 12 for k in range(13)]]
+    c = [
+        (E0 + 100 + R_M * math.sin(t), N0 + R_M - R_M * math.cos(t), 1.0)
+        for t in [k * math.pi / 2 / 12 for k in range(13)]
+    ]
     d = [(E0 + 100 + R_M, N0 + R_M + y, 1.0) for y in range(0, 31, 5)]
     bike = [(E0 + x, N0 - 3.5, 1.0) for x in range(0, 51, 5)]
     walk = [(E0 + x, N0 - 6.0, 1.0) for x in range(0, 51, 5)]

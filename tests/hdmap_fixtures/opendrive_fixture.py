@@ -50,10 +50,16 @@ def _lane(lane_id: int, width: tuple[float, ...] | float, kind: str = "driving",
     w = width if isinstance(width, tuple) else (width, 0.0, 0.0, 0.0)
     link = ""
     if pred is not None or succ is not None:
-        link = "<link>" + (f'<predecessor id="{pred}"/>' if pred is not None else "") + (
-            f'<successor id="{succ}"/>' if succ is not None else "") + "</link>"
-    return (f'<lane id="{lane_id}" type="{kind}" level="false">{link}'
-            f'<width sOffset="0" a="{w[0]}" b="{w[1]}" c="{w[2]}" d="{w[3]}"/></lane>')
+        link = (
+            "<link>"
+            + (f'<predecessor id="{pred}"/>' if pred is not None else "")
+            + (f'<successor id="{succ}"/>' if succ is not None else "")
+            + "</link>"
+        )
+    return (
+        f'<lane id="{lane_id}" type="{kind}" level="false">{link}'
+        f'<width sOffset="0" a="{w[0]}" b="{w[1]}" c="{w[2]}" d="{w[3]}"/></lane>'
+    )
 
 
 def _section(s: float, left: list[str], right: list[str]) -> str:
@@ -66,10 +72,13 @@ def _section(s: float, left: list[str], right: list[str]) -> str:
     return out + "</laneSection>"
 
 
-def _road(rid: str, length: float, geometry: str, sections: str, link: str = "", junction: str = "-1",
-          extra: str = "") -> str:
-    return (f'<road name="r{rid}" length="{length!r}" id="{rid}" junction="{junction}"><link>{link}</link>'
-            f"<planView>{geometry}</planView>{extra}<lanes>{sections}</lanes></road>")
+def _road(
+    rid: str, length: float, geometry: str, sections: str, link: str = "", junction: str = "-1", extra: str = ""
+) -> str:
+    return (
+        f'<road name="r{rid}" length="{length!r}" id="{rid}" junction="{junction}"><link>{link}</link>'
+        f"<planView>{geometry}</planView>{extra}<lanes>{sections}</lanes></road>"
+    )
 
 
 def opendrive_xml(geo_reference: str | None = GEO_REFERENCE, offset: tuple[float, float, float] | None = None) -> str:
@@ -78,47 +87,92 @@ def opendrive_xml(geo_reference: str | None = GEO_REFERENCE, offset: tuple[float
     header_geo = f"<geoReference><![CDATA[{geo_reference}]]></geoReference>" if geo_reference else ""
     header_off = f'<offset x="{offset[0]}" y="{offset[1]}" z="0" hdg="{offset[2]}"/>' if offset else ""
     roads = [
-        _road("1", 50.0 + arc_len,
-              '<geometry s="0" x="0" y="0" hdg="0" length="50"><line/></geometry>'
-              f'<geometry s="50" x="50" y="0" hdg="0" length="{arc_len}"><arc curvature="{1 / R_M!r}"/></geometry>',
-              _section(0.0, [_lane(1, W_LEFT_M, pred=None, succ=1)],
-                       [_lane(-1, W_RIGHT_M, succ=-1), _lane(-2, 2.0, "sidewalk", succ=-2)])
-              + _section(50.0, [_lane(1, W_LEFT_M, pred=1)],
-                         [_lane(-1, W_RIGHT_M, pred=-1), _lane(-2, 2.0, "sidewalk", pred=-2)]),
-              extra=f'<elevationProfile><elevation s="0" a="{Z0_M}" b="{DZ}" c="0" d="0"/></elevationProfile>'),
-        _road("2", SPIRAL_M, f'<geometry s="0" x="0" y="-100" hdg="0" length="{SPIRAL_M}">'
-              f'<spiral curvStart="{K0}" curvEnd="{K1}"/></geometry>', _section(0.0, [], [_lane(-1, W_RIGHT_M)])),
-        _road("3", LINE3_M, f'<geometry s="0" x="0" y="-200" hdg="0" length="{LINE3_M}"><line/></geometry>',
-              f'<laneOffset s="0" a="{OFFSET_M}" b="0" c="0" d="0"/>' + _section(0.0, [], [_lane(-1, WIDTH_POLY)])),
-        _road("4", poly3_length_m(), f'<geometry s="0" x="0" y="-300" hdg="0" length="{poly3_length_m()!r}">'
-              f'<poly3 a="{POLY3[0]}" b="{POLY3[1]}" c="{POLY3[2]}" d="{POLY3[3]}"/></geometry>',
-              _section(0.0, [], [_lane(-1, W_RIGHT_M)])),
-        _road("5", pp_len, f'<geometry s="0" x="0" y="-400" hdg="0" length="{pp_len!r}">'
-              f'<paramPoly3 aU="0" bU="{PP_U}" cU="0" dU="0" aV="0" bV="0" cV="{PP_V}" dV="0" pRange="normalized"/>'
-              "</geometry>", _section(0.0, [], [_lane(-1, W_RIGHT_M)])),
-        _road("9", pp_len, f'<geometry s="0" x="0" y="-500" hdg="0" length="{pp_len!r}">'
-              f'<paramPoly3 aU="0" bU="{PP_U / pp_len!r}" cU="0" dU="0" aV="0" bV="0" '
-              f'cV="{PP_V / pp_len ** 2!r}" dV="0" pRange="arcLength"/></geometry>',
-              _section(0.0, [], [_lane(-1, W_RIGHT_M)])),
-        _road("6", 20.0, '<geometry s="0" x="200" y="0" hdg="0" length="20"><line/></geometry>',
-              _section(0.0, [_lane(1, W_LEFT_M)], [_lane(-1, W_LEFT_M)]),
-              link='<successor elementType="junction" elementId="100"/>'),
-        _road("7", math.pi / 2 * 20.0, f'<geometry s="0" x="220" y="0" hdg="0" length="{math.pi / 2 * 20.0!r}">'
-              '<arc curvature="0.05"/></geometry>',
-              _section(0.0, [_lane(1, W_LEFT_M, pred=1, succ=-1)], [_lane(-1, W_LEFT_M, pred=-1, succ=1)]),
-              link='<predecessor elementType="road" elementId="6" contactPoint="end"/>'
-                   '<successor elementType="road" elementId="8" contactPoint="end"/>', junction="100"),
-        _road("8", 20.0, f'<geometry s="0" x="240" y="40" hdg="{-math.pi / 2!r}" length="20"><line/></geometry>',
-              _section(0.0, [_lane(1, W_LEFT_M)], [_lane(-1, W_LEFT_M)]),
-              link='<successor elementType="junction" elementId="100"/>'),
+        _road(
+            "1",
+            50.0 + arc_len,
+            '<geometry s="0" x="0" y="0" hdg="0" length="50"><line/></geometry>'
+            f'<geometry s="50" x="50" y="0" hdg="0" length="{arc_len}"><arc curvature="{1 / R_M!r}"/></geometry>',
+            _section(
+                0.0,
+                [_lane(1, W_LEFT_M, pred=None, succ=1)],
+                [_lane(-1, W_RIGHT_M, succ=-1), _lane(-2, 2.0, "sidewalk", succ=-2)],
+            )
+            + _section(
+                50.0, [_lane(1, W_LEFT_M, pred=1)], [_lane(-1, W_RIGHT_M, pred=-1), _lane(-2, 2.0, "sidewalk", pred=-2)]
+            ),
+            extra=f'<elevationProfile><elevation s="0" a="{Z0_M}" b="{DZ}" c="0" d="0"/></elevationProfile>',
+        ),
+        _road(
+            "2",
+            SPIRAL_M,
+            f'<geometry s="0" x="0" y="-100" hdg="0" length="{SPIRAL_M}">'
+            f'<spiral curvStart="{K0}" curvEnd="{K1}"/></geometry>',
+            _section(0.0, [], [_lane(-1, W_RIGHT_M)]),
+        ),
+        _road(
+            "3",
+            LINE3_M,
+            f'<geometry s="0" x="0" y="-200" hdg="0" length="{LINE3_M}"><line/></geometry>',
+            f'<laneOffset s="0" a="{OFFSET_M}" b="0" c="0" d="0"/>' + _section(0.0, [], [_lane(-1, WIDTH_POLY)]),
+        ),
+        _road(
+            "4",
+            poly3_length_m(),
+            f'<geometry s="0" x="0" y="-300" hdg="0" length="{poly3_length_m()!r}">'
+            f'<poly3 a="{POLY3[0]}" b="{POLY3[1]}" c="{POLY3[2]}" d="{POLY3[3]}"/></geometry>',
+            _section(0.0, [], [_lane(-1, W_RIGHT_M)]),
+        ),
+        _road(
+            "5",
+            pp_len,
+            f'<geometry s="0" x="0" y="-400" hdg="0" length="{pp_len!r}">'
+            f'<paramPoly3 aU="0" bU="{PP_U}" cU="0" dU="0" aV="0" bV="0" cV="{PP_V}" dV="0" pRange="normalized"/>'
+            "</geometry>",
+            _section(0.0, [], [_lane(-1, W_RIGHT_M)]),
+        ),
+        _road(
+            "9",
+            pp_len,
+            f'<geometry s="0" x="0" y="-500" hdg="0" length="{pp_len!r}">'
+            f'<paramPoly3 aU="0" bU="{PP_U / pp_len!r}" cU="0" dU="0" aV="0" bV="0" '
+            f'cV="{PP_V / pp_len**2!r}" dV="0" pRange="arcLength"/></geometry>',
+            _section(0.0, [], [_lane(-1, W_RIGHT_M)]),
+        ),
+        _road(
+            "6",
+            20.0,
+            '<geometry s="0" x="200" y="0" hdg="0" length="20"><line/></geometry>',
+            _section(0.0, [_lane(1, W_LEFT_M)], [_lane(-1, W_LEFT_M)]),
+            link='<successor elementType="junction" elementId="100"/>',
+        ),
+        _road(
+            "7",
+            math.pi / 2 * 20.0,
+            f'<geometry s="0" x="220" y="0" hdg="0" length="{math.pi / 2 * 20.0!r}"><arc curvature="0.05"/></geometry>',
+            _section(0.0, [_lane(1, W_LEFT_M, pred=1, succ=-1)], [_lane(-1, W_LEFT_M, pred=-1, succ=1)]),
+            link='<predecessor elementType="road" elementId="6" contactPoint="end"/>'
+            '<successor elementType="road" elementId="8" contactPoint="end"/>',
+            junction="100",
+        ),
+        _road(
+            "8",
+            20.0,
+            f'<geometry s="0" x="240" y="40" hdg="{-math.pi / 2!r}" length="20"><line/></geometry>',
+            _section(0.0, [_lane(1, W_LEFT_M)], [_lane(-1, W_LEFT_M)]),
+            link='<successor elementType="junction" elementId="100"/>',
+        ),
     ]
-    junction = ('<junction id="100" name="j">'
-                '<connection id="0" incomingRoad="6" connectingRoad="7" contactPoint="start">'
-                '<laneLink from="-1" to="-1"/></connection>'
-                '<connection id="1" incomingRoad="8" connectingRoad="7" contactPoint="end">'
-                '<laneLink from="-1" to="1"/></connection></junction>')
-    return ('<?xml version="1.0" encoding="UTF-8"?>\n<OpenDRIVE><header revMajor="1" revMinor="6" name="fixture">'
-            f"{header_geo}{header_off}</header>" + "".join(roads) + junction + "</OpenDRIVE>\n")
+    junction = (
+        '<junction id="100" name="j">'
+        '<connection id="0" incomingRoad="6" connectingRoad="7" contactPoint="start">'
+        '<laneLink from="-1" to="-1"/></connection>'
+        '<connection id="1" incomingRoad="8" connectingRoad="7" contactPoint="end">'
+        '<laneLink from="-1" to="1"/></connection></junction>'
+    )
+    return (
+        '<?xml version="1.0" encoding="UTF-8"?>\n<OpenDRIVE><header revMajor="1" revMinor="6" name="fixture">'
+        f"{header_geo}{header_off}</header>" + "".join(roads) + junction + "</OpenDRIVE>\n"
+    )
 
 
 def write_opendrive(path: str | Path, **kwargs) -> Path:

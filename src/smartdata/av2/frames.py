@@ -136,7 +136,9 @@ def _scenario_frames(sc: Scenario, hd_map: HDMap, sampling: SamplingConfig) -> l
                 city=city,
                 kind=SCENARIO,
                 timestep=ts,
-                timestamp_ns=int(sc.timestamps_ns[ts]) if ts < len(sc.timestamps_ns) else int(sc.timestamps_ns[0] + ts * 100_000_000),
+                timestamp_ns=int(sc.timestamps_ns[ts])
+                if ts < len(sc.timestamps_ns)
+                else int(sc.timestamps_ns[0] + ts * 100_000_000),
                 city_x_m=float(x),
                 city_y_m=float(y),
                 city_z_m=hd_map.ground_height_m(float(x), float(y)),
@@ -213,7 +215,11 @@ def frame_at(item: AV2Input, hd_map: HDMap, timestep: int | None = None, timesta
     if item.kind == SCENARIO:
         if timestep is None:
             raise ConfigError("a forecasting scenario needs --timestep (0–109)")
-        frames = [f for f in _scenario_frames(Scenario.from_parquet(item.data_path), hd_map, SamplingConfig(10.0)) if f.timestep == timestep]
+        frames = [
+            f
+            for f in _scenario_frames(Scenario.from_parquet(item.data_path), hd_map, SamplingConfig(10.0))
+            if f.timestep == timestep
+        ]
         if not frames:
             raise ConfigError(f"timestep {timestep} is not in {item.data_path} (the ego track has no pose there)")
         return frames[0]
@@ -226,5 +232,7 @@ def frame_at(item: AV2Input, hd_map: HDMap, timestep: int | None = None, timesta
             f"no pose within 50 ms of timestamp {timestamp_ns} in {item.data_path} "
             f"(poses span {poses.timestamps_ns[0]}–{poses.timestamps_ns[-1]})"
         )
-    sub = PoseLog(poses.path, poses.timestamps_ns[i : i + 1], poses.quat_wxyz[i : i + 1], poses.translation_m[i : i + 1])
+    sub = PoseLog(
+        poses.path, poses.timestamps_ns[i : i + 1], poses.quat_wxyz[i : i + 1], poses.translation_m[i : i + 1]
+    )
     return _log_frames(item, sub, hd_map, SamplingConfig(1.0))[0]

@@ -95,7 +95,8 @@ class HDMap:
     @cached_property
     def _boundary_vertices(self) -> np.ndarray:
         return np.concatenate(
-            [ls.left_boundary for ls in self.lane_segments.values()] + [ls.right_boundary for ls in self.lane_segments.values()]
+            [ls.left_boundary for ls in self.lane_segments.values()]
+            + [ls.right_boundary for ls in self.lane_segments.values()]
         )
 
     def ground_height_m(self, x_m: float, y_m: float, k: int = 8) -> float:
@@ -127,7 +128,5 @@ def _repair_links(lanes: dict[int, LaneSegment]) -> tuple[dict[int, LaneSegment]
         pred[b].append(a)
     added_p = sum(len(set(pred[k]) - set(ls.predecessors)) for k, ls in lanes.items())
     added_s = sum(len(set(succ[k]) - set(ls.successors)) for k, ls in lanes.items())
-    repaired = {
-        k: replace(ls, successors=tuple(succ[k]), predecessors=tuple(pred[k])) for k, ls in lanes.items()
-    }
+    repaired = {k: replace(ls, successors=tuple(succ[k]), predecessors=tuple(pred[k])) for k, ls in lanes.items()}
     return repaired, LinkRepairs(dangling_s, dangling_p, added_p, added_s)

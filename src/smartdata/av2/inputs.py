@@ -83,5 +83,7 @@ def discover_inputs(path: str | Path, errors: list[tuple[Path, str]] | None = No
             out.append(item)
             dirnames.clear()  # a scenario or log folder holds no further inputs
     if not out and not errors:
-        raise InputFileError(root, "no AV2 scenario (scenario_*.parquet) or sensor log (city_SE3_egovehicle.feather) found")
+        raise InputFileError(
+            root, "no AV2 scenario (scenario_*.parquet) or sensor log (city_SE3_egovehicle.feather) found"
+        )
     return out

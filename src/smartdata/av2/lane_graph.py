@@ -147,8 +147,17 @@ def build_chains(hd_map: HDMap, config: LaneGraphConfig) -> tuple[list[_Chain], 
         center = 0.5 * (line[:, :2].min(axis=0) + line[:, :2].max(axis=0))
         radius = float(np.max(np.hypot(*(line[:, :2] - center).T)))
         chains.append(
-            _Chain(tuple(seq), line, tuple(arcs), first.lane_type, first.is_intersection, center, radius,
-                   float(cumulative_length_m(line)[-1]), resample_by_arc_length(line, config.num_points))
+            _Chain(
+                tuple(seq),
+                line,
+                tuple(arcs),
+                first.lane_type,
+                first.is_intersection,
+                center,
+                radius,
+                float(cumulative_length_m(line)[-1]),
+                resample_by_arc_length(line, config.num_points),
+            )
         )
     head_of = {c.segment_ids[0]: i for i, c in enumerate(chains)}
     chain_succ = {
@@ -179,7 +188,15 @@ def lane_graph_for_frame(
             if chain.length_m < config.min_lane_length_m:
                 continue
             # wholly inside: the lane is the chain; its resampling is the transformed city resampling
-            lanes.append(Lane(ego_SE3_city.transform_points(chain.resampled_city), pts, chain.lane_type, chain.is_intersection, chain.segment_ids))
+            lanes.append(
+                Lane(
+                    ego_SE3_city.transform_points(chain.resampled_city),
+                    pts,
+                    chain.lane_type,
+                    chain.is_intersection,
+                    chain.segment_ids,
+                )
+            )
             starts_chain.append(ci)
             ends_chain.append(ci)
             continue
@@ -188,7 +205,9 @@ def lane_graph_for_frame(
             if b - a < config.min_lane_length_m:
                 continue
             seg_ids = tuple(
-                sid for sid, (s0, s1) in zip(chain.segment_ids, chain.segment_arcs) if min(s1, b) - max(s0, a) > ARC_TOL_M
+                sid
+                for sid, (s0, s1) in zip(chain.segment_ids, chain.segment_arcs)
+                if min(s1, b) - max(s0, a) > ARC_TOL_M
             ) or (chain.segment_ids[0],)
             lanes.append(
                 Lane(

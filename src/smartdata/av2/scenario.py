@@ -13,8 +13,16 @@ from ..errors import InputFileError
 
 EGO_TRACK_ID = "AV"
 _REQUIRED = (
-    "track_id", "timestep", "position_x", "position_y", "heading", "scenario_id",
-    "start_timestamp", "end_timestamp", "num_timestamps", "city",
+    "track_id",
+    "timestep",
+    "position_x",
+    "position_y",
+    "heading",
+    "scenario_id",
+    "start_timestamp",
+    "end_timestamp",
+    "num_timestamps",
+    "city",
 )
 
 
@@ -58,7 +66,9 @@ class Scenario:
         cols = {c: table.column(c).to_numpy(zero_copy_only=False) for c in table.column_names}
         first = {c: cols[c][0] for c in ("scenario_id", "start_timestamp", "end_timestamp", "num_timestamps", "city")}
         num = int(first["num_timestamps"])
-        timestamps_ns = np.linspace(int(first["start_timestamp"]), int(first["end_timestamp"]), num).round().astype(np.int64)
+        timestamps_ns = (
+            np.linspace(int(first["start_timestamp"]), int(first["end_timestamp"]), num).round().astype(np.int64)
+        )
         track_ids = cols["track_id"].astype(str)
         order = np.lexsort((cols["timestep"], track_ids))
         tracks: dict[str, Track] = {}

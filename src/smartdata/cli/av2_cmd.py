@@ -23,7 +23,9 @@ app = typer.Typer(help="Argoverse 2 inputs: frames and ground-truth lane graphs.
 def frames_cmd(
     path: Path = typer.Argument(..., help="A scenario or sensor-log folder, or a root holding many."),
     rate_hz: float = typer.Option(2.0, "--rate-hz", help="Sampling rate (paper: 0.5; OpenLane-V2: 2)."),
-    drop_still_m: float = typer.Option(0.0, "--drop-still-m", help="Drop frames closer than this to the last kept one (0: keep)."),
+    drop_still_m: float = typer.Option(
+        0.0, "--drop-still-m", help="Drop frames closer than this to the last kept one (0: keep)."
+    ),
     as_json: bool = typer.Option(False, "--json", help="One JSON list on stdout."),
 ) -> None:
     """Geo-referenced frames (city pose, WGS84, ENU heading)."""
@@ -38,7 +40,9 @@ def frames_cmd(
     import math
 
     for f in frames:
-        table.add_row(f.frame_id, f.city, f"{f.lat_deg:.7f}", f"{f.lon_deg:.7f}", f"{math.degrees(f.heading_enu_rad):.2f}")
+        table.add_row(
+            f.frame_id, f.city, f"{f.lat_deg:.7f}", f"{f.lon_deg:.7f}", f"{math.degrees(f.heading_enu_rad):.2f}"
+        )
     Console().print(table)
 
 
@@ -57,7 +61,9 @@ def lanegraph_cmd(
     item = items[0]
     hd_map = HDMap.from_json_file(item.map_path)
     frame = frame_at(item, hd_map, timestep=timestep, timestamp_ns=timestamp_ns)
-    graph = lane_graph_for_frame(hd_map, frame.city_SE3_ego(), frame.frame_id, LaneGraphConfig(include_bike=include_bike))
+    graph = lane_graph_for_frame(
+        hd_map, frame.city_SE3_ego(), frame.frame_id, LaneGraphConfig(include_bike=include_bike)
+    )
     if as_json:
         emit_json(graph.to_json())
         return

@@ -24,8 +24,9 @@ def sd_cmd(
 ) -> None:
     """Lanes from OSM polylines: offsets by lane count and direction, connectors where roads meet."""
     keep = split_ids(folder, split, splits)
-    rows = DatasetReader(folder).iter_rows(columns=["frame_id", "sd_points", "sd_highway", "sd_lanes", "sd_oneway"],
-                                           frame_ids=keep)
+    rows = DatasetReader(folder).iter_rows(
+        columns=["frame_id", "sd_points", "sd_highway", "sd_lanes", "sd_oneway"], frame_ids=keep
+    )
     with JsonMapWriter(out) as writer:
         for frame_id, frame in sd_baseline_dataset(rows):
             writer.write(frame_id, frame)

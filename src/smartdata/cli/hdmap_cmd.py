@@ -17,8 +17,9 @@ from ..hdmap.drive_frames import DriveSamplingConfig, frame_at_pose, sample_driv
 from ..hdmap.render import write_map_png
 from .common import emit_json
 
-app = typer.Typer(help="Geo-referenced HD maps (Lanelet2, OpenDRIVE, Apollo): summary, frames, lane graphs.",
-                  no_args_is_help=True)
+app = typer.Typer(
+    help="Geo-referenced HD maps (Lanelet2, OpenDRIVE, Apollo): summary, frames, lane graphs.", no_args_is_help=True
+)
 
 MAP_ARG = typer.Argument(..., help="A Lanelet2 .osm, OpenDRIVE .xodr or Apollo base_map.bin (detected by content).")
 
@@ -85,8 +86,9 @@ def lanegraph_cmd(
         chosen = [f for f in frames if frame_id is None or f.frame_id == frame_id]
         if len(chosen) != 1:
             which = f" with id {frame_id!r}" if frame_id else ""
-            raise ConfigError(f"{frames_file} holds {len(chosen)} frame(s){which}"
-                              + "; pass --frame-id with one of its frame ids")
+            raise ConfigError(
+                f"{frames_file} holds {len(chosen)} frame(s){which}" + "; pass --frame-id with one of its frame ids"
+            )
         frame = chosen[0]
     config = LaneGraphConfig(include_bike=include_bike)
     graph = lane_graph_for_frame(lane_map.hd_map, frame.city_SE3_ego(), frame.frame_id, config)

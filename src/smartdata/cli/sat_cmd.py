@@ -24,11 +24,15 @@ def crop_cmd(
     out: Path = typer.Option(..., "--out", help="PNG path (one pose) or folder (--frames)."),
     lat: Optional[float] = typer.Option(None, "--lat"),
     lon: Optional[float] = typer.Option(None, "--lon"),
-    heading_enu_deg: Optional[float] = typer.Option(None, "--heading-enu-deg", help="Degrees counter-clockwise from true east."),
+    heading_enu_deg: Optional[float] = typer.Option(
+        None, "--heading-enu-deg", help="Degrees counter-clockwise from true east."
+    ),
     frames: Optional[Path] = typer.Option(None, "--frames", help="Frames from `smart av2 frames --json`."),
     res_m_per_px: float = typer.Option(0.2, "--res-m-per-px"),
     zoom: int = typer.Option(20, "--zoom"),
-    cache_dir: Path = typer.Option(Path("cache"), "--cache-dir", help="Root of the tile cache (cache/tiles/<source>/…)."),
+    cache_dir: Path = typer.Option(
+        Path("cache"), "--cache-dir", help="Root of the tile cache (cache/tiles/<source>/…)."
+    ),
     cache_only: bool = typer.Option(False, "--cache-only", help="Never touch the network."),
     workers: int = typer.Option(8, "--workers", help="Concurrent tile downloads."),
     rate_limit_rps: float = typer.Option(20.0, "--rate-limit-rps", help="Tile requests per second, at most."),

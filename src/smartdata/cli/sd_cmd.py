@@ -26,10 +26,14 @@ def crop_cmd(
     source: str = typer.Argument(..., help="An OSM file (.osm, .osm.pbf, .osm.xml.gz) or overpass[:URL]."),
     lat: Optional[float] = typer.Option(None, "--lat", help="Ego latitude, degrees."),
     lon: Optional[float] = typer.Option(None, "--lon", help="Ego longitude, degrees."),
-    heading_enu_deg: Optional[float] = typer.Option(None, "--heading-enu-deg", help="Ego heading, degrees counter-clockwise from true east."),
+    heading_enu_deg: Optional[float] = typer.Option(
+        None, "--heading-enu-deg", help="Ego heading, degrees counter-clockwise from true east."
+    ),
     frames: Optional[Path] = typer.Option(None, "--frames", help="Frames from `smart av2 frames --json`."),
     margin_m: float = typer.Option(0.0, "--margin-m", help="Extra margin around the 100 m x 50 m region."),
-    highways: str = typer.Option("drivable", "--highways", help="'drivable', 'all', or a comma list of highway values."),
+    highways: str = typer.Option(
+        "drivable", "--highways", help="'drivable', 'all', or a comma list of highway values."
+    ),
     cache_dir: Path = typer.Option(Path("cache/overpass"), "--cache-dir", help="Overpass response cache."),
     cache_only: bool = typer.Option(False, "--cache-only", help="Never touch the network (Overpass)."),
     max_attempts: int = typer.Option(6, "--max-attempts", help="Overpass: tries per query before giving up."),
@@ -48,10 +52,14 @@ def crop_cmd(
     lons = np.array([i[2] for i in items])
     roads = load_roads_for_points(source, lats, lons, margin_m, cache_dir, cache_only, max_attempts)
     index = RegionalSDIndex(roads, values)
-    outside = [fid for fid, la, lo, _ in items if not index.covers(la, lo, DEFAULT_REGION.footprint_radius_m + margin_m)]
+    outside = [
+        fid for fid, la, lo, _ in items if not index.covers(la, lo, DEFAULT_REGION.footprint_radius_m + margin_m)
+    ]
     if outside:
-        raise ConfigError(f"{source}: {len(outside)} of {len(items)} pose(s) lie outside the extract's coverage "
-                          f"(first: {outside[0]}); use an extract that covers them, or Overpass")
+        raise ConfigError(
+            f"{source}: {len(outside)} of {len(items)} pose(s) lie outside the extract's coverage "
+            f"(first: {outside[0]}); use an extract that covers them, or Overpass"
+        )
     crops = [index.crop(la, lo, h, fid, margin_m=margin_m) for fid, la, lo, h in items]
     if as_json:
         emit_json([c.to_json() for c in crops])

@@ -16,12 +16,16 @@ app = typer.Typer(help="Simulated worlds and imagery (labelled simulated).", no_
 
 @app.command("imagery")
 def imagery_cmd(
-    hdmap: List[Path] = typer.Option(..., "--hdmap", help="AV2 log_map_archive_*.json (repeat for several maps of one city)."),
+    hdmap: List[Path] = typer.Option(
+        ..., "--hdmap", help="AV2 log_map_archive_*.json (repeat for several maps of one city)."
+    ),
     city: str = typer.Option(..., "--city", help="AV2 city code or name (ATX, PIT, …)."),
     out: Path = typer.Option(..., "--out", help="Tile folder <z>/<x>/<y>.jpg, or a path ending in .mbtiles."),
     seed: int = typer.Option(0, "--seed"),
     zoom: int = typer.Option(20, "--zoom"),
-    offset_m: Optional[str] = typer.Option(None, "--offset-m", help="Georegistration offset 'dx,dy' in metres (default: drawn from the seed, 0–2 m)."),
+    offset_m: Optional[str] = typer.Option(
+        None, "--offset-m", help="Georegistration offset 'dx,dy' in metres (default: drawn from the seed, 0–2 m)."
+    ),
 ) -> None:
     """Render simulated aerial tiles for real AV2 maps."""
     off = tuple(float(v) for v in offset_m.split(",")) if offset_m else None
@@ -34,7 +38,9 @@ def city_cmd(
     seed: int = typer.Option(0, "--seed"),
     size_m: float = typer.Option(2000.0, "--size-m", help="World side length in metres."),
     out: Path = typer.Option(..., "--out"),
-    lat0: Optional[float] = typer.Option(None, "--lat0", help="Latitude of the world centre (default near the AV2 Austin origin)."),
+    lat0: Optional[float] = typer.Option(
+        None, "--lat0", help="Latitude of the world centre (default near the AV2 Austin origin)."
+    ),
     lon0: Optional[float] = typer.Option(None, "--lon0"),
     scenarios: int = typer.Option(100, "--scenarios", help="AV2-format scenarios to write (11 s each)."),
     mbtiles: bool = typer.Option(False, "--mbtiles", help="Write the imagery as tiles.mbtiles instead of a folder."),

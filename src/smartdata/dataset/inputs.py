@@ -44,8 +44,11 @@ def input_key(item: BuildInput) -> str:
 
 def is_av2_file(p: Path) -> bool:
     n = p.name
-    return ((n.startswith("scenario_") and n.endswith(".parquet")) or n == POSE_FILE
-            or (n.startswith("log_map_archive_") and n.endswith(".json")))
+    return (
+        (n.startswith("scenario_") and n.endswith(".parquet"))
+        or n == POSE_FILE
+        or (n.startswith("log_map_archive_") and n.endswith(".json"))
+    )
 
 
 def _hd_map_files(root: Path) -> list[Path]:

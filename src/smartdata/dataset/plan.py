@@ -94,8 +94,9 @@ def _plan_chunk(args: tuple[list[BuildInput], PlanRequest]) -> dict:
     return {"lat": lat, "lon": lon, "cities": cities, "tiles": tiles, "unreadable": unreadable, "local_xy": local_xy}
 
 
-def plan_frames(inputs: list[BuildInput], req: PlanRequest, workers: int,
-                on_chunk: Callable[[int], None] | None = None) -> FramePlan:
+def plan_frames(
+    inputs: list[BuildInput], req: PlanRequest, workers: int, on_chunk: Callable[[int], None] | None = None
+) -> FramePlan:
     """Plan every input; chunks of ``CHUNK_INPUTS`` run in a process pool of ``workers``."""
     t0 = time.perf_counter()
     chunks = [(inputs[i : i + CHUNK_INPUTS], req) for i in range(0, len(inputs), CHUNK_INPUTS)]

@@ -46,9 +46,7 @@ def city_from_any(value: str) -> City:
         return _BY_NAME[key.lower()]
     if key.lower() in _ALIASES:
         return CITIES[_ALIASES[key.lower()]]
-    raise UnknownCityError(
-        f"unknown city {value!r}: use one of {', '.join(CITIES)} or {', '.join(sorted(_BY_NAME))}"
-    )
+    raise UnknownCityError(f"unknown city {value!r}: use one of {', '.join(CITIES)} or {', '.join(sorted(_BY_NAME))}")
 
 
 def register_city(city: City) -> None:

@@ -34,14 +34,18 @@ def ensure_sim_city(path: str | Path) -> City:
     """Register the SIM frame of the world that holds ``path`` (one SIM world per process)."""
     wf = find_world_file(path)
     if wf is None:
-        raise UnknownCityError(f"{path}: city SIM but no {WORLD_FILE} in any folder above it; keep the world folder intact")
+        raise UnknownCityError(
+            f"{path}: city SIM but no {WORLD_FILE} in any folder above it; keep the world folder intact"
+        )
     try:
         city = sim_city_from_world(json.loads(wf.read_text()))
     except (ValueError, KeyError) as exc:
         raise InputFileError(wf, f"malformed world file ({exc})") from None
     old = CITIES.get("SIM")
     if old is not None and old != city:
-        raise UnknownCityError(f"{wf}: a different simulated world is already in use in this run; build one world per run")
+        raise UnknownCityError(
+            f"{wf}: a different simulated world is already in use in this run; build one world per run"
+        )
     if old is None:
         register_city(city)
     return city

@@ -85,7 +85,12 @@ def clip_to_region_with_arcs(
     if len(pts) < 2:
         return []
     x, y = pts[:, 0], pts[:, 1]
-    if x.min() >= region.x_min_m and x.max() <= region.x_max_m and y.min() >= region.y_min_m and y.max() <= region.y_max_m:
+    if (
+        x.min() >= region.x_min_m
+        and x.max() <= region.x_max_m
+        and y.min() >= region.y_min_m
+        and y.max() <= region.y_max_m
+    ):
         total = float(cumulative_length_m(pts)[-1])
         return [(pts.copy(), 0.0, total)] if total >= min_length_m else []
     if x.max() < region.x_min_m or x.min() > region.x_max_m or y.max() < region.y_min_m or y.min() > region.y_max_m:

@@ -23,7 +23,20 @@ from .licence import LicenceNote, licence_note
 from .sim_imagery import render_lane_map_imagery
 
 __all__ = [
-    "FORMATS", "DerivedSDConfig", "DriveSamplingConfig", "HDMapError", "LaneMap", "LicenceNote", "MapGeoref",
-    "MapSummary", "derived_sd_roads", "detect_format", "frame_at_pose", "licence_note", "read_hd_map",
-    "render_lane_map_imagery", "sample_drive_frames", "try_read_hd_map",
+    "FORMATS",
+    "DerivedSDConfig",
+    "DriveSamplingConfig",
+    "HDMapError",
+    "LaneMap",
+    "LicenceNote",
+    "MapGeoref",
+    "MapSummary",
+    "derived_sd_roads",
+    "detect_format",
+    "frame_at_pose",
+    "licence_note",
+    "read_hd_map",
+    "render_lane_map_imagery",
+    "sample_drive_frames",
+    "try_read_hd_map",
 ]

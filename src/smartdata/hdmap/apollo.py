@@ -80,21 +80,35 @@ def read_apollo(path: str | Path, data: bytes | None = None) -> LaneMap:
         left = left if len(left) >= 2 else centre
         right = right if len(right) >= 2 else centre
         succ = {i.id for i in ln.successor_id}
-        lanes.append(MapLane(
-            native_id=ln.id.id, lane_type=kind, left_boundary=left, right_boundary=right, centerline=centre,
-            successors=tuple(sorted(succ)),
-            left_neighbor=ln.left_neighbor_forward_lane_id[0].id if ln.left_neighbor_forward_lane_id else None,
-            right_neighbor=ln.right_neighbor_forward_lane_id[0].id if ln.right_neighbor_forward_lane_id else None,
-            is_intersection=bool(ln.HasField("junction_id") and ln.junction_id.id) if has_junctions else None,
-        ))
+        lanes.append(
+            MapLane(
+                native_id=ln.id.id,
+                lane_type=kind,
+                left_boundary=left,
+                right_boundary=right,
+                centerline=centre,
+                successors=tuple(sorted(succ)),
+                left_neighbor=ln.left_neighbor_forward_lane_id[0].id if ln.left_neighbor_forward_lane_id else None,
+                right_neighbor=ln.right_neighbor_forward_lane_id[0].id if ln.right_neighbor_forward_lane_id else None,
+                is_intersection=bool(ln.HasField("junction_id") and ln.junction_id.id) if has_junctions else None,
+            )
+        )
     pred_links = {(i.id, ln.id.id) for ln in msg.lane for i in ln.predecessor_id}
     by_id = {ln.native_id: ln for ln in lanes}
     for a, b in sorted(pred_links):  # a predecessor stated only on the later lane is a successor of the earlier
         if a in by_id and b in by_id and b not in by_id[a].successors:
             la = by_id[a]
-            by_id[a] = MapLane(la.native_id, la.lane_type, la.left_boundary, la.right_boundary,
-                               tuple(sorted(la.successors + (b,))), la.left_neighbor, la.right_neighbor,
-                               la.is_intersection, la.centerline)
+            by_id[a] = MapLane(
+                la.native_id,
+                la.lane_type,
+                la.left_boundary,
+                la.right_boundary,
+                tuple(sorted(la.successors + (b,))),
+                la.left_neighbor,
+                la.right_neighbor,
+                la.is_intersection,
+                la.centerline,
+            )
     lanes = [by_id[ln.native_id] for ln in lanes]
     notes = (f"{skipped} lane(s) of other types (sidewalk, parking, shoulder, none) are not lanes",) if skipped else ()
     try:

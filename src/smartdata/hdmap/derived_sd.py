@@ -109,8 +109,12 @@ def derived_sd_roads(lane_map: LaneMap, config: DerivedSDConfig | None = None) -
             fwd, bwd = (fwd + 1, bwd) if same else (fwd, bwd + 1)
         axis = offset_polyline(ref.xy, 0.5 * (max(offsets) + min(offsets)))
         records.append(_degraded_record(way_id, axis, fwd, bwd, lane_map, config, rng))
-    return RoadSet(records, [], f"{SIMULATED_LABEL}:derived-from-hdmap:{lane_map.format}:{lane_map.sha8}",
-                   _grown_box(lane_map.summary().bbox_lonlat, config.extent_margin_m))
+    return RoadSet(
+        records,
+        [],
+        f"{SIMULATED_LABEL}:derived-from-hdmap:{lane_map.format}:{lane_map.sha8}",
+        _grown_box(lane_map.summary().bbox_lonlat, config.extent_margin_m),
+    )
 
 
 def _grown_box(box: tuple[float, float, float, float], margin_m: float) -> tuple[float, float, float, float]:
@@ -120,8 +124,15 @@ def _grown_box(box: tuple[float, float, float, float], margin_m: float) -> tuple
     return (w - dlon, s - dlat, e + dlon, n + dlat)
 
 
-def _degraded_record(way_id: int, axis: np.ndarray, fwd: int, bwd: int, lane_map: LaneMap, config: DerivedSDConfig,
-                     rng: np.random.Generator) -> RoadRecord:
+def _degraded_record(
+    way_id: int,
+    axis: np.ndarray,
+    fwd: int,
+    bwd: int,
+    lane_map: LaneMap,
+    config: DerivedSDConfig,
+    rng: np.random.Generator,
+) -> RoadRecord:
     shift = rng.uniform(*config.shift_m) * rng.choice([-1, 1])
     w = np.sin(np.linspace(0.0, np.pi, len(axis)))
     line = offset_polyline(axis, shift * w)
@@ -130,8 +141,10 @@ def _degraded_record(way_id: int, axis: np.ndarray, fwd: int, bwd: int, lane_map
         simplified = line[[0, -1]]
     simplified = simplified + rng.normal(0.0, config.jitter_m, simplified.shape)
     lanes = fwd + bwd
-    tags = {"highway": "primary" if lanes >= 6 else "secondary" if lanes >= 3 else "residential",
-            "source": f"{SIMULATED_LABEL}: derived from HD map {lane_map.sha8}"}
+    tags = {
+        "highway": "primary" if lanes >= 6 else "secondary" if lanes >= 3 else "residential",
+        "source": f"{SIMULATED_LABEL}: derived from HD map {lane_map.sha8}",
+    }
     u = rng.random()
     if u >= config.drop_lanes_tag + config.wrong_lanes_tag:
         tags["lanes"] = str(lanes)

@@ -39,7 +39,7 @@ def xml_root_tag(data: bytes) -> str | None:
 
 
 def detect_format(path: str | Path, data: bytes) -> str:
-    """"lanelet2", "opendrive" or "apollo" from the file's bytes (HDMapError for anything else)."""
+    """ "lanelet2", "opendrive" or "apollo" from the file's bytes (HDMapError for anything else)."""
     if not data:
         raise HDMapError(path, "the map file is empty")
     root = xml_root_tag(data)
@@ -48,15 +48,17 @@ def detect_format(path: str | Path, data: bytes) -> str:
     if root == "OpenDRIVE":
         return "opendrive"
     if root is not None:
-        raise HDMapError(path, f"an XML file whose root is <{root or '?'}>: "
-                               "neither Lanelet2 (<osm>) nor OpenDRIVE (<OpenDRIVE>)")
+        raise HDMapError(
+            path, f"an XML file whose root is <{root or '?'}>: neither Lanelet2 (<osm>) nor OpenDRIVE (<OpenDRIVE>)"
+        )
     try:
         if looks_like_apollo_map(parse_apollo_map(data)):
             return "apollo"
     except (DecodeError, RuntimeError, ValueError):
         pass
-    raise HDMapError(path, "not an HD map: neither Lanelet2 / OpenDRIVE XML "
-                           "nor an Apollo protobuf Map with a header and lanes")
+    raise HDMapError(
+        path, "not an HD map: neither Lanelet2 / OpenDRIVE XML nor an Apollo protobuf Map with a header and lanes"
+    )
 
 
 def read_hd_map(path: str | Path) -> LaneMap:

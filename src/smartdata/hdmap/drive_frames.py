@@ -52,16 +52,18 @@ class DriveSamplingConfig:
         if not isinstance(self.both_directions, bool):
             raise ConfigError(f"[sampling] drive.both_directions must be true or false, got {self.both_directions!r}")
         if not isinstance(self.max_frames, int) or isinstance(self.max_frames, bool) or self.max_frames < 0:
-            raise ConfigError(f"[sampling] drive.max_frames must be an integer >= 0 (0 = every frame), "
-                              f"got {self.max_frames!r}")
+            raise ConfigError(
+                f"[sampling] drive.max_frames must be an integer >= 0 (0 = every frame), got {self.max_frames!r}"
+            )
 
     @classmethod
     def from_dict(cls, d: dict | None) -> "DriveSamplingConfig":
         d = dict(d or {})
         unknown = set(d) - {f.name for f in fields(cls)}
         if unknown:
-            raise ConfigError(f"[sampling] drive: unknown key(s) {sorted(unknown)}; "
-                              "allowed: spacing_m, both_directions, max_frames")
+            raise ConfigError(
+                f"[sampling] drive: unknown key(s) {sorted(unknown)}; allowed: spacing_m, both_directions, max_frames"
+            )
         return cls(**d)
 
 
@@ -127,12 +129,23 @@ def sample_drive_frames(lane_map: LaneMap, config: DriveSamplingConfig | None = 
             seen_ids.add(frame_id)
             lat, lon = georef.local_to_wgs84(p[0], p[1])
             lat, lon = float(lat), float(lon)
-            frames.append(Frame(
-                frame_id=frame_id, scenario_id=lane_map.sha8, city=HDMAP_CITY, kind=DRIVE_KIND, timestep=None,
-                timestamp_ns=0, city_x_m=float(p[0]), city_y_m=float(p[1]), city_z_m=float(p[2]),
-                city_heading_rad=heading, lat_deg=lat, lon_deg=lon,
-                heading_enu_rad=georef.local_heading_to_enu(heading, lat, lon),
-            ))
+            frames.append(
+                Frame(
+                    frame_id=frame_id,
+                    scenario_id=lane_map.sha8,
+                    city=HDMAP_CITY,
+                    kind=DRIVE_KIND,
+                    timestep=None,
+                    timestamp_ns=0,
+                    city_x_m=float(p[0]),
+                    city_y_m=float(p[1]),
+                    city_z_m=float(p[2]),
+                    city_heading_rad=heading,
+                    lat_deg=lat,
+                    lon_deg=lon,
+                    heading_enu_rad=georef.local_heading_to_enu(heading, lat, lon),
+                )
+            )
     return _nearest_to_median(frames, config.max_frames) if config.max_frames else frames
 
 
@@ -154,8 +167,17 @@ def frame_at_pose(
     x, y = float(x), float(y)
     heading = lane_map.georef.enu_heading_to_local(heading_enu_rad, lat_deg, lon_deg)
     return Frame(
-        frame_id=frame_id or f"{lane_map.sha8}_{lat_deg:.7f}_{lon_deg:.7f}", scenario_id=lane_map.sha8,
-        city=HDMAP_CITY, kind=DRIVE_KIND, timestep=None, timestamp_ns=0, city_x_m=x, city_y_m=y,
-        city_z_m=lane_map.hd_map.ground_height_m(x, y), city_heading_rad=heading, lat_deg=float(lat_deg),
-        lon_deg=float(lon_deg), heading_enu_rad=float(heading_enu_rad),
+        frame_id=frame_id or f"{lane_map.sha8}_{lat_deg:.7f}_{lon_deg:.7f}",
+        scenario_id=lane_map.sha8,
+        city=HDMAP_CITY,
+        kind=DRIVE_KIND,
+        timestep=None,
+        timestamp_ns=0,
+        city_x_m=x,
+        city_y_m=y,
+        city_z_m=lane_map.hd_map.ground_height_m(x, y),
+        city_heading_rad=heading,
+        lat_deg=float(lat_deg),
+        lon_deg=float(lon_deg),
+        heading_enu_rad=float(heading_enu_rad),
     )

@@ -54,8 +54,9 @@ class MapGeoref:
     @classmethod
     def local_tmerc(cls, lat0_deg: float, lon0_deg: float) -> "MapGeoref":
         """A transverse Mercator frame with origin at (lat0, lon0), scale 1, on WGS84."""
-        return cls(f"+proj=tmerc +lat_0={lat0_deg:.9f} +lon_0={lon0_deg:.9f} +k=1 +x_0=0 +y_0=0 "
-                   "+ellps=WGS84 +units=m +no_defs")
+        return cls(
+            f"+proj=tmerc +lat_0={lat0_deg:.9f} +lon_0={lon0_deg:.9f} +k=1 +x_0=0 +y_0=0 +ellps=WGS84 +units=m +no_defs"
+        )
 
     def local_to_wgs84(self, x_m, y_m) -> tuple[np.ndarray, np.ndarray]:
         """Local metres → (lat_deg, lon_deg); scalars or arrays."""
@@ -83,5 +84,9 @@ class MapGeoref:
         return wrap_angle_rad(heading_enu_rad + (self.north_local_rad(lat_deg, lon_deg) - math.pi / 2))
 
     def to_json(self) -> dict:
-        return {"crs": self.crs_text, "offset_x_m": self.offset_x_m, "offset_y_m": self.offset_y_m,
-                "offset_heading_rad": self.offset_heading_rad}
+        return {
+            "crs": self.crs_text,
+            "offset_x_m": self.offset_x_m,
+            "offset_y_m": self.offset_y_m,
+            "offset_heading_rad": self.offset_heading_rad,
+        }

@@ -62,8 +62,14 @@ class MapSummary:
     crs: str
 
     def to_json(self) -> dict:
-        return {"format": self.format, "lanes": self.lanes, "lane_km": round(self.lane_km, 4),
-                "successors": self.successors, "bbox_lonlat": [round(v, 7) for v in self.bbox_lonlat], "crs": self.crs}
+        return {
+            "format": self.format,
+            "lanes": self.lanes,
+            "lane_km": round(self.lane_km, 4),
+            "successors": self.successors,
+            "bbox_lonlat": [round(v, 7) for v in self.bbox_lonlat],
+            "crs": self.crs,
+        }
 
 
 @dataclass(frozen=True)
@@ -123,8 +129,13 @@ def crossing_flags(centerlines: dict[int, np.ndarray]) -> dict[int, bool]:
 
 
 def build_lane_map(
-    path: str | Path, fmt: str, lanes: list[MapLane], georef: MapGeoref, sha256: str,
-    crossings: list[PedestrianCrossing] | None = None, notes: tuple[str, ...] = (),
+    path: str | Path,
+    fmt: str,
+    lanes: list[MapLane],
+    georef: MapGeoref,
+    sha256: str,
+    crossings: list[PedestrianCrossing] | None = None,
+    notes: tuple[str, ...] = (),
 ) -> LaneMap:
     """The adapter every reader ends with (ValueError when no lane is left)."""
     if not lanes:
@@ -150,10 +161,15 @@ def build_lane_map(
         k = ids[ln.native_id]
         flag = ln.is_intersection if ln.is_intersection is not None else derived.get(k, False)
         segments[k] = LaneSegment(
-            id=k, lane_type=ln.lane_type, is_intersection=bool(flag),
-            left_boundary=ln.left_boundary, right_boundary=ln.right_boundary,
-            left_mark_type="UNKNOWN", right_mark_type="UNKNOWN",
-            successors=tuple(sorted(succ[k])), predecessors=tuple(sorted(pred[k])),
+            id=k,
+            lane_type=ln.lane_type,
+            is_intersection=bool(flag),
+            left_boundary=ln.left_boundary,
+            right_boundary=ln.right_boundary,
+            left_mark_type="UNKNOWN",
+            right_mark_type="UNKNOWN",
+            successors=tuple(sorted(succ[k])),
+            predecessors=tuple(sorted(pred[k])),
             left_neighbor_id=ids.get(ln.left_neighbor) if ln.left_neighbor else None,
             right_neighbor_id=ids.get(ln.right_neighbor) if ln.right_neighbor else None,
             centerline_given=ln.centerline,

@@ -29,8 +29,14 @@ from .errors import HDMapError
 from .georef import MapGeoref
 from .lane_map import LaneMap, MapLane, build_lane_map, file_sha256
 
-LANE_TYPE_OF_SUBTYPE = {"road": "VEHICLE", "highway": "VEHICLE", "play_street": "VEHICLE", "": "VEHICLE",
-                        "bus_lane": "BUS", "bicycle_lane": "BIKE"}
+LANE_TYPE_OF_SUBTYPE = {
+    "road": "VEHICLE",
+    "highway": "VEHICLE",
+    "play_street": "VEHICLE",
+    "": "VEHICLE",
+    "bus_lane": "BUS",
+    "bicycle_lane": "BIKE",
+}
 CROSSWALK = "crosswalk"
 
 
@@ -151,8 +157,9 @@ def _directed(lanelets: list[_Lanelet]) -> list[_Lanelet]:
             continue
         out.append(ll)
         if not ll.one_way:
-            out.append(_Lanelet(-ll.id, ll.lane_type, ll.right_nodes[::-1], ll.left_nodes[::-1], False,
-                                ll.turn_direction))
+            out.append(
+                _Lanelet(-ll.id, ll.lane_type, ll.right_nodes[::-1], ll.left_nodes[::-1], False, ll.turn_direction)
+            )
     return out
 
 
@@ -161,8 +168,10 @@ def lanelet_successors(lanelets: list[_Lanelet]) -> dict[int, list[int]]:
     starting: dict[tuple[int, int], list[int]] = {}
     for ll in lanelets:
         starting.setdefault((ll.left_nodes[0], ll.right_nodes[0]), []).append(ll.id)
-    return {ll.id: sorted(b for b in starting.get((ll.left_nodes[-1], ll.right_nodes[-1]), []) if b != -ll.id)
-            for ll in lanelets}
+    return {
+        ll.id: sorted(b for b in starting.get((ll.left_nodes[-1], ll.right_nodes[-1]), []) if b != -ll.id)
+        for ll in lanelets
+    }
 
 
 def read_lanelet2(path: str | Path, data: bytes | None = None) -> LaneMap:
@@ -203,8 +212,10 @@ def _to_lane_map(p: Path, osm: OsmXml, sha256: str) -> LaneMap:
     tagged_turns = any(ll.turn_direction for ll in directed)
     lanes = [
         MapLane(
-            native_id=str(ll.id), lane_type=ll.lane_type,
-            left_boundary=line(ll.left_nodes), right_boundary=line(ll.right_nodes),
+            native_id=str(ll.id),
+            lane_type=ll.lane_type,
+            left_boundary=line(ll.left_nodes),
+            right_boundary=line(ll.right_nodes),
             successors=tuple(str(s) for s in succ[ll.id]),
             left_neighbor=_str_or_none(by_right.get(ll.left_nodes)),
             right_neighbor=_str_or_none(by_left.get(ll.right_nodes)),
@@ -212,12 +223,16 @@ def _to_lane_map(p: Path, osm: OsmXml, sha256: str) -> LaneMap:
         )
         for ll in directed
     ]
-    crossings = [PedestrianCrossing(ll.id, line(ll.left_nodes)[[0, -1]], line(ll.right_nodes)[[0, -1]])
-                 for ll in lanelets if ll.lane_type == CROSSWALK]
+    crossings = [
+        PedestrianCrossing(ll.id, line(ll.left_nodes)[[0, -1]], line(ll.right_nodes)[[0, -1]])
+        for ll in lanelets
+        if ll.lane_type == CROSSWALK
+    ]
     subtype_of = {rid: tags.get("subtype", "") for rid, _, tags in osm.relations if tags.get("type") == "lanelet"}
     left_out = Counter(subtype_of[ll.id] for ll in lanelets if ll.lane_type is None)
-    notes = tuple(f"{n} lanelet(s) of subtype {s!r} are no vehicle or bicycle lane"
-                  for s, n in sorted(left_out.items()))
+    notes = tuple(
+        f"{n} lanelet(s) of subtype {s!r} are no vehicle or bicycle lane" for s, n in sorted(left_out.items())
+    )
     return build_lane_map(p, "lanelet2", lanes, georef, sha256, crossings, notes)
 
 

@@ -34,8 +34,17 @@ from .lane_map import LaneMap, MapLane, build_lane_map, file_sha256
 from .opendrive_geometry import PlanGeometry, Poly3, ReferenceLine, piecewise_poly3
 
 SAMPLE_M = 0.5
-LANE_TYPES = {"driving": "VEHICLE", "entry": "VEHICLE", "exit": "VEHICLE", "onramp": "VEHICLE", "offramp": "VEHICLE",
-              "connectingramp": "VEHICLE", "sliplane": "VEHICLE", "bus": "BUS", "biking": "BIKE"}
+LANE_TYPES = {
+    "driving": "VEHICLE",
+    "entry": "VEHICLE",
+    "exit": "VEHICLE",
+    "onramp": "VEHICLE",
+    "offramp": "VEHICLE",
+    "connectingramp": "VEHICLE",
+    "sliplane": "VEHICLE",
+    "bus": "BUS",
+    "biking": "BIKE",
+}
 MIN_WIDTH_M = 0.01  # a lane never wider than this is a placeholder, not a lane
 
 LaneKey = tuple[str, int, int]  # (road id, section index, lane id)
@@ -149,12 +158,16 @@ def _road(elem: ET.Element) -> _Road:
     link = elem.find("link")
     elev = elem.find("elevationProfile")
     return _Road(
-        id=rid, length_m=_f(elem, "length"), junction=elem.get("junction", "-1"), lht=elem.get("rule") == "LHT",
+        id=rid,
+        length_m=_f(elem, "length"),
+        junction=elem.get("junction", "-1"),
+        lht=elem.get("rule") == "LHT",
         predecessor=_link(link.find("predecessor")) if link is not None else None,
         successor=_link(link.find("successor")) if link is not None else None,
         plan=ReferenceLine(tuple(sorted(geoms, key=lambda g: g.s_m))),
-        elevation=tuple(sorted((_poly(e) for e in (elev.findall("elevation") if elev is not None else [])),
-                               key=lambda p: p.s_m)),
+        elevation=tuple(
+            sorted((_poly(e) for e in (elev.findall("elevation") if elev is not None else [])), key=lambda p: p.s_m)
+        ),
         lane_offset=tuple(sorted((_poly(e) for e in lanes.findall("laneOffset")), key=lambda p: p.s_m)),
         sections=tuple(sections),
     )
@@ -207,12 +220,18 @@ def _section_lanes(road: _Road, k: int) -> list[MapLane]:
         inward = 1 if lane_id < 0 else -1  # the id one step towards the reference line
         nb = lambda i: _lane_id(road.id, k, i) if i in kept and i * lane_id > 0 else None  # noqa: E731
         towards_ref, away = nb(lane_id + inward), nb(lane_id - inward)
-        lanes.append(MapLane(
-            native_id=_lane_id(road.id, k, lane_id), lane_type=LANE_TYPES[ln.type.lower()],
-            left_boundary=left, right_boundary=right, centerline=centre,
-            left_neighbor=away if road.lht else towards_ref, right_neighbor=towards_ref if road.lht else away,
-            is_intersection=road.junction not in ("-1", ""),
-        ))
+        lanes.append(
+            MapLane(
+                native_id=_lane_id(road.id, k, lane_id),
+                lane_type=LANE_TYPES[ln.type.lower()],
+                left_boundary=left,
+                right_boundary=right,
+                centerline=centre,
+                left_neighbor=away if road.lht else towards_ref,
+                right_neighbor=towards_ref if road.lht else away,
+                is_intersection=road.junction not in ("-1", ""),
+            )
+        )
     return lanes
 
 
@@ -235,8 +254,10 @@ def _contacts(roads: dict[str, _Road], junctions: dict[str, list[tuple[str, str,
                     out += [((r.id, k, ln.id, "end"), (r.id, k + 1, m, "start")) for m in ln.successors]
                 if k > 0:
                     out += [((r.id, k, ln.id, "start"), (r.id, k - 1, m, "end")) for m in ln.predecessors]
-        for link, k, end, ids_of in ((r.successor, last, "end", lambda ln: ln.successors),
-                                     (r.predecessor, 0, "start", lambda ln: ln.predecessors)):
+        for link, k, end, ids_of in (
+            (r.successor, last, "end", lambda ln: ln.successors),
+            (r.predecessor, 0, "start", lambda ln: ln.predecessors),
+        ):
             if link is None or link.element_type != "road" or link.element_id not in roads:
                 continue
             q = roads[link.element_id]
@@ -292,18 +313,35 @@ def read_opendrive(path: str | Path, data: bytes | None = None) -> LaneMap:
         if not roads:
             raise ValueError("no <road>")
         junctions = {
-            j.get("id"): [(c.get("incomingRoad"), c.get("connectingRoad"), c.get("contactPoint", "start"),
-                           [(int(ll.get("from")), int(ll.get("to"))) for ll in c.findall("laneLink")])
-                          for c in j.findall("connection")]
+            j.get("id"): [
+                (
+                    c.get("incomingRoad"),
+                    c.get("connectingRoad"),
+                    c.get("contactPoint", "start"),
+                    [(int(ll.get("from")), int(ll.get("to"))) for ll in c.findall("laneLink")],
+                )
+                for c in j.findall("connection")
+            ]
             for j in root.findall("junction")
         }
         lanes = [ln for r in roads.values() for k in range(len(r.sections)) for ln in _section_lanes(r, k)]
         succ = _successors(roads, _contacts(roads, junctions))
         kept = {ln.native_id for ln in lanes}
         succ = {a: {b for b in bs if b in kept} for a, bs in succ.items()}
-        lanes = [MapLane(ln.native_id, ln.lane_type, ln.left_boundary, ln.right_boundary,
-                         tuple(sorted(succ.get(ln.native_id, ()))), ln.left_neighbor, ln.right_neighbor,
-                         ln.is_intersection, ln.centerline) for ln in lanes]
+        lanes = [
+            MapLane(
+                ln.native_id,
+                ln.lane_type,
+                ln.left_boundary,
+                ln.right_boundary,
+                tuple(sorted(succ.get(ln.native_id, ()))),
+                ln.left_neighbor,
+                ln.right_neighbor,
+                ln.is_intersection,
+                ln.centerline,
+            )
+            for ln in lanes
+        ]
         return build_lane_map(p, "opendrive", lanes, georef, file_sha256(data))
     except (ValueError, TypeError, KeyError, StopIteration) as exc:
         raise HDMapError(p, f"bad OpenDRIVE map: {exc}") from None

@@ -102,7 +102,9 @@ def _by_arc_length(p_max: float, length_m: float, ds, uv, duv):
 
 def _poly3(a: float, b: float, c: float, d: float, length_m: float, ds):
     return _by_arc_length(
-        length_m, length_m, ds,
+        length_m,
+        length_m,
+        ds,
         lambda u: (u, a + u * (b + u * (c + u * d))),
         lambda u: (np.ones_like(u), b + u * (2 * c + 3 * d * u)),
     )
@@ -111,7 +113,9 @@ def _poly3(a: float, b: float, c: float, d: float, length_m: float, ds):
 def _param_poly3(coeffs: tuple[float, ...], normalized: bool, length_m: float, ds):
     au, bu, cu, du_, av, bv, cv, dv_ = coeffs
     return _by_arc_length(
-        1.0 if normalized else length_m, length_m, ds,
+        1.0 if normalized else length_m,
+        length_m,
+        ds,
         lambda p: (au + p * (bu + p * (cu + p * du_)), av + p * (bv + p * (cv + p * dv_))),
         lambda p: (bu + p * (2 * cu + 3 * du_ * p), bv + p * (2 * cv + 3 * dv_ * p)),
     )

@@ -61,8 +61,9 @@ def render_map(lane_map: LaneMap, max_size_px: int = 2000, grid_m: float | None 
         cv2.polylines(img, [px.reshape(-1, 1, 2)], False, color, 1, cv2.LINE_AA)
         if len(px) >= 2 and np.any(px[-1] != px[-2]):
             tail, tip = px[max(0, len(px) - 3)], px[-1]
-            cv2.arrowedLine(img, (int(tail[0]), int(tail[1])), (int(tip[0]), int(tip[1])), color, 1,
-                            cv2.LINE_AA, tipLength=0.5)
+            cv2.arrowedLine(
+                img, (int(tail[0]), int(tail[1])), (int(tip[0]), int(tip[1])), color, 1, cv2.LINE_AA, tipLength=0.5
+            )
     label = f"{Path(lane_map.path).name} ({lane_map.format}), grid {grid_m:g} m"
     cv2.putText(img, label, (MARGIN_PX, 24), cv2.FONT_HERSHEY_SIMPLEX, 0.6, LANE, 1, cv2.LINE_AA)
     return img

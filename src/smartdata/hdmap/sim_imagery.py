@@ -50,14 +50,14 @@ def lanes_near(lane_map: LaneMap, xy_m: np.ndarray, near_m: float = NEAR_M) -> H
         d, _ = tree.query(points[:, :2], distance_upper_bound=near_m)
         return bool(np.any(np.isfinite(d)))
 
-    lanes = {k: ls for k, ls in hd.lane_segments.items()
-             if near(np.concatenate([ls.left_boundary, ls.right_boundary]))}
+    lanes = {k: ls for k, ls in hd.lane_segments.items() if near(np.concatenate([ls.left_boundary, ls.right_boundary]))}
     crossings = {k: pc for k, pc in hd.pedestrian_crossings.items() if near(np.concatenate([pc.edge1, pc.edge2]))}
     return HDMap(hd.path, lanes, {}, crossings)
 
 
-def render_lane_map_imagery(lane_map: LaneMap, frames_xy_m: np.ndarray, out: str | Path, seed: int = 0,
-                            zoom: int = 20) -> dict:
+def render_lane_map_imagery(
+    lane_map: LaneMap, frames_xy_m: np.ndarray, out: str | Path, seed: int = 0, zoom: int = 20
+) -> dict:
     """Render the tiles around ``frames_xy_m`` (local metres, [N, 2]) into the folder ``out``; returns its metadata."""
     sub = lanes_near(lane_map, frames_xy_m)
     offset = offset_for_seed(seed)

@@ -25,7 +25,9 @@ def ego_to_lonlat(x_m, y_m, lat_deg: float, lon_deg: float, heading_enu_rad: flo
     return np.asarray(lon), np.asarray(lat)
 
 
-def lonlat_to_ego(lon_deg, lat_deg, ego_lat_deg: float, ego_lon_deg: float, heading_enu_rad: float) -> tuple[np.ndarray, np.ndarray]:
+def lonlat_to_ego(
+    lon_deg, lat_deg, ego_lat_deg: float, ego_lon_deg: float, heading_enu_rad: float
+) -> tuple[np.ndarray, np.ndarray]:
     lon = np.atleast_1d(np.asarray(lon_deg, dtype=np.float64))
     lat = np.atleast_1d(np.asarray(lat_deg, dtype=np.float64))
     az, _, dist = _GEOD.inv(np.full_like(lon, ego_lon_deg), np.full_like(lon, ego_lat_deg), lon, lat)

@@ -51,8 +51,14 @@ class DecodedTileLRU:
 
 
 class SatelliteCropper:
-    def __init__(self, provider: TileProvider, zoom: int = 20, grid: BEVGrid | None = None,
-                 lru_tiles: int = 256, interpolation: int = cv2.INTER_LINEAR) -> None:
+    def __init__(
+        self,
+        provider: TileProvider,
+        zoom: int = 20,
+        grid: BEVGrid | None = None,
+        lru_tiles: int = 256,
+        interpolation: int = cv2.INTER_LINEAR,
+    ) -> None:
         self.provider = provider
         self.zoom = zoom
         self.grid = grid or BEVGrid()
@@ -68,7 +74,10 @@ class SatelliteCropper:
         data = self.provider.read(tile)
         img = decode_tile(data, self.provider.tile_size_px)
         if img is None:
-            raise SourceError(f"tile {tile.z}/{tile.x}/{tile.y} of {self.provider.label} is not a valid {self.provider.tile_size_px}-px image")
+            raise SourceError(
+                f"tile {tile.z}/{tile.x}/{tile.y} of {self.provider.label} is not a valid "
+                f"{self.provider.tile_size_px}-px image"
+            )
         return img
 
     def _global_px(self, x, y, lat, lon, heading):
@@ -77,7 +86,9 @@ class SatelliteCropper:
 
     def tiles_for(self, lat_deg: float, lon_deg: float, heading_enu_rad: float) -> list[TileId]:
         gx, gy = self._global_px(self._corners[:, 0], self._corners[:, 1], lat_deg, lon_deg, heading_enu_rad)
-        return tiles_for_px_box(gx.min() - 2, gy.min() - 2, gx.max() + 2, gy.max() + 2, self.zoom, self.provider.tile_size_px)
+        return tiles_for_px_box(
+            gx.min() - 2, gy.min() - 2, gx.max() + 2, gy.max() + 2, self.zoom, self.provider.tile_size_px
+        )
 
     def affine_dst_to_global(self, lat_deg: float, lon_deg: float, heading_enu_rad: float) -> np.ndarray:
         """``[2, 3]``: output pixel index (c, r, 1) → global pixel coordinate (X, Y) of its centre."""
@@ -101,7 +112,10 @@ class SatelliteCropper:
         m[0, 2] -= xs[0] * t + 0.5
         m[1, 2] -= ys[0] * t + 0.5
         return cv2.warpAffine(
-            mosaic, m, (self.grid.width_px, self.grid.height_px), flags=self.interpolation | cv2.WARP_INVERSE_MAP,
+            mosaic,
+            m,
+            (self.grid.width_px, self.grid.height_px),
+            flags=self.interpolation | cv2.WARP_INVERSE_MAP,
             borderMode=cv2.BORDER_REPLICATE,
         )
 

@@ -25,8 +25,15 @@ from shapely.ops import substring
 from ..geometry.polyline import resample_by_arc_length
 
 DEFAULT_LANES_PER_DIRECTION = {
-    "motorway": 2, "trunk": 2, "primary": 2, "secondary": 1, "tertiary": 1, "residential": 1,
-    "unclassified": 1, "service": 1, "living_street": 1,
+    "motorway": 2,
+    "trunk": 2,
+    "primary": 2,
+    "secondary": 1,
+    "tertiary": 1,
+    "residential": 1,
+    "unclassified": 1,
+    "service": 1,
+    "living_street": 1,
 }
 MAJOR = {"motorway", "motorway_link", "trunk", "trunk_link", "primary", "primary_link", "secondary", "secondary_link"}
 
@@ -54,9 +61,13 @@ class SDBaselineLanes:
 
     def to_json(self) -> dict:
         """The evaluator's JSON form of the frame."""
-        return {"lane_centerline": [{"id": i, "points": p.tolist(), "confidence": float(c)}
-                                    for i, (p, c) in enumerate(zip(self.points, self.confidence))],
-                "topology_lclc": self.topology.astype(int).tolist()}
+        return {
+            "lane_centerline": [
+                {"id": i, "points": p.tolist(), "confidence": float(c)}
+                for i, (p, c) in enumerate(zip(self.points, self.confidence))
+            ],
+            "topology_lclc": self.topology.astype(int).tolist(),
+        }
 
 
 @dataclass
@@ -130,8 +141,9 @@ def _unit(v):
     return v / n if n > 1e-9 else v
 
 
-def sd_baseline_lanes(sd_points: list, sd_highway: list, sd_lanes: list, sd_oneway: list,
-                      cfg: SDBaselineConfig | None = None) -> SDBaselineLanes:
+def sd_baseline_lanes(
+    sd_points: list, sd_highway: list, sd_lanes: list, sd_oneway: list, cfg: SDBaselineConfig | None = None
+) -> SDBaselineLanes:
     """The baseline's lanes and links for one frame (the shard row's SD columns)."""
     cfg = cfg or SDBaselineConfig()
     lines = [LineString(np.asarray(p, dtype=np.float64)) for p in sd_points if len(p) >= 2]
@@ -148,7 +160,11 @@ def sd_baseline_lanes(sd_points: list, sd_highway: list, sd_lanes: list, sd_onew
             bounds.append((s + cfg.junction_radius_m, k))
         bounds.append((line.length, None))
         nf, nb = _lane_counts(hw, n_lanes, oneway)
-        width = cfg.narrow_lane_width_m if hw.replace("_link", "") in ("residential", "service", "living_street", "unclassified") else cfg.lane_width_m
+        width = (
+            cfg.narrow_lane_width_m
+            if hw.replace("_link", "") in ("residential", "service", "living_street", "unclassified")
+            else cfg.lane_width_m
+        )
         base_conf = 0.55 + (0.15 if n_lanes and n_lanes > 0 else 0.0) + (0.1 if hw in MAJOR else 0.0)
         for (a, ja), (b, jb) in zip(bounds[0::2], bounds[1::2]):
             a, b = max(a, 0.0), min(b, line.length)
@@ -157,8 +173,11 @@ def sd_baseline_lanes(sd_points: list, sd_highway: list, sd_lanes: list, sd_onew
             piece = np.asarray(substring(line, a, b).coords)
             if len(piece) < 2:
                 continue
-            offsets = [((k - (nf - 1) / 2) * width, False) for k in range(nf)] if oneway else \
-                [(-(k + 0.5) * width, False) for k in range(nf)] + [((k + 0.5) * width, True) for k in range(nb)]
+            offsets = (
+                [((k - (nf - 1) / 2) * width, False) for k in range(nf)]
+                if oneway
+                else [(-(k + 0.5) * width, False) for k in range(nf)] + [((k + 0.5) * width, True) for k in range(nb)]
+            )
             for off, reverse in offsets:
                 pts = _offset(piece, off)
                 if pts is None:
@@ -181,7 +200,9 @@ def sd_baseline_lanes(sd_points: list, sd_highway: list, sd_lanes: list, sd_onew
                 if lanes[k].piece == li.piece:
                     continue
                 d = np.linalg.norm(lanes[k].points[0] - li.points[-1])
-                if lanes[k].piece not in by_piece or d < np.linalg.norm(lanes[by_piece[lanes[k].piece]].points[0] - li.points[-1]):
+                if lanes[k].piece not in by_piece or d < np.linalg.norm(
+                    lanes[by_piece[lanes[k].piece]].points[0] - li.points[-1]
+                ):
                     by_piece[lanes[k].piece] = k
             for k in by_piece.values():
                 lk = lanes[k]
@@ -206,8 +227,9 @@ def sd_baseline_lanes(sd_points: list, sd_highway: list, sd_lanes: list, sd_onew
     return SDBaselineLanes(pts, conf, topo.astype(np.int8))
 
 
-def sd_baseline_frame(sd_points: list, sd_highway: list, sd_lanes: list, sd_oneway: list,
-                      cfg: SDBaselineConfig | None = None) -> dict:
+def sd_baseline_frame(
+    sd_points: list, sd_highway: list, sd_lanes: list, sd_oneway: list, cfg: SDBaselineConfig | None = None
+) -> dict:
     """The baseline's predictions for one frame in the evaluator's JSON form."""
     return sd_baseline_lanes(sd_points, sd_highway, sd_lanes, sd_oneway, cfg).to_json()
 

@@ -48,8 +48,12 @@ def _in_box(box, lat: np.ndarray, lon: np.ndarray) -> int:
     return int(np.count_nonzero((lon >= w) & (lon <= e) & (lat >= s) & (lat <= n)))
 
 
-def resolve_city_sources(source: str, table: dict[str, str], points_by_city: dict[str, tuple[np.ndarray, np.ndarray]],
-                         pipeline: str = "the pipeline") -> dict[str, CitySource]:
+def resolve_city_sources(
+    source: str,
+    table: dict[str, str],
+    points_by_city: dict[str, tuple[np.ndarray, np.ndarray]],
+    pipeline: str = "the pipeline",
+) -> dict[str, CitySource]:
     """The file serving each city of ``points_by_city`` (city → (lat_deg, lon_deg) of its frames)."""
     cities = sorted(points_by_city)
     if table:
@@ -57,16 +61,22 @@ def resolve_city_sources(source: str, table: dict[str, str], points_by_city: dic
         for c in cities:
             if c in table:
                 if not Path(table[c]).is_file():
-                    raise InputFileError(table[c], f"OSM file of city {c} not found; fix [sd.sources] {c} in {pipeline}")
+                    raise InputFileError(
+                        table[c], f"OSM file of city {c} not found; fix [sd.sources] {c} in {pipeline}"
+                    )
                 out[c] = CitySource(c, table[c])
             else:
-                out[c] = CitySource(c, None, f"no SD source for city {c}: add {c} = \"<OSM file>\" under [sd.sources] in {pipeline}")
+                out[c] = CitySource(
+                    c, None, f'no SD source for city {c}: add {c} = "<OSM file>" under [sd.sources] in {pipeline}'
+                )
         return out
     p = Path(source)
     if p.is_file():
         return {c: CitySource(c, str(p)) for c in cities}
     if not p.is_dir():
-        raise InputFileError(p, f"SD source not found: give an OSM file, a folder of OSM files or an [sd.sources] table in {pipeline}")
+        raise InputFileError(
+            p, f"SD source not found: give an OSM file, a folder of OSM files or an [sd.sources] table in {pipeline}"
+        )
     files = sorted(f for f in p.iterdir() if f.is_file() and is_osm_file(f) and not f.name.startswith("."))
     if not files:
         raise InputFileError(p, f"no OSM files (*.osm.pbf, *.osm, ...) in this folder ([sd] source in {pipeline})")
@@ -79,9 +89,13 @@ def resolve_city_sources(source: str, table: dict[str, str], points_by_city: dic
         if scored:
             out[c] = CitySource(c, str(max(scored)[2]))
             continue
-        named = [f for f, b in boxes.items() if b is None and re.search(rf"(^|[^a-z]){c.lower()}([^a-z]|$)", f.name.lower())]
+        named = [
+            f for f, b in boxes.items() if b is None and re.search(rf"(^|[^a-z]){c.lower()}([^a-z]|$)", f.name.lower())
+        ]
         if named:
             out[c] = CitySource(c, str(named[0]))
         else:
-            out[c] = CitySource(c, None, f"no OSM file in {p} covers city {c} (by header bounding box, or {c} in the file name)")
+            out[c] = CitySource(
+                c, None, f"no OSM file in {p} covers city {c} (by header bounding box, or {c} in the file name)"
+            )
     return out

@@ -48,7 +48,9 @@ def _header_box(path: Path) -> osmium.osm.Box | None:
     return box if box.valid() else None
 
 
-def clip_osm_file(src: str | Path, cells: FootprintCells, highway_values: frozenset[str] | None, out: str | Path) -> ClipReport:
+def clip_osm_file(
+    src: str | Path, cells: FootprintCells, highway_values: frozenset[str] | None, out: str | Path
+) -> ClipReport:
     """Write the highway ways of ``src`` that touch ``cells`` (with all their nodes) to ``out`` (.osm.pbf)."""
     src, out = Path(src), Path(out)
     if not src.is_file():

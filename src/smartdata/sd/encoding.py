@@ -25,7 +25,9 @@ class SDEncoding:
     mask: np.ndarray  # [m'] bool, True = a real polyline
 
 
-def attribute_vector(road_class_index: int, lanes: int, oneway: bool, bridge: bool = False, tunnel: bool = False) -> np.ndarray:
+def attribute_vector(
+    road_class_index: int, lanes: int, oneway: bool, bridge: bool = False, tunnel: bool = False
+) -> np.ndarray:
     a = np.zeros(NUM_ATTRIBUTES, dtype=np.float32)
     a[road_class_index] = 1.0
     if lanes > 0:
@@ -37,7 +39,9 @@ def attribute_vector(road_class_index: int, lanes: int, oneway: bool, bridge: bo
     return a
 
 
-def encode_sd(polylines: list[np.ndarray], attributes: list[np.ndarray], max_polylines: int = 64, num_points: int = 11) -> SDEncoding:
+def encode_sd(
+    polylines: list[np.ndarray], attributes: list[np.ndarray], max_polylines: int = 64, num_points: int = 11
+) -> SDEncoding:
     """Polylines ``[K_i, 2]`` with attribute vectors → fixed-size arrays, nearest polylines first."""
     pts = np.zeros((max_polylines, num_points, 2), dtype=np.float32)
     att = np.zeros((max_polylines, NUM_ATTRIBUTES), dtype=np.float32)

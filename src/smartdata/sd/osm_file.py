@@ -36,7 +36,9 @@ def read_osm_file(path: str | Path, highway_values: frozenset[str] | None = None
         reader = osmium.io.Reader(str(p), osmium.osm.osm_entity_bits.NOTHING)
         box = reader.header().box()
         reader.close()
-        bounds = (box.bottom_left.lon, box.bottom_left.lat, box.top_right.lon, box.top_right.lat) if box.valid() else None
+        bounds = (
+            (box.bottom_left.lon, box.bottom_left.lat, box.top_right.lon, box.top_right.lat) if box.valid() else None
+        )
         fp = (
             osmium.FileProcessor(str(p), osmium.osm.NODE | osmium.osm.WAY)
             .with_locations()

@@ -69,7 +69,9 @@ class OverpassSource:
                 pass
             path.unlink(missing_ok=True)  # corrupt cache entry: fetch again
         if self.cache_only:
-            raise CacheMissError(f"Overpass response not in the cache {self.cache_dir} (cache-only mode): run once without --cache-only")
+            raise CacheMissError(
+                f"Overpass response not in the cache {self.cache_dir} (cache-only mode): run once without --cache-only"
+            )
         data = self._post(query)
         atomic_write_text(path, json.dumps(data))
         return data
@@ -99,7 +101,9 @@ class OverpassSource:
                     last = f"HTTP {resp.status_code}"
                     retry_after = parse_retry_after(resp.headers.get("Retry-After"))
                 else:
-                    raise SourceError(f"Overpass at {self.url} answered HTTP {resp.status_code}: check the URL and the query")
+                    raise SourceError(
+                        f"Overpass at {self.url} answered HTTP {resp.status_code}: check the URL and the query"
+                    )
             if attempt == self.policy.max_attempts:
                 break
             self.stats.retries += 1
@@ -126,5 +130,7 @@ def parse_overpass_json(data: dict, source: str) -> RoadSet:
         if len(geom) < 2:
             skipped.append(SkippedWay(int(el["id"]), f"only {len(geom)} node(s)"))
             continue
-        records.append(RoadRecord(int(el["id"]), np.array([[g["lon"], g["lat"]] for g in geom], dtype=np.float64), tags))
+        records.append(
+            RoadRecord(int(el["id"]), np.array([[g["lon"], g["lat"]] for g in geom], dtype=np.float64), tags)
+        )
     return RoadSet(records, skipped, source)

@@ -33,8 +33,12 @@ class _Road:
 class RegionalSDIndex:
     """Build once per region (seconds for a city), query per frame (sub-millisecond)."""
 
-    def __init__(self, roads: RoadSet | list[RoadRecord], highway_values: frozenset[str] | None = DRIVABLE_HIGHWAYS,
-                 center_lonlat: tuple[float, float] | None = None) -> None:
+    def __init__(
+        self,
+        roads: RoadSet | list[RoadRecord],
+        highway_values: frozenset[str] | None = DRIVABLE_HIGHWAYS,
+        center_lonlat: tuple[float, float] | None = None,
+    ) -> None:
         records = roads.records if isinstance(roads, RoadSet) else list(roads)
         if highway_values is not None:
             records = [r for r in records if r.tags.get("highway") in highway_values]
@@ -46,14 +50,27 @@ class RegionalSDIndex:
             else:
                 center_lonlat = (0.0, 0.0)
         self.center_lonlat = center_lonlat
-        crs = CRS.from_dict({"proj": "tmerc", "lat_0": center_lonlat[1], "lon_0": center_lonlat[0], "k": 1, "x_0": 0, "y_0": 0, "ellps": "WGS84", "units": "m"})
+        crs = CRS.from_dict(
+            {
+                "proj": "tmerc",
+                "lat_0": center_lonlat[1],
+                "lon_0": center_lonlat[0],
+                "k": 1,
+                "x_0": 0,
+                "y_0": 0,
+                "ellps": "WGS84",
+                "units": "m",
+            }
+        )
         self._to_local = Transformer.from_crs("EPSG:4326", crs, always_xy=True)
         self._proj = Proj(crs)
         self.roads: list[_Road] = []
         if records:
             lines = [directed_polyline(r) for r in records]
             sizes = [len(l) for l in lines]
-            x, y = self._to_local.transform(np.concatenate([l[:, 0] for l in lines]), np.concatenate([l[:, 1] for l in lines]))
+            x, y = self._to_local.transform(
+                np.concatenate([l[:, 0] for l in lines]), np.concatenate([l[:, 1] for l in lines])
+            )
             xy = np.stack([x, y], axis=1)
             offsets = np.concatenate([[0], np.cumsum(sizes)])
             for r, a, b in zip(records, offsets[:-1], offsets[1:]):
@@ -63,7 +80,12 @@ class RegionalSDIndex:
             self.extent_lonlat = roads.bounds_lonlat
         elif records:
             ext = np.concatenate([r.lonlat_deg for r in (roads.records if isinstance(roads, RoadSet) else records)])
-            self.extent_lonlat = (float(ext[:, 0].min()), float(ext[:, 1].min()), float(ext[:, 0].max()), float(ext[:, 1].max()))
+            self.extent_lonlat = (
+                float(ext[:, 0].min()),
+                float(ext[:, 1].min()),
+                float(ext[:, 0].max()),
+                float(ext[:, 1].max()),
+            )
         else:
             self.extent_lonlat = None
 
@@ -85,8 +107,15 @@ class RegionalSDIndex:
         gamma = math.radians(float(self._proj.get_factors(lon_deg, lat_deg).meridian_convergence))
         return float(x), float(y), heading_enu_rad + gamma
 
-    def crop(self, lat_deg: float, lon_deg: float, heading_enu_rad: float, frame_id: str = "",
-             region: EgoRegion = DEFAULT_REGION, margin_m: float = 0.0) -> SDCrop:
+    def crop(
+        self,
+        lat_deg: float,
+        lon_deg: float,
+        heading_enu_rad: float,
+        frame_id: str = "",
+        region: EgoRegion = DEFAULT_REGION,
+        margin_m: float = 0.0,
+    ) -> SDCrop:
         x0, y0, th = self.ego_pose_local(lat_deg, lon_deg, heading_enu_rad)
         box = region.expanded(margin_m) if margin_m else region
         c, s = math.cos(th), math.sin(th)

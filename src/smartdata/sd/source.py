@@ -26,14 +26,26 @@ def overpass_url(spec: str) -> str:
     return spec.split(":", 1)[1] if spec.startswith("overpass:") else DEFAULT_OVERPASS_URL
 
 
-def load_roads_for_points(spec: str, lat_deg: np.ndarray, lon_deg: np.ndarray, margin_m: float = 0.0,
-                          cache_dir: str | Path = "cache/overpass", cache_only: bool = False, max_attempts: int = 6) -> RoadSet:
+def load_roads_for_points(
+    spec: str,
+    lat_deg: np.ndarray,
+    lon_deg: np.ndarray,
+    margin_m: float = 0.0,
+    cache_dir: str | Path = "cache/overpass",
+    cache_only: bool = False,
+    max_attempts: int = 6,
+) -> RoadSet:
     """Roads from a file (whole file) or from Overpass (one bbox query per 0.01° cell the frames touch)."""
     if not is_overpass(spec):
         if spec.startswith("http"):
             raise ConfigError(f"SD source {spec!r}: use overpass:{spec} for an Overpass URL, or a local OSM file")
         return read_osm_file(spec)
-    src = OverpassSource(url=overpass_url(spec), cache_dir=Path(cache_dir), cache_only=cache_only, policy=RetryPolicy(max_attempts=max_attempts))
+    src = OverpassSource(
+        url=overpass_url(spec),
+        cache_dir=Path(cache_dir),
+        cache_only=cache_only,
+        policy=RetryPolicy(max_attempts=max_attempts),
+    )
     reach_deg = (FOOTPRINT_RADIUS_M + margin_m) / 111_000.0
     cells = sorted({(int(np.floor(la / _CELL_DEG)), int(np.floor(lo / _CELL_DEG))) for la, lo in zip(lat_deg, lon_deg)})
     records, skipped, seen = [], [], set()

@@ -20,11 +20,28 @@ import osmium
 from .road import RoadRecord
 
 FILLER_WAY_ID0 = 10_000_000_000
-_FILLER_HIGHWAYS = ("residential", "residential", "residential", "service", "tertiary", "secondary", "primary", "unclassified", "track")
+_FILLER_HIGHWAYS = (
+    "residential",
+    "residential",
+    "residential",
+    "service",
+    "tertiary",
+    "secondary",
+    "primary",
+    "unclassified",
+    "track",
+)
 
 
-def write_synthetic_state(out: str | Path, real_roads: list[RoadRecord], n_filler_ways: int, span_km: float = 500.0,
-                          nodes_per_way: int = 3, keep_out_m: float = 3000.0, seed: int = 0) -> dict:
+def write_synthetic_state(
+    out: str | Path,
+    real_roads: list[RoadRecord],
+    n_filler_ways: int,
+    span_km: float = 500.0,
+    nodes_per_way: int = 3,
+    keep_out_m: float = 3000.0,
+    seed: int = 0,
+) -> dict:
     """Write the extract atomically (temporary file, then rename); returns its counts and box."""
     out = Path(out)
     allpts = np.concatenate([r.lonlat_deg for r in real_roads])
@@ -34,7 +51,12 @@ def write_synthetic_state(out: str | Path, real_roads: list[RoadRecord], n_fille
     box = (lon_c - half_lon, lat_c - half_lat, lon_c + half_lon, lat_c + half_lat)
     ko_lat = keep_out_m / 111_000.0
     ko_lon = ko_lat / math.cos(math.radians(lat_c))
-    ko = (allpts[:, 0].min() - ko_lon, allpts[:, 1].min() - ko_lat, allpts[:, 0].max() + ko_lon, allpts[:, 1].max() + ko_lat)
+    ko = (
+        allpts[:, 0].min() - ko_lon,
+        allpts[:, 1].min() - ko_lat,
+        allpts[:, 0].max() + ko_lon,
+        allpts[:, 1].max() + ko_lat,
+    )
     rng = np.random.default_rng(seed)
     header = osmium.io.Header()
     header.add_box(osmium.osm.Box(osmium.osm.Location(box[0], box[1]), osmium.osm.Location(box[2], box[3])))
@@ -71,15 +93,29 @@ def write_synthetic_state(out: str | Path, real_roads: list[RoadRecord], n_fille
             for la, lo in zip(lats.ravel().tolist(), lons.ravel().tolist()):
                 writer.add_node(osmium.osm.mutable.Node(id=nid, location=(lo, la)))
                 nid += 1
-        for r, refs in zip(sorted(real_roads, key=lambda r: r.way_id), [real_refs[i] for i in np.argsort([r.way_id for r in real_roads])]):
+        for r, refs in zip(
+            sorted(real_roads, key=lambda r: r.way_id),
+            [real_refs[i] for i in np.argsort([r.way_id for r in real_roads])],
+        ):
             writer.add_way(osmium.osm.mutable.Way(id=r.way_id, nodes=refs, tags=r.tags))
         hw = rng.integers(0, len(_FILLER_HIGHWAYS), n_filler_ways)
         for k in range(n_filler_ways):
             n0 = filler_node0 + k * nodes_per_way
-            writer.add_way(osmium.osm.mutable.Way(id=FILLER_WAY_ID0 + k, nodes=list(range(n0, n0 + nodes_per_way)),
-                                                  tags={"highway": _FILLER_HIGHWAYS[hw[k]]}))
+            writer.add_way(
+                osmium.osm.mutable.Way(
+                    id=FILLER_WAY_ID0 + k,
+                    nodes=list(range(n0, n0 + nodes_per_way)),
+                    tags={"highway": _FILLER_HIGHWAYS[hw[k]]},
+                )
+            )
     finally:
         writer.close()
     os.replace(tmp, out)
-    return {"real_ways": len(real_roads), "filler_ways": n_filler_ways, "nodes": node_id + n_filler_ways * nodes_per_way,
-            "box_lonlat": box, "span_km": span_km, "bytes": out.stat().st_size}
+    return {
+        "real_ways": len(real_roads),
+        "filler_ways": n_filler_ways,
+        "nodes": node_id + n_filler_ways * nodes_per_way,
+        "box_lonlat": box,
+        "span_km": span_km,
+        "bytes": out.stat().st_size,
+    }

@@ -55,5 +55,8 @@ def _row_groups(shard: Path, columns: list[str] | None):
         for g in range(pf.num_row_groups):
             yield g, pf.read_row_group(g, columns=columns)
     except (OSError, ValueError, KeyError) as exc:  # pyarrow.ArrowInvalid is a ValueError
-        raise InputFileError(shard, f"unreadable shard ({type(exc).__name__}: {str(exc)[:200]}); "
-                                    "rebuild the dataset (`smart dataset build … --overwrite`)") from None
+        raise InputFileError(
+            shard,
+            f"unreadable shard ({type(exc).__name__}: {str(exc)[:200]}); "
+            "rebuild the dataset (`smart dataset build … --overwrite`)",
+        ) from None

@@ -20,7 +20,9 @@ def write_shard(path: str | Path, rows: list[dict], row_group_rows: int = 64) ->
     fd, tmp = make_temp(path)
     os.close(fd)
     try:
-        pq.write_table(table, tmp, compression="zstd", row_group_size=max(1, row_group_rows), write_statistics=["frame_id", "city"])
+        pq.write_table(
+            table, tmp, compression="zstd", row_group_size=max(1, row_group_rows), write_statistics=["frame_id", "city"]
+        )
         with open(tmp, "rb") as fh:
             digest = hashlib.sha256()
             for chunk in iter(lambda: fh.read(1 << 20), b""):

@@ -36,7 +36,10 @@ class RenderConfig:
     tile_size_px: int = 256
     block_tiles: int = 4
     jpeg_quality: int = 82
-    offset_m: tuple[float, float] = (0.0, 0.0)  # georegistration error of the imagery (east-ish, north-ish in city axes)
+    offset_m: tuple[float, float] = (
+        0.0,
+        0.0,
+    )  # georegistration error of the imagery (east-ish, north-ish in city axes)
     seed: int = 0
     blur_sigma_px: float = 0.6
 
@@ -106,7 +109,9 @@ def _tex(block: _Block, base_rgb, amp: float, seed: int, cells=(64, 16, 4), gain
     return np.clip(np.asarray(base_rgb, np.float32)[None, None, :] + amp * n[..., None] * 2, 0, 255)
 
 
-def render_block(scene: Scene, georef: CityGeoref, cfg: RenderConfig, gx0: int, gy0: int, size: int, trees_index=None) -> np.ndarray:
+def render_block(
+    scene: Scene, georef: CityGeoref, cfg: RenderConfig, gx0: int, gy0: int, size: int, trees_index=None
+) -> np.ndarray:
     b = _Block(georef, cfg, gx0, gy0, size)
     s = cfg.seed
     near = b.city_box.buffer(5)
@@ -123,7 +128,12 @@ def render_block(scene: Scene, georef: CityGeoref, cfg: RenderConfig, gx0: int, 
     # buildings: shadows, then roofs (one colour fill per roof, one shared texture)
     blds = q("buildings", b.city_box.buffer(30))
     if blds:
-        shadows = [shapely.union(bd.polygon, shapely.affinity.translate(bd.polygon, *(SUN_DIR * bd.height_m * 0.6))).convex_hull for bd in blds]
+        shadows = [
+            shapely.union(
+                bd.polygon, shapely.affinity.translate(bd.polygon, *(SUN_DIR * bd.height_m * 0.6))
+            ).convex_hull
+            for bd in blds
+        ]
         _darken(img, b.mask(shadows), 0.45)
         roof_rgb = np.zeros_like(img)
         for bd in blds:
@@ -138,7 +148,15 @@ def render_block(scene: Scene, georef: CityGeoref, cfg: RenderConfig, gx0: int, 
         patches = value_noise(gx0, gy0, size, size, 128, s, 21)[..., None]
         asph = _tex(b, (88, 89, 92), 20, s + 5, (32, 8, 2), (0.3, 0.4, 0.3)) * (0.85 + 0.3 * patches)
         _blend(img, b.mask([area]), asph)
-        _blend(img, b.mask([area.exterior.buffer(0.12)] if area.geom_type == "Polygon" else [g.exterior.buffer(0.12) for g in getattr(area, "geoms", [])]), np.array([200, 198, 192], np.float32))
+        _blend(
+            img,
+            b.mask(
+                [area.exterior.buffer(0.12)]
+                if area.geom_type == "Polygon"
+                else [g.exterior.buffer(0.12) for g in getattr(area, "geoms", [])]
+            ),
+            np.array([200, 198, 192], np.float32),
+        )
     bikes = q("bike", near)
     if bikes:
         _blend(img, (b.mask(bikes) * 0.6).astype(np.uint8), np.array([70, 140, 85], np.float32))
@@ -163,12 +181,28 @@ def render_block(scene: Scene, georef: CityGeoref, cfg: RenderConfig, gx0: int, 
         screens = []
         for c in cars:
             cx, cy = c.polygon.centroid.x, c.polygon.centroid.y
-            screens.append(shapely.affinity.rotate(shapely.box(cx + 0.4, cy - 0.75, cx + 1.3, cy + 0.75), c.heading_rad, origin=(cx, cy), use_radians=True))
+            screens.append(
+                shapely.affinity.rotate(
+                    shapely.box(cx + 0.4, cy - 0.75, cx + 1.3, cy + 0.75),
+                    c.heading_rad,
+                    origin=(cx, cy),
+                    use_radians=True,
+                )
+            )
         _blend(img, b.mask(screens), np.array([40, 48, 58], np.float32))
     # trees: shadows, then canopy
     trees = q("trees")
     if trees:
-        _darken(img, b.mask([shapely.Point(t.x_m + SUN_DIR[0] * 6, t.y_m + SUN_DIR[1] * 6).buffer(t.radius_m, quad_segs=6) for t in trees]), 0.4)
+        _darken(
+            img,
+            b.mask(
+                [
+                    shapely.Point(t.x_m + SUN_DIR[0] * 6, t.y_m + SUN_DIR[1] * 6).buffer(t.radius_m, quad_segs=6)
+                    for t in trees
+                ]
+            ),
+            0.4,
+        )
         crown = b.mask([shapely.Point(t.x_m, t.y_m).buffer(t.radius_m, quad_segs=6) for t in trees])
         leaf = _tex(b, (58, 86, 44), 40, s + 7, (16, 4, 2), (0.4, 0.4, 0.2))
         _blend(img, crown, leaf)
@@ -178,12 +212,19 @@ def render_block(scene: Scene, georef: CityGeoref, cfg: RenderConfig, gx0: int, 
     return img
 
 
-def tiles_covering_city_bounds(georef: CityGeoref, bounds_m, zoom: int, tile_size_px: int = 256) -> tuple[int, int, int, int]:
+def tiles_covering_city_bounds(
+    georef: CityGeoref, bounds_m, zoom: int, tile_size_px: int = 256
+) -> tuple[int, int, int, int]:
     """(tx0, ty0, tx1, ty1) inclusive tile range covering a city-frame box."""
     x0, y0, x1, y1 = bounds_m
     lat, lon = georef.city_to_wgs84(np.array([x0, x1, x0, x1]), np.array([y0, y0, y1, y1]))
     gx, gy = lonlat_to_global_px(lon, lat, zoom, tile_size_px)
-    return int(gx.min() // tile_size_px), int(gy.min() // tile_size_px), int(gx.max() // tile_size_px), int(gy.max() // tile_size_px)
+    return (
+        int(gx.min() // tile_size_px),
+        int(gy.min() // tile_size_px),
+        int(gx.max() // tile_size_px),
+        int(gy.max() // tile_size_px),
+    )
 
 
 def needed_tiles(scene: Scene, georef: CityGeoref, cfg: RenderConfig) -> set[tuple[int, int]]:
@@ -197,7 +238,14 @@ def needed_tiles(scene: Scene, georef: CityGeoref, cfg: RenderConfig) -> set[tup
     out = set()
     for j in range(ys.shape[0] - 1):
         for i in range(xs.shape[1] - 1):
-            quad = shapely.Polygon([(cx[j, i], cy[j, i]), (cx[j, i + 1], cy[j, i + 1]), (cx[j + 1, i + 1], cy[j + 1, i + 1]), (cx[j + 1, i], cy[j + 1, i])])
+            quad = shapely.Polygon(
+                [
+                    (cx[j, i], cy[j, i]),
+                    (cx[j, i + 1], cy[j, i + 1]),
+                    (cx[j + 1, i + 1], cy[j + 1, i + 1]),
+                    (cx[j + 1, i], cy[j + 1, i]),
+                ]
+            )
             if zone.intersects(quad):
                 out.add((tx0 + i, ty0 + j))
     return out
@@ -232,5 +280,7 @@ def render_tiles(scene: Scene, georef: CityGeoref, cfg: RenderConfig, out: str |
                         atomic_write_bytes(out / str(cfg.zoom) / str(x) / f"{y}.jpg", data)
                     count += 1
     if fmt == "mbtiles":
-        write_mbtiles(out, mb, "jpg", "smart simulated imagery", {"description": "simulated aerial imagery (smart sim)"})
+        write_mbtiles(
+            out, mb, "jpg", "smart simulated imagery", {"description": "simulated aerial imagery (smart sim)"}
+        )
     return count

@@ -26,7 +26,14 @@ def merge_maps(maps: list[HDMap]) -> HDMap:
         lanes.update(m.lane_segments)
         areas.update(m.drivable_areas)
         crossings.update(m.pedestrian_crossings)
-    return HDMap("+".join(Path(m.path).name for m in maps), lanes, areas, crossings, maps[0].city_code_in_name if maps else None, LinkRepairs())
+    return HDMap(
+        "+".join(Path(m.path).name for m in maps),
+        lanes,
+        areas,
+        crossings,
+        maps[0].city_code_in_name if maps else None,
+        LinkRepairs(),
+    )
 
 
 def offset_for_seed(seed: int, max_offset_m: float = 2.0) -> tuple[float, float]:
@@ -36,8 +43,15 @@ def offset_for_seed(seed: int, max_offset_m: float = 2.0) -> tuple[float, float]
     return (round(r * math.cos(a), 3), round(r * math.sin(a), 3))
 
 
-def render_imagery_for_maps(map_paths: list[str | Path], city: str, out: str | Path, seed: int = 0, zoom: int = 20,
-                            offset_m: tuple[float, float] | None = None, fmt: str = "folder") -> dict:
+def render_imagery_for_maps(
+    map_paths: list[str | Path],
+    city: str,
+    out: str | Path,
+    seed: int = 0,
+    zoom: int = 20,
+    offset_m: tuple[float, float] | None = None,
+    fmt: str = "folder",
+) -> dict:
     maps = [HDMap.from_json_file(p) for p in map_paths]
     merged = merge_maps(maps)
     georef = CityGeoref.for_city(city)

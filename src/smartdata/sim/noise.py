@@ -16,7 +16,11 @@ _M2 = np.uint64(0x94D049BB133111EB)
 def _hash01(ix: np.ndarray, iy: np.ndarray, salt: int) -> np.ndarray:
     """Uniform [0, 1) from integer lattice coordinates (splitmix64 finaliser)."""
     with np.errstate(over="ignore"):
-        z = (ix.astype(np.uint64) * np.uint64(0x9E3779B97F4A7C15)) ^ (iy.astype(np.uint64) * np.uint64(0xC2B2AE3D27D4EB4F)) ^ np.uint64(salt & 0xFFFFFFFFFFFF)
+        z = (
+            (ix.astype(np.uint64) * np.uint64(0x9E3779B97F4A7C15))
+            ^ (iy.astype(np.uint64) * np.uint64(0xC2B2AE3D27D4EB4F))
+            ^ np.uint64(salt & 0xFFFFFFFFFFFF)
+        )
         z = (z ^ (z >> np.uint64(30))) * _M1
         z = (z ^ (z >> np.uint64(27))) * _M2
         z = z ^ (z >> np.uint64(31))
@@ -36,11 +40,17 @@ def value_noise(x0: int, y0: int, width: int, height: int, cell_px: int, seed: i
     iy, ix = np.meshgrid(np.arange(cy0, cy0 + gh), np.arange(cx0, cx0 + gw), indexing="ij")
     grid = _hash01(ix, iy, seed * 1009 + octave * 7919 + cell_px).astype(np.float32)
     # dst pixel i (centre x0 + i + ½) ↔ lattice coordinate (x0 + i + ½)/cell − ½ − cx0
-    m = np.array([[1.0 / cell_px, 0.0, (x0 + 0.5) / cell_px - 0.5 - cx0], [0.0, 1.0 / cell_px, (y0 + 0.5) / cell_px - 0.5 - cy0]])
-    return cv2.warpAffine(grid, m, (width, height), flags=cv2.INTER_CUBIC | cv2.WARP_INVERSE_MAP, borderMode=cv2.BORDER_REFLECT)
+    m = np.array(
+        [[1.0 / cell_px, 0.0, (x0 + 0.5) / cell_px - 0.5 - cx0], [0.0, 1.0 / cell_px, (y0 + 0.5) / cell_px - 0.5 - cy0]]
+    )
+    return cv2.warpAffine(
+        grid, m, (width, height), flags=cv2.INTER_CUBIC | cv2.WARP_INVERSE_MAP, borderMode=cv2.BORDER_REFLECT
+    )
 
 
-def fractal_noise(x0: int, y0: int, width: int, height: int, seed: int, cells=(256, 64, 16, 4), gains=(0.45, 0.3, 0.15, 0.1)) -> np.ndarray:
+def fractal_noise(
+    x0: int, y0: int, width: int, height: int, seed: int, cells=(256, 64, 16, 4), gains=(0.45, 0.3, 0.15, 0.1)
+) -> np.ndarray:
     """A sum of octaves, roughly in [0, 1)."""
     out = np.zeros((height, width), dtype=np.float32)
     for k, (c, g) in enumerate(zip(cells, gains)):

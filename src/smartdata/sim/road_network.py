@@ -67,7 +67,32 @@ def generate_network(seed: int, size_m: float = 2000.0) -> RoadNetwork:
             nodes[(i, j)] = k
             pos[k] = np.array([x + rng.normal(0, 4), y + rng.normal(0, 4)])
     net = RoadNetwork(pos)
-    names = iter(f"{w} {t}" for t in ("St", "Ave", "Blvd", "Rd") for w in ("Oak", "Pine", "Elm", "Cedar", "Maple", "Lake", "Hill", "River", "Park", "Mill", "Grove", "Ridge", "Bay", "Sun", "Stone", "Mesa", "Vista", "Ash", "Birch", "Fox"))
+    names = iter(
+        f"{w} {t}"
+        for t in ("St", "Ave", "Blvd", "Rd")
+        for w in (
+            "Oak",
+            "Pine",
+            "Elm",
+            "Cedar",
+            "Maple",
+            "Lake",
+            "Hill",
+            "River",
+            "Park",
+            "Mill",
+            "Grove",
+            "Ridge",
+            "Bay",
+            "Sun",
+            "Stone",
+            "Mesa",
+            "Vista",
+            "Ash",
+            "Birch",
+            "Fox",
+        )
+    )
 
     def add(a: int, b: int, major: bool, curved: bool, name: str) -> None:
         p0, p1 = pos[a], pos[b]
@@ -79,8 +104,21 @@ def generate_network(seed: int, size_m: float = 2000.0) -> RoadNetwork:
             oneway = rng.random() < 0.2
             fwd = int(rng.integers(1, 3)) if oneway else 1
             bwd = 0 if oneway else 1
-        net.streets.append(Street(len(net.streets), a, b, poly, fwd, bwd, major, bool(rng.random() < 0.3),
-                                  bool(major and rng.random() < 0.5), bool(major and not oneway and rng.random() < 0.5), name))
+        net.streets.append(
+            Street(
+                len(net.streets),
+                a,
+                b,
+                poly,
+                fwd,
+                bwd,
+                major,
+                bool(rng.random() < 0.3),
+                bool(major and rng.random() < 0.5),
+                bool(major and not oneway and rng.random() < 0.5),
+                name,
+            )
+        )
 
     for i in range(len(xs)):
         name = next(names, f"Street {i}")

@@ -68,6 +68,7 @@ class Scene:
 
     def build_index(self, cell_m: float = 150.0) -> None:
         """Cut the big area layers into cells and index every layer, so a render block touches only its part."""
+
         def cells(geom):
             if geom is None or geom.is_empty:
                 return []
@@ -81,11 +82,21 @@ class Scene:
             return out
 
         layers = {
-            "asphalt": cells(self.asphalt), "sidewalk": cells(self.sidewalk), "bike": cells(self.bike_paint),
-            "markings": self.markings, "crosswalks": self.crosswalks, "buildings": self.buildings, "trees": self.trees, "cars": self.cars,
+            "asphalt": cells(self.asphalt),
+            "sidewalk": cells(self.sidewalk),
+            "bike": cells(self.bike_paint),
+            "markings": self.markings,
+            "crosswalks": self.crosswalks,
+            "buildings": self.buildings,
+            "trees": self.trees,
+            "cars": self.cars,
         }
         for name, items in layers.items():
-            geoms = [getattr(i, "polygon", None) or (shapely.Point(i.x_m, i.y_m).buffer(i.radius_m + 8) if isinstance(i, Tree) else i) for i in items]
+            geoms = [
+                getattr(i, "polygon", None)
+                or (shapely.Point(i.x_m, i.y_m).buffer(i.radius_m + 8) if isinstance(i, Tree) else i)
+                for i in items
+            ]
             self.index[name] = (shapely.STRtree(geoms) if geoms else None, items)
 
     def query(self, name: str, area) -> list:
@@ -158,7 +169,10 @@ def build_scene(hd_map: HDMap, seed: int, density: float = 1.0) -> Scene:
     lanes = [lane_polygon(ls) for ls in hd_map.lane_segments.values()]
     areas = [Polygon(a.boundary[:, :2]).buffer(0) for a in hd_map.drivable_areas.values() if len(a.boundary) >= 3]
     asphalt = unary_union(lanes + areas).buffer(0.05)
-    bike = unary_union([lane_polygon(ls) for ls in hd_map.lane_segments.values() if ls.lane_type == "BIKE" and ls.id % 3 == 0] or [Polygon()])
+    bike = unary_union(
+        [lane_polygon(ls) for ls in hd_map.lane_segments.values() if ls.lane_type == "BIKE" and ls.id % 3 == 0]
+        or [Polygon()]
+    )
     sidewalk = asphalt.buffer(3.0, join_style="mitre", mitre_limit=3).difference(asphalt)
     x0, y0, x1, y1 = asphalt.bounds if not asphalt.is_empty else (0, 0, 1, 1)
     x0, y0, x1, y1 = x0 - 40, y0 - 40, x1 + 40, y1 + 40
@@ -179,13 +193,19 @@ def build_scene(hd_map: HDMap, seed: int, density: float = 1.0) -> Scene:
         ang = _nearest_lane_angle(segments, lane_tree, cx, cy, rng)
         poly = shapely.affinity.rotate(box(cx - l / 2, cy - w / 2, cx + l / 2, cy + w / 2), ang, use_radians=True)
         cell = (int(cx // 50), int(cy // 50))
-        nearby = [p for dx in (-1, 0, 1) for dy in (-1, 0, 1) for p in placed_grid.get((cell[0] + dx, cell[1] + dy), [])]
+        nearby = [
+            p for dx in (-1, 0, 1) for dy in (-1, 0, 1) for p in placed_grid.get((cell[0] + dx, cell[1] + dy), [])
+        ]
         if keepout.intersects(poly) or any(poly.buffer(2.0).intersects(p) for p in nearby):
             continue
         placed.append(poly)
         placed_grid.setdefault(cell, []).append(poly)
-        tone = rng.choice([[150, 150, 150], [170, 160, 150], [140, 100, 90], [190, 190, 185], [110, 110, 120], [160, 130, 100]])
-        scene.buildings.append(Building(poly, float(rng.uniform(4, 25)), tuple(int(v) for v in tone + rng.integers(-12, 12, 3))))
+        tone = rng.choice(
+            [[150, 150, 150], [170, 160, 150], [140, 100, 90], [190, 190, 185], [110, 110, 120], [160, 130, 100]]
+        )
+        scene.buildings.append(
+            Building(poly, float(rng.uniform(4, 25)), tuple(int(v) for v in tone + rng.integers(-12, 12, 3)))
+        )
     occupied = shapely.STRtree(placed) if placed else None
 
     def free(pt, r: float) -> bool:
@@ -241,14 +261,28 @@ def _crosswalk_stripes(e1: np.ndarray, e2: np.ndarray) -> list[Polygon]:
     out = []
     for k in range(n):
         s0, s1 = (k + 0.25) / n, (k + 0.75) / n
-        p = [a.interpolate(s0, normalized=True), a.interpolate(s1, normalized=True), b.interpolate(s1, normalized=True), b.interpolate(s0, normalized=True)]
+        p = [
+            a.interpolate(s0, normalized=True),
+            a.interpolate(s1, normalized=True),
+            b.interpolate(s1, normalized=True),
+            b.interpolate(s0, normalized=True),
+        ]
         poly = Polygon([(q.x, q.y) for q in p])
         if poly.is_valid and poly.area > 0.05:
             out.append(poly)
     return out
 
 
-CAR_COLORS = [(235, 235, 235), (30, 30, 35), (150, 150, 155), (120, 20, 25), (25, 45, 110), (200, 200, 190), (60, 60, 70), (170, 140, 80)]
+CAR_COLORS = [
+    (235, 235, 235),
+    (30, 30, 35),
+    (150, 150, 155),
+    (120, 20, 25),
+    (25, 45, 110),
+    (200, 200, 190),
+    (60, 60, 70),
+    (170, 140, 80),
+]
 
 
 def _cars(hd_map: HDMap, rng, density: float) -> list[Car]:
@@ -260,7 +294,12 @@ def _cars(hd_map: HDMap, rng, density: float) -> list[Car]:
         line = LineString(c)
         if line.length < 6:
             continue
-        parked = not ls.is_intersection and ls.right_neighbor_id is None and ls.right_mark_type.startswith("SOLID") and rng.random() < 0.35 * density
+        parked = (
+            not ls.is_intersection
+            and ls.right_neighbor_id is None
+            and ls.right_mark_type.startswith("SOLID")
+            and rng.random() < 0.35 * density
+        )
         n = int(line.length // 7) if parked else int(rng.random() < 0.25 * density)
         right = LineString(ls.right_boundary[:, :2])
         for k in range(n):
@@ -275,6 +314,8 @@ def _cars(hd_map: HDMap, rng, density: float) -> list[Car]:
             if parked:  # 1.1 m to the left of the right boundary, i.e. inside the lane
                 cx -= 1.1 * math.sin(heading)
                 cy += 1.1 * math.cos(heading)
-            body = shapely.affinity.rotate(box(cx - 2.3, cy - 0.92, cx + 2.3, cy + 0.92), heading, origin=(cx, cy), use_radians=True)
+            body = shapely.affinity.rotate(
+                box(cx - 2.3, cy - 0.92, cx + 2.3, cy + 0.92), heading, origin=(cx, cy), use_radians=True
+            )
             cars.append(Car(body, heading, CAR_COLORS[int(rng.integers(len(CAR_COLORS)))]))
     return cars

@@ -71,7 +71,9 @@ def write_osm(net, georef: CityGeoref, rng, path: Path) -> int:
     half = max(np.abs(np.array(list(net.nodes.values()))).max(), 1.0) + 300.0
     la, lo = georef.city_to_wgs84(np.array([-half, half]), np.array([-half, half]))
     header = osmium.io.Header()
-    header.add_box(osmium.osm.Box(osmium.osm.Location(float(lo[0]), float(la[0])), osmium.osm.Location(float(lo[1]), float(la[1]))))
+    header.add_box(
+        osmium.osm.Box(osmium.osm.Location(float(lo[0]), float(la[0])), osmium.osm.Location(float(lo[1]), float(la[1])))
+    )
     header.set("generator", "smart sim city (simulated)")
     writer = osmium.SimpleWriter(str(path), 0, header)
     node_ids: dict[int, int] = {}
@@ -128,9 +130,27 @@ def write_osm(net, georef: CityGeoref, rng, path: Path) -> int:
 
 
 def _scenario_table(sid: str, tracks: list[tuple[str, np.ndarray, np.ndarray, np.ndarray]], t0_ns: int) -> pa.Table:
-    rows = {k: [] for k in ("observed", "track_id", "object_type", "object_category", "timestep", "position_x", "position_y", "heading",
-                            "velocity_x", "velocity_y", "scenario_id", "start_timestamp", "end_timestamp", "num_timestamps",
-                            "focal_track_id", "city")}
+    rows = {
+        k: []
+        for k in (
+            "observed",
+            "track_id",
+            "object_type",
+            "object_category",
+            "timestep",
+            "position_x",
+            "position_y",
+            "heading",
+            "velocity_x",
+            "velocity_y",
+            "scenario_id",
+            "start_timestamp",
+            "end_timestamp",
+            "num_timestamps",
+            "focal_track_id",
+            "city",
+        )
+    }
     focal = tracks[1][0] if len(tracks) > 1 else "AV"
     for tid, pos, head, vel in tracks:
         for k in range(STEPS):
@@ -159,16 +179,31 @@ def make_world(params: WorldParams, out: str | Path) -> dict:
     out.mkdir(parents=True, exist_ok=True)
     rng = np.random.default_rng(params.seed)
     zone = _utm_zone(params.lon0_deg)
-    e0, n0 = Transformer.from_crs("EPSG:4326", f"+proj=utm +zone={zone} +north +ellps=WGS84 +units=m", always_xy=True).transform(params.lon0_deg, params.lat0_deg)
+    e0, n0 = Transformer.from_crs(
+        "EPSG:4326", f"+proj=utm +zone={zone} +north +ellps=WGS84 +units=m", always_xy=True
+    ).transform(params.lon0_deg, params.lat0_deg)
     offset = offset_for_seed(params.seed, params.max_offset_m)
     world = {
-        "label": SIMULATED_LABEL, "simulated": True, "generator": "smart sim city", "seed": params.seed,
+        "label": SIMULATED_LABEL,
+        "simulated": True,
+        "generator": "smart sim city",
+        "seed": params.seed,
         "parameters": asdict(params),
-        "georeference": {"city": "SIM", "lat0_deg": params.lat0_deg, "lon0_deg": params.lon0_deg, "utm_zone": zone,
-                         "origin_easting_m": e0, "origin_northing_m": n0,
-                         "note": "SIM city frame: UTM grid axes, origin at (lat0, lon0)"},
-        "imagery": {"zoom": params.zoom, "georegistration_offset_m": list(offset), "format": params.tiles_format,
-                    "path": "tiles" if params.tiles_format == "folder" else "tiles.mbtiles"},
+        "georeference": {
+            "city": "SIM",
+            "lat0_deg": params.lat0_deg,
+            "lon0_deg": params.lon0_deg,
+            "utm_zone": zone,
+            "origin_easting_m": e0,
+            "origin_northing_m": n0,
+            "note": "SIM city frame: UTM grid axes, origin at (lat0, lon0)",
+        },
+        "imagery": {
+            "zoom": params.zoom,
+            "georegistration_offset_m": list(offset),
+            "format": params.tiles_format,
+            "path": "tiles" if params.tiles_format == "folder" else "tiles.mbtiles",
+        },
     }
     atomic_write_json(out / WORLD_FILE, world)  # first: readers find the SIM frame while the rest is written
     CITIES.pop("SIM", None)  # a new world in this process replaces any earlier one
@@ -191,29 +226,69 @@ def make_world(params: WorldParams, out: str | Path) -> dict:
         sid = f"sim{params.seed:03d}-{k:05d}"
         tracks = [("AV", *trajectory(hd_map, rng, int(rng.choice(starts)), stop=bool(rng.random() < 0.3)))]
         for j in range(int(rng.integers(2, 6))):
-            tracks.append((f"{k * 10 + j + 1}", *trajectory(hd_map, rng, int(rng.choice(starts)), stop=bool(rng.random() < 0.2))))
+            tracks.append(
+                (f"{k * 10 + j + 1}", *trajectory(hd_map, rng, int(rng.choice(starts)), stop=bool(rng.random() < 0.2)))
+            )
         ego = tracks[0][1]
-        near = np.min(np.linalg.norm(seg_center[:, None, :] - ego[None, ::10, :], axis=-1), axis=1) < params.local_map_radius_m
-        local = {"lane_segments": {kk: v for (kk, v), keep in zip(seg_items, near) if keep},
-                 "drivable_areas": {kk: v for kk, v in map_dict["drivable_areas"].items()
-                                    if np.min(np.linalg.norm(np.array([[p["x"], p["y"]] for p in v["area_boundary"]])[:, None] - ego[None, ::10], axis=-1)) < params.local_map_radius_m},
-                 "pedestrian_crossings": {kk: v for kk, v in map_dict["pedestrian_crossings"].items()
-                                          if np.min(np.linalg.norm(np.array([[p["x"], p["y"]] for p in v["edge1"]])[:, None] - ego[None, ::10], axis=-1)) < params.local_map_radius_m}}
+        near = (
+            np.min(np.linalg.norm(seg_center[:, None, :] - ego[None, ::10, :], axis=-1), axis=1)
+            < params.local_map_radius_m
+        )
+        local = {
+            "lane_segments": {kk: v for (kk, v), keep in zip(seg_items, near) if keep},
+            "drivable_areas": {
+                kk: v
+                for kk, v in map_dict["drivable_areas"].items()
+                if np.min(
+                    np.linalg.norm(
+                        np.array([[p["x"], p["y"]] for p in v["area_boundary"]])[:, None] - ego[None, ::10], axis=-1
+                    )
+                )
+                < params.local_map_radius_m
+            },
+            "pedestrian_crossings": {
+                kk: v
+                for kk, v in map_dict["pedestrian_crossings"].items()
+                if np.min(
+                    np.linalg.norm(np.array([[p["x"], p["y"]] for p in v["edge1"]])[:, None] - ego[None, ::10], axis=-1)
+                )
+                < params.local_map_radius_m
+            },
+        }
         d = scen_dir / sid
         atomic_write_text(d / f"log_map_archive_{sid}.json", json.dumps(local))
-        pq.write_table(_scenario_table(sid, tracks, 1_700_000_000_000_000_000 + k * 20_000_000_000), d / f"scenario_{sid}.parquet")
+        pq.write_table(
+            _scenario_table(sid, tracks, 1_700_000_000_000_000_000 + k * 20_000_000_000), d / f"scenario_{sid}.parquet"
+        )
     n_ways = write_osm(net, georef, rng, out / "osm" / "world.osm.pbf")
     t_tiles = time.perf_counter()
     scene = build_scene(hd_map, params.seed)
     tiles_path = out / world["imagery"]["path"]
     if tiles_path.exists():
         shutil.rmtree(tiles_path) if tiles_path.is_dir() else tiles_path.unlink()
-    n_tiles = render_tiles(scene, georef, RenderConfig(zoom=params.zoom, offset_m=offset, seed=params.seed), tiles_path, params.tiles_format)
-    world["counts"] = {"streets": len(net.streets), "nodes": len(net.nodes), "lane_segments": len(map_dict["lane_segments"]),
-                       "scenarios": params.scenarios, "osm_ways": n_ways, "tiles": n_tiles}
-    world["timing_s"] = {"total": round(time.perf_counter() - t_start, 1), "imagery": round(time.perf_counter() - t_tiles, 1)}
+    n_tiles = render_tiles(
+        scene,
+        georef,
+        RenderConfig(zoom=params.zoom, offset_m=offset, seed=params.seed),
+        tiles_path,
+        params.tiles_format,
+    )
+    world["counts"] = {
+        "streets": len(net.streets),
+        "nodes": len(net.nodes),
+        "lane_segments": len(map_dict["lane_segments"]),
+        "scenarios": params.scenarios,
+        "osm_ways": n_ways,
+        "tiles": n_tiles,
+    }
+    world["timing_s"] = {
+        "total": round(time.perf_counter() - t_start, 1),
+        "imagery": round(time.perf_counter() - t_tiles, 1),
+    }
     atomic_write_json(out / WORLD_FILE, world)
-    atomic_write_text(out / "pipeline.toml", f"""# A ready pipeline over this simulated world (everything labelled simulated).
+    atomic_write_text(
+        out / "pipeline.toml",
+        f"""# A ready pipeline over this simulated world (everything labelled simulated).
 [dataset]
 name = "sim-{params.seed}"
 cache_root = "cache"
@@ -224,9 +299,10 @@ rate_hz = 0.5
 [sd]
 source = "osm/world.osm.pbf"
 [imagery]
-source = "{world['imagery']['path']}"
+source = "{world["imagery"]["path"]}"
 zoom = {params.zoom}
 [output]
 inputs_per_task = 16
-""")
+""",
+    )
     return world

@@ -59,10 +59,18 @@ class Seg:
         left, right = self.boundaries()
         pt = lambda a: [{"x": round(float(x), 3), "y": round(float(y), 3), "z": 0.0} for x, y in a]  # noqa: E731
         return {
-            "id": self.id, "is_intersection": self.is_intersection, "lane_type": self.lane_type,
-            "centerline": pt(self.center), "left_lane_boundary": pt(left), "right_lane_boundary": pt(right),
-            "left_lane_mark_type": self.left_mark, "right_lane_mark_type": self.right_mark,
-            "successors": list(self.successors), "predecessors": [], "left_neighbor_id": None, "right_neighbor_id": None,
+            "id": self.id,
+            "is_intersection": self.is_intersection,
+            "lane_type": self.lane_type,
+            "centerline": pt(self.center),
+            "left_lane_boundary": pt(left),
+            "right_lane_boundary": pt(right),
+            "left_lane_mark_type": self.left_mark,
+            "right_lane_mark_type": self.right_mark,
+            "successors": list(self.successors),
+            "predecessors": [],
+            "left_neighbor_id": None,
+            "right_neighbor_id": None,
         }
 
 
@@ -108,7 +116,9 @@ class _Builder:
             return 0.0
         return 4.0 + max(self._half_width(s) for s in streets)
 
-    def _new_segments(self, center: np.ndarray, width: float, lane_type: str, left: str, right: str, cuts: list[float] | None = None) -> list[Seg]:
+    def _new_segments(
+        self, center: np.ndarray, width: float, lane_type: str, left: str, right: str, cuts: list[float] | None = None
+    ) -> list[Seg]:
         cum = cumulative_length_m(center)
         total = cum[-1]
         bounds = sorted(set([0.0, total] + [c for c in (cuts or []) if 1.0 < c < total - 1.0]))
@@ -154,14 +164,18 @@ class _Builder:
                 center = offset_polyline(base, off)
                 cuts = [length - POCKET_M] if (pocket and k == 0) else None
                 segs = self._new_segments(center, w, "VEHICLE", left, right, cuts)
-                self.runs.append(_LaneRun(segs, "vehicle", k, to_node, from_node, _heading(center, True), _heading(center, False)))
+                self.runs.append(
+                    _LaneRun(segs, "vehicle", k, to_node, from_node, _heading(center, True), _heading(center, False))
+                )
                 if pocket and k == 0:
                     self._pocket(base, off, length, w, segs, to_node, from_node)
             if s.bike:  # the outermost lane on the right of its direction
                 off = -(n * w / 2 + BIKE_W / 2) if s.oneway else -(median / 2 + n * w + BIKE_W / 2)
                 center = offset_polyline(base, off)
                 segs = self._new_segments(center, BIKE_W, "BIKE", "SOLID_WHITE", "NONE")
-                self.runs.append(_LaneRun(segs, "bike", 99, to_node, from_node, _heading(center, True), _heading(center, False)))
+                self.runs.append(
+                    _LaneRun(segs, "bike", 99, to_node, from_node, _heading(center, True), _heading(center, False))
+                )
         half = self._half_width(s)
         left_edge = offset_polyline(dense, half)
         right_edge = offset_polyline(dense, -half)
@@ -173,7 +187,9 @@ class _Builder:
                 p1, p2 = interpolate_at_fractions(dense, np.array([s_edge, s_edge2]) / length)
                 t = _unit(p2 - p1)
                 nrm = np.array([-t[1], t[0]])
-                self.crossings.append((np.stack([p1 - nrm * half, p1 + nrm * half]), np.stack([p2 - nrm * half, p2 + nrm * half])))
+                self.crossings.append(
+                    (np.stack([p1 - nrm * half, p1 + nrm * half]), np.stack([p2 - nrm * half, p2 + nrm * half]))
+                )
 
     def _pocket(self, base, inner_off, length, w, inner_segs, to_node, from_node) -> None:
         s0 = length - POCKET_M
@@ -185,7 +201,9 @@ class _Builder:
         center[0] = before.center[-1]  # the pocket branches off exactly where that segment ends
         segs = self._new_segments(center, w, "VEHICLE", "DOUBLE_SOLID_YELLOW", "SOLID_WHITE")
         before.successors.append(segs[0].id)
-        self.runs.append(_LaneRun(segs, "pocket", -1, to_node, from_node, _heading(center, True), _heading(center, False)))
+        self.runs.append(
+            _LaneRun(segs, "pocket", -1, to_node, from_node, _heading(center, True), _heading(center, False))
+        )
 
     def build_node(self, node: int) -> None:
         arriving = [r for r in self.runs if r.to_node == node]
@@ -220,12 +238,23 @@ class _Builder:
                         for b_out in [r for r in outs if r.kind == "bike"]:
                             pairs.append((b_in, b_out))
                 elif turn > 0:  # left
-                    pairs.append((next(r for r in veh_in if r.kind == "pocket") if has_pocket else through[0], veh_out[0]))
+                    pairs.append(
+                        (next(r for r in veh_in if r.kind == "pocket") if has_pocket else through[0], veh_out[0])
+                    )
                 else:  # right
                     pairs.append((through[-1], veh_out[-1]))
                 for r_in, r_out in pairs:
                     c = _bezier(r_in.segs[-1].center[-1], r_in.heading_in, r_out.segs[0].center[0], r_out.heading_out)
-                    seg = Seg(self._id(), c, r_in.segs[-1].width_m, r_in.segs[-1].lane_type, True, "NONE", "NONE", [r_out.segs[0].id])
+                    seg = Seg(
+                        self._id(),
+                        c,
+                        r_in.segs[-1].width_m,
+                        r_in.segs[-1].lane_type,
+                        True,
+                        "NONE",
+                        "NONE",
+                        [r_out.segs[0].id],
+                    )
                     self.segs[seg.id] = seg
                     r_in.segs[-1].successors.append(seg.id)
                     left, right = seg.boundaries()

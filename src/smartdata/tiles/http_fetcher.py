@@ -55,7 +55,12 @@ class RateLimiter:
     MIN_THROTTLED_INTERVAL_S = 0.05  # an unlimited pool that hits a 429 runs at ≤ 20 requests/s until it recovers
     MAX_INTERVAL_S = 10.0
 
-    def __init__(self, rate_per_s: float, clock: Callable[[], float] = time.monotonic, sleep: Callable[[float], None] = time.sleep) -> None:
+    def __init__(
+        self,
+        rate_per_s: float,
+        clock: Callable[[], float] = time.monotonic,
+        sleep: Callable[[float], None] = time.sleep,
+    ) -> None:
         self.base_interval_s = 1.0 / rate_per_s if rate_per_s > 0 else 0.0
         self.interval_s = self.base_interval_s
         self._next = 0.0
@@ -72,7 +77,8 @@ class RateLimiter:
             self._sleep(slot - now)
 
     def slow_down(self, pause_s: float) -> None:
-        """A 429: no thread starts a request for ``pause_s``, then the pool runs at half its rate (once a second at most)."""
+        """A 429: no thread starts a request for ``pause_s``, then the pool runs at half its rate (once a second at "
+        "most)."""
         with self._lock:
             now = self._clock()
             self._next = max(self._next, now + pause_s)
@@ -142,7 +148,9 @@ class TileFetcher:
                     self.report.from_cache += 1
                 return data
         if self.cache_only:
-            raise CacheMissError(f"tile {tile.z}/{tile.x}/{tile.y} of {self.source.name} not in the cache (cache-only mode)")
+            raise CacheMissError(
+                f"tile {tile.z}/{tile.x}/{tile.y} of {self.source.name} not in the cache (cache-only mode)"
+            )
         data = self._download(tile)
         if self.cache is not None:
             self.cache.put(tile, data)
@@ -208,7 +216,9 @@ class TileFetcher:
         self.report.requested += len(unique)
         self.report.from_cache += len(unique) - len(todo)
         if self.cache_only and todo:
-            raise CacheMissError(f"{len(todo)} of {len(unique)} tiles of {self.source.name} are not in the cache (cache-only mode)")
+            raise CacheMissError(
+                f"{len(todo)} of {len(unique)} tiles of {self.source.name} are not in the cache (cache-only mode)"
+            )
 
         abort = threading.Event()
 

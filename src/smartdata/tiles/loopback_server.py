@@ -92,7 +92,13 @@ class TileServer:
         f = self.faults
         with self._lock:
             u = self._rng.random()
-        edges = [("500", f.fail_rate), ("429", f.rate_429), ("truncate", f.truncate_rate), ("html", f.html_rate), ("slow", f.slow_rate)]
+        edges = [
+            ("500", f.fail_rate),
+            ("429", f.rate_429),
+            ("truncate", f.truncate_rate),
+            ("html", f.html_rate),
+            ("slow", f.slow_rate),
+        ]
         acc = 0.0
         for name, p in edges:
             acc += p
@@ -100,7 +106,15 @@ class TileServer:
                 return name
         return "ok"
 
-    def _send(self, h: BaseHTTPRequestHandler, status: int, body: bytes, ctype: str, extra: dict | None = None, declared: int | None = None) -> None:
+    def _send(
+        self,
+        h: BaseHTTPRequestHandler,
+        status: int,
+        body: bytes,
+        ctype: str,
+        extra: dict | None = None,
+        declared: int | None = None,
+    ) -> None:
         h.send_response(status)
         h.send_header("Content-Type", ctype)
         h.send_header("Content-Length", str(declared if declared is not None else len(body)))

@@ -43,7 +43,7 @@ class TileLayout:
 
 
 def _mapbox_parts(spec: str) -> tuple[str, bool]:
-    rest = spec[len("mapbox"):].lstrip(":")
+    rest = spec[len("mapbox") :].lstrip(":")
     hires = rest.endswith("@2x") or spec.endswith("@2x")
     return rest.replace("@2x", "") or "mapbox.satellite", hires
 
@@ -85,9 +85,24 @@ def open_tile_provider(
             src = FolderSource(p, tile_size_px or 256)
             return TileProvider(src.name, f"folder:{p.name}", src.tile_size_px, src.ext, src.read)
         if not p.exists() and ("{z}" not in spec):
-            raise InputFileError(p, "tile source not found: give mapbox, an http(s) XYZ template, an .mbtiles file or a tile folder")
-        raise ConfigError(f"unknown tile source {spec!r}: give mapbox, an http(s) XYZ template, an .mbtiles file or a tile folder")
+            raise InputFileError(
+                p, "tile source not found: give mapbox, an http(s) XYZ template, an .mbtiles file or a tile folder"
+            )
+        raise ConfigError(
+            f"unknown tile source {spec!r}: give mapbox, an http(s) XYZ template, an .mbtiles file or a tile folder"
+        )
     cache = TileCache(cache_root, source.name, source.ext)
     kwargs = {"sleep": sleep} if sleep is not None else {}
-    fetcher = TileFetcher(source, cache, workers=workers, rate_limit_rps=rate_limit_rps, policy=policy, cache_only=cache_only, timeout_s=timeout_s, **kwargs)
-    return TileProvider(source.name, f"xyz:{source.display_template}", source.tile_size_px, source.ext, fetcher.get, fetcher)
+    fetcher = TileFetcher(
+        source,
+        cache,
+        workers=workers,
+        rate_limit_rps=rate_limit_rps,
+        policy=policy,
+        cache_only=cache_only,
+        timeout_s=timeout_s,
+        **kwargs,
+    )
+    return TileProvider(
+        source.name, f"xyz:{source.display_template}", source.tile_size_px, source.ext, fetcher.get, fetcher
+    )

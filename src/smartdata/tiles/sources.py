@@ -45,7 +45,9 @@ class XYZTemplateSource:
     def __post_init__(self) -> None:
         if not all(k in self.template for k in ("{z}", "{x}")) or not any(k in self.template for k in ("{y}", "{-y}")):
             if "{q}" not in self.template:
-                raise ConfigError(f"tile URL template {redact_url(self.template)!r} needs {{z}}/{{x}}/{{y}} (or {{-y}}, {{q}})")
+                raise ConfigError(
+                    f"tile URL template {redact_url(self.template)!r} needs {{z}}/{{x}}/{{y}} (or {{-y}}, {{q}})"
+                )
         if self.tile_size_px not in (256, 512):
             raise ConfigError(f"tile size must be 256 or 512 px, got {self.tile_size_px}")
         if not self.name:
@@ -76,13 +78,21 @@ class XYZTemplateSource:
         return redact_url(self.template)
 
 
-def mapbox_source(tileset: str = "mapbox.satellite", hires: bool = False, fmt: str = "jpg90", token: str | None = None) -> XYZTemplateSource:
+def mapbox_source(
+    tileset: str = "mapbox.satellite", hires: bool = False, fmt: str = "jpg90", token: str | None = None
+) -> XYZTemplateSource:
     token = token if token is not None else os.environ.get("MAPBOX_ACCESS_TOKEN", "")
     if not token:
-        raise AuthError("Mapbox needs an access token: set MAPBOX_ACCESS_TOKEN (it is never logged or written anywhere)")
+        raise AuthError(
+            "Mapbox needs an access token: set MAPBOX_ACCESS_TOKEN (it is never logged or written anywhere)"
+        )
     template = MAPBOX_TEMPLATE.format(tileset=tileset, scale="@2x" if hires else "", fmt=fmt, token=token)
     return XYZTemplateSource(
-        template, tile_size_px=512 if hires else 256, subdomains=(), name=mapbox_cache_name(tileset, hires, fmt), secrets=(token,)
+        template,
+        tile_size_px=512 if hires else 256,
+        subdomains=(),
+        name=mapbox_cache_name(tileset, hires, fmt),
+        secrets=(token,),
     )
 
 
@@ -142,15 +152,22 @@ class MBTilesSource:
         return con
 
     def read(self, tile: TileId) -> bytes:
-        row = self._db().execute(
-            "SELECT tile_data FROM tiles WHERE zoom_level=? AND tile_column=? AND tile_row=?", (tile.z, tile.x, tms_row(tile))
-        ).fetchone()
+        row = (
+            self._db()
+            .execute(
+                "SELECT tile_data FROM tiles WHERE zoom_level=? AND tile_column=? AND tile_row=?",
+                (tile.z, tile.x, tms_row(tile)),
+            )
+            .fetchone()
+        )
         if row is None:
             raise TileNotFound(f"tile {tile.z}/{tile.x}/{tile.y} not in {self.path}")
         return bytes(row[0])
 
 
-def write_mbtiles(path: str | Path, tiles: dict[TileId, bytes], fmt: str = "jpg", name: str = "tiles", extra_meta: dict | None = None) -> None:
+def write_mbtiles(
+    path: str | Path, tiles: dict[TileId, bytes], fmt: str = "jpg", name: str = "tiles", extra_meta: dict | None = None
+) -> None:
     """Write tiles to a new MBTiles file (atomically: a temporary file, then rename)."""
     path = Path(path)
     tmp = path.with_name(f".tmp-{path.name}")
@@ -161,7 +178,9 @@ def write_mbtiles(path: str | Path, tiles: dict[TileId, bytes], fmt: str = "jpg"
     con.execute("CREATE UNIQUE INDEX tile_index ON tiles (zoom_level, tile_column, tile_row)")
     meta = {"name": name, "format": fmt, "type": "baselayer", "version": "1.3", **(extra_meta or {})}
     con.executemany("INSERT INTO metadata VALUES (?, ?)", list(meta.items()))
-    con.executemany("INSERT INTO tiles VALUES (?, ?, ?, ?)", [(t.z, t.x, tms_row(t), sqlite3.Binary(b)) for t, b in tiles.items()])
+    con.executemany(
+        "INSERT INTO tiles VALUES (?, ?, ?, ?)", [(t.z, t.x, tms_row(t), sqlite3.Binary(b)) for t, b in tiles.items()]
+    )
     con.commit()
     con.close()
     os.replace(tmp, path)

@@ -31,10 +31,17 @@ class LonLatGrid:
     height_px: int
 
     def lonlat_to_pixel(self, lon, lat):
-        return (np.asarray(lon) - self.lon0_deg) / self.dlon_deg - 0.5, (self.lat0_deg - np.asarray(lat)) / self.dlat_deg - 0.5
+        return (np.asarray(lon) - self.lon0_deg) / self.dlon_deg - 0.5, (
+            self.lat0_deg - np.asarray(lat)
+        ) / self.dlat_deg - 0.5
 
     def bounds(self):
-        return self.lon0_deg, self.lat0_deg - self.height_px * self.dlat_deg, self.lon0_deg + self.width_px * self.dlon_deg, self.lat0_deg
+        return (
+            self.lon0_deg,
+            self.lat0_deg - self.height_px * self.dlat_deg,
+            self.lon0_deg + self.width_px * self.dlon_deg,
+            self.lat0_deg,
+        )
 
 
 def geotiff_lonlat_transform(path: str | Path) -> LonLatGrid:
@@ -66,8 +73,16 @@ def geotiff_lonlat_transform(path: str | Path) -> LonLatGrid:
     return LonLatGrid(x - i * sx, y + j * sy, sx, sy, scalar(256), scalar(257))
 
 
-def cut_tiles(image: np.ndarray, grid: LonLatGrid, zoom: int, out_dir: str | Path, ext: str = "jpg",
-              tile_size_px: int = 256, jpeg_quality: int = 90, interpolation: int = cv2.INTER_LINEAR) -> list[TileId]:
+def cut_tiles(
+    image: np.ndarray,
+    grid: LonLatGrid,
+    zoom: int,
+    out_dir: str | Path,
+    ext: str = "jpg",
+    tile_size_px: int = 256,
+    jpeg_quality: int = 90,
+    interpolation: int = cv2.INTER_LINEAR,
+) -> list[TileId]:
     """Write every tile of ``zoom`` touching the image to ``out_dir/<z>/<x>/<y>.<ext>``; returns the tiles."""
     lon_min, lat_min, lon_max, lat_max = grid.bounds()
     x0, y0 = lonlat_to_global_px(lon_min, lat_max, zoom, tile_size_px)
@@ -77,7 +92,14 @@ def cut_tiles(image: np.ndarray, grid: LonLatGrid, zoom: int, out_dir: str | Pat
     for t in tiles:
         lon, lat = global_px_to_lonlat(t.x * tile_size_px + jj, t.y * tile_size_px + ii, zoom, tile_size_px)
         col, row = grid.lonlat_to_pixel(lon, lat)
-        tile = cv2.remap(image, col.astype(np.float32), row.astype(np.float32), interpolation, borderMode=cv2.BORDER_CONSTANT, borderValue=0)
+        tile = cv2.remap(
+            image,
+            col.astype(np.float32),
+            row.astype(np.float32),
+            interpolation,
+            borderMode=cv2.BORDER_CONSTANT,
+            borderValue=0,
+        )
         if tile.ndim == 2:
             tile = cv2.cvtColor(tile, cv2.COLOR_GRAY2BGR)
         params = [cv2.IMWRITE_JPEG_QUALITY, jpeg_quality] if ext == "jpg" else []

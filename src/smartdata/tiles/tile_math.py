@@ -50,7 +50,9 @@ def ground_resolution_m_per_px(lat_deg: float, zoom: int, tile_size_px: int = 25
     return 2 * math.pi * EARTH_RADIUS_M * math.cos(math.radians(lat_deg)) / ((2.0**zoom) * tile_size_px)
 
 
-def tiles_for_px_box(x_min: float, y_min: float, x_max: float, y_max: float, zoom: int, tile_size_px: int = 256) -> list[TileId]:
+def tiles_for_px_box(
+    x_min: float, y_min: float, x_max: float, y_max: float, zoom: int, tile_size_px: int = 256
+) -> list[TileId]:
     """Tiles covering a global-pixel box, row-major from the north-west."""
     n = 2**zoom
     tx0, tx1 = int(math.floor(x_min / tile_size_px)), int(math.floor(x_max / tile_size_px))

@@ -26,8 +26,12 @@ except ImportError:  # pragma: no cover
 
 INTERRUPTED = 130
 
-app = typer.Typer(help="smart: map priors for lane-graph perception (SMART).", no_args_is_help=True,
-                  pretty_exceptions_enable=False, rich_markup_mode=None)
+app = typer.Typer(
+    help="smart: map priors for lane-graph perception (SMART).",
+    no_args_is_help=True,
+    pretty_exceptions_enable=False,
+    rich_markup_mode=None,
+)
 
 
 @app.callback()
@@ -35,9 +39,17 @@ def _root(debug: bool = typer.Option(False, "--debug", help="Show tracebacks."))
     """(--debug is read by ``main`` before typer runs, so that it also covers errors raised while parsing.)"""
 
 
-for _module, _name in ((av2_cmd, "av2"), (sd_cmd, "sd"), (sat_cmd, "sat"), (tiles_cmd, "tiles"), (sim_cmd, "sim"),
-                       (dataset_cmd, "dataset"), (hdmap_cmd, "hdmap"), (baseline_cmd, "baseline"),
-                       (priors_cmd, "priors")):
+for _module, _name in (
+    (av2_cmd, "av2"),
+    (sd_cmd, "sd"),
+    (sat_cmd, "sat"),
+    (tiles_cmd, "tiles"),
+    (sim_cmd, "sim"),
+    (dataset_cmd, "dataset"),
+    (hdmap_cmd, "hdmap"),
+    (baseline_cmd, "baseline"),
+    (priors_cmd, "priors"),
+):
     app.add_typer(_module.app, name=_name)
 app.command("eval")(eval_cmd.eval_cmd)
 app.command("train")(train_cmd.train_cmd)
@@ -67,8 +79,12 @@ def main(argv: list[str] | None = None) -> None:
     except Exception as exc:
         if debug:
             raise
-        print(f"error: internal error {type(exc).__name__}: {exc} (rerun with --debug for the traceback)".replace(
-            "\n", " "), file=sys.stderr)
+        print(
+            f"error: internal error {type(exc).__name__}: {exc} (rerun with --debug for the traceback)".replace(
+                "\n", " "
+            ),
+            file=sys.stderr,
+        )
         sys.exit(1)
     if isinstance(code, int) and code:  # typer turns Ctrl-C into Exit(130) and returns the code here
         if code == INTERRUPTED:

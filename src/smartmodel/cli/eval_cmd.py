@@ -21,11 +21,10 @@ def eval_cmd(
     """DET_l and TOP_ll (OpenLane-V2 v2.1), identical to the official devkit."""
     from smartdata.cli.common import emit_json
 
+    from ..errors import EvaluationInputError
     from ..evaluation.evaluate import evaluate
     from ..evaluation.io import load_lane_sets
     from ..evaluation.report import print_table
-
-    from ..errors import EvaluationInputError
 
     gt_sets = load_lane_sets(gt, is_gt=True, split=split, splits_file=str(splits) if splits else None)
     if not gt_sets:

@@ -19,8 +19,12 @@ def predict_cmd(
     splits: Optional[Path] = typer.Option(None, "--splits"),
     batch_size: int = typer.Option(8, "--batch-size", min=1),
     topology_threshold: Optional[float] = typer.Option(
-        None, "--topology-threshold", min=1e-6, max=1 - 1e-6,
-        help="Topology score mapped to 0.5 (default: the run's topology_calibration.json, else 0.5)."),
+        None,
+        "--topology-threshold",
+        min=1e-6,
+        max=1 - 1e-6,
+        help="Topology score mapped to 0.5 (default: the run's topology_calibration.json, else 0.5).",
+    ),
     device: Optional[str] = DEVICE,
     precision: Optional[str] = PRECISION,
     workers: Optional[int] = WORKERS,
@@ -61,9 +65,15 @@ class _bar:
             from rich.console import Console
             from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
 
-            self._p = Progress(TextColumn("predict"), BarColumn(), MofNCompleteColumn(),
-                               TextColumn("{task.fields[rate]:.1f} frames/s"), TimeRemainingColumn(),
-                               console=Console(stderr=True), transient=True)
+            self._p = Progress(
+                TextColumn("predict"),
+                BarColumn(),
+                MofNCompleteColumn(),
+                TextColumn("{task.fields[rate]:.1f} frames/s"),
+                TimeRemainingColumn(),
+                console=Console(stderr=True),
+                transient=True,
+            )
             self._task = self._p.add_task("predict", total=self.total, rate=0.0)
             self._t0 = time.perf_counter()
             self._done = 0
@@ -86,8 +96,9 @@ def show_pred_cmd(
     data: Path = typer.Option(..., "--data"),
     frame_id: str = typer.Option(..., "--frame-id"),
     out: Path = typer.Option(..., "--out"),
-    min_score: float = typer.Option(0.1, "--min-score",
-                                    help="Lowest lane score drawn (quality-focal scores read ≈ exp(−d / 2 m))."),
+    min_score: float = typer.Option(
+        0.1, "--min-score", help="Lowest lane score drawn (quality-focal scores read ≈ exp(−d / 2 m))."
+    ),
 ) -> None:
     """PNG: ground truth (cyan) and predicted lanes (magenta) over the satellite crop."""
     import json

@@ -51,5 +51,6 @@ def calibrate_cmd(
 
     cal, path = calibrate_run(ckpt, data, split, splits, frames, device or "auto", precision or "fp32", workers)
     grid = ", ".join(f"{t} → {v:.4f}" for t, v in cal.top_ll_by_threshold.items())
-    typer.echo(f"topology threshold {cal.threshold:g} on {cal.n_frames} {split} frames (TOP_ll: {grid}) → {path}",
-               err=True)
+    typer.echo(
+        f"topology threshold {cal.threshold:g} on {cal.n_frames} {split} frames (TOP_ll: {grid}) → {path}", err=True
+    )

@@ -1,0 +1,69 @@
+#!/usr/bin/env bash
+# On/off rows for the pieces meant to make the satellite branch learn (issue 13), on a simulated world with a
+# geo-disjoint validation split. Every model trains for at most MINUTES of training time on ONE CPU thread
+# (OMP_NUM_THREADS=1, no data-loader worker), two models side by side on a 2-core machine.
+#   experiments/ablation_pieces.sh [OUT] [MINUTES] [SEED] [MODEL]
+# Rows (name: modality, overrides):
+#   sat_base       sat   the schedule of experiments/ablation_sim.sh (cosine over steps sized from the rate)
+#   sat_budget     sat   [train] schedule = "budget": cosine over the minutes, ends annealed
+#   sat_dense      sat   budget + dense_aux (lane heatmap / direction / offset heads on the stride-4 features)
+#   both_dense     both  budget + dense_aux
+# Then: calibrate on 400 training frames, predict the validation split, evaluate, and print one line per row.
+set -euo pipefail
+OUT=${1:-out/pieces}
+MINUTES=${2:-10}
+SEED=${3:-11}
+MODEL=${4:-smart_small}
+SMART=$(pwd)/.venv/bin/smart
+mkdir -p "$OUT"
+[ -f "$OUT/world/world.json" ] || $SMART sim city --seed "$SEED" --size-m 1600 --scenarios 1200 --out "$OUT/world" > "$OUT/world.log"
+if [ ! -f "$OUT/ds/manifest.json" ]; then
+  (cd "$OUT/world" && $SMART dataset build pipeline.toml --out ../ds --no-preview --workers 2) 2> "$OUT/build.log"
+fi
+[ -f "$OUT/ds/splits.json" ] || $SMART dataset split "$OUT/ds" --geo-disjoint --cell-m 400 --val 0.25 --out "$OUT/ds/splits.json" > "$OUT/split_report.json"
+[ -f "$OUT/gt_val.json" ] || $SMART dataset gt "$OUT/ds" --split val --out "$OUT/gt_val.json"
+$SMART baseline sd "$OUT/ds" --split val --out "$OUT/pred_sd_baseline.json"
+$SMART eval --gt "$OUT/gt_val.json" --pred "$OUT/pred_sd_baseline.json" --json > "$OUT/eval_sd_baseline.json"
+
+run() {  # NAME MODALITY SCHEDULE STEPS DENSE
+  local NAME=$1 MOD=$2 SCHEDULE=$3 STEPS=$4 DENSE=$5
+  cat > "$OUT/train_$NAME.toml" <<TOML
+[model]
+config = "$MODEL"
+[model.overrides]
+modality = "$MOD"
+dense_aux = $DENSE
+[train]
+batch_size = 4
+lr = 1e-3
+warmup_steps = 50
+max_steps = $STEPS
+log_every = 20
+ckpt_every = 500
+split = "train"
+val_split = ""
+rot180_prob = 0.5
+max_minutes = $MINUTES
+schedule = "$SCHEDULE"
+num_workers = 0
+TOML
+  OMP_NUM_THREADS=1 /usr/bin/time -f "%e s wall, %M KB peak" $SMART train "$OUT/train_$NAME.toml" --data "$OUT/ds" \
+    --out "$OUT/run_$NAME" --overwrite > "$OUT/train_$NAME.log" 2>&1
+  OMP_NUM_THREADS=1 $SMART calibrate "$OUT/run_$NAME" --data "$OUT/ds" --split train --frames 400 --workers 0 \
+    2> "$OUT/calibrate_$NAME.log"
+  OMP_NUM_THREADS=1 $SMART predict "$OUT/run_$NAME" --data "$OUT/ds" --split val --out "$OUT/pred_$NAME.json" \
+    --workers 0 --no-progress 2> "$OUT/predict_$NAME.log"
+  $SMART eval --gt "$OUT/gt_val.json" --pred "$OUT/pred_$NAME.json" --json > "$OUT/eval_$NAME.json"
+}
+STEPS_SAT=$(python3 -c "print(int(7.5 * $MINUTES * 60 / 4 * 0.95))")
+run sat_base sat steps "$STEPS_SAT" false &
+run sat_budget sat budget 1000000 false &
+wait
+run sat_dense sat budget 1000000 true &
+run both_dense both budget 1000000 true &
+wait
+for f in "$OUT"/eval_*.json; do
+  n=$(basename "$f" .json); n=${n#eval_}
+  steps=$(python3 -c "import json; r=[json.loads(l) for l in open('$OUT/run_$n/metrics.jsonl')] if '$n' != 'sd_baseline' else []; s=[x['step'] for x in r if 'loss' in x]; print(s[-1] if s else '-')" 2>/dev/null || echo -)
+  python3 -c "import json; d=json.load(open('$f')); t=d['DET_l_per_threshold']; print(f\"$n: steps $steps  DET_l {d['DET_l']:.4f}  TOP_ll {d['TOP_ll']:.4f}  (AP@1/2/3 m {t['1.0']:.3f}/{t['2.0']:.3f}/{t['3.0']:.3f}, {d['n_frames']} frames)\")"
+done | tee "$OUT/summary.txt"
