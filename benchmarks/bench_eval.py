@@ -21,13 +21,12 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 import numpy as np
 
 sys.path.insert(0, os.path.dirname(__file__))
-from workloads import evaluation_workload  # noqa: E402
-
 from smartmodel.evaluation.det import average_precision, mean_float32  # noqa: E402
 from smartmodel.evaluation.evaluate import evaluate  # noqa: E402
 from smartmodel.evaluation.frechet import frechet_pair  # noqa: E402
 from smartmodel.evaluation.io import lane_sets_from_mapping  # noqa: E402
 from smartmodel.evaluation.top import frame_vertex_aps  # noqa: E402
+from workloads import evaluation_workload  # noqa: E402
 
 
 def baseline_det_top(gt_sets, pred_sets):
@@ -87,13 +86,24 @@ def main() -> None:
     b_det, b_top = baseline_det_top({k: gt[k] for k in sub}, {k: pred[k] for k in sub})
     base_sub_s = time.perf_counter() - t0
     check = evaluate({k: gt[k] for k in sub}, {k: pred[k] for k in sub})
-    assert abs(check.DET_l - b_det) < 1e-6 and abs(check.TOP_ll - b_top) < 1e-6, (check.DET_l, b_det, check.TOP_ll, b_top)
+    assert abs(check.DET_l - b_det) < 1e-6 and abs(check.TOP_ll - b_top) < 1e-6, (
+        check.DET_l,
+        b_det,
+        check.TOP_ll,
+        b_top,
+    )
     base_full_s = base_sub_s * args.frames / len(sub)
 
     print(f"workload: {args.frames} frames, {res.n_gt} GT lanes, {res.n_pred} predictions (seed 0)")
     print(f"ours:     {ours_s:.2f} s  (DET_l {res.DET_l:.4f}, TOP_ll {res.TOP_ll:.4f})")
-    print(f"baseline: {base_sub_s:.2f} s on {len(sub)} frames -> {base_full_s:.1f} s projected for {args.frames} (metrics agree on the subset)")
-    print(f"speed-up vs per-pair baseline: {base_full_s / ours_s:.1f}x; vs the devkit's ~90 s / 1000 frames: {90.0 * args.frames / 1000 / ours_s:.1f}x")
+    print(
+        f"baseline: {base_sub_s:.2f} s on {len(sub)} frames -> {base_full_s:.1f} s projected for {args.frames} "
+        "(metrics agree on the subset)"
+    )
+    print(
+        f"speed-up vs per-pair baseline: {base_full_s / ours_s:.1f}x; "
+        f"vs the devkit's ~90 s / 1000 frames: {90.0 * args.frames / 1000 / ours_s:.1f}x"
+    )
     print(f"goal: < 3 s on one core -> {'met' if ours_s < 3.0 else 'NOT met'}")
 
 

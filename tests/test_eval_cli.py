@@ -29,8 +29,12 @@ def case_files(tmp_path):
         "results": {
             tuple(f["token"]): {
                 "predictions": {
-                    "lane_centerline": [dict(l, points=np.asarray(l["points"], np.float32)) for l in f["pred"]["lane_centerline"]],
-                    "topology_lclc": np.asarray(f["pred"]["topology_lclc"], np.float32).reshape(len(f["pred"]["lane_centerline"]), len(f["pred"]["lane_centerline"])),
+                    "lane_centerline": [
+                        dict(l, points=np.asarray(l["points"], np.float32)) for l in f["pred"]["lane_centerline"]
+                    ],
+                    "topology_lclc": np.asarray(f["pred"]["topology_lclc"], np.float32).reshape(
+                        len(f["pred"]["lane_centerline"]), len(f["pred"]["lane_centerline"])
+                    ),
                     "traffic_element": [],
                     "topology_lcte": np.zeros((len(f["pred"]["lane_centerline"]), 0)),
                 }
@@ -58,7 +62,20 @@ def test_json_and_pickle_give_devkit_numbers(case_files):
 
 def test_by_city_and_ols(case_files):
     d, _, _ = case_files
-    r = smart("eval", "--gt", d / "gt.json", "--pred", d / "pred.json", "--json", "--by", "city", "--det-t", "0.5", "--top-lt", "0.25")
+    r = smart(
+        "eval",
+        "--gt",
+        d / "gt.json",
+        "--pred",
+        d / "pred.json",
+        "--json",
+        "--by",
+        "city",
+        "--det-t",
+        "0.5",
+        "--top-lt",
+        "0.25",
+    )
     out = json.loads(r.stdout)
     assert set(out["by"]) == {"ATX", "PIT"}
     assert out["by"]["ATX"]["n_gt"] + out["by"]["PIT"]["n_gt"] == out["n_gt"]

@@ -20,7 +20,9 @@ def load_case(case_id):
     for fr in case["frames"]:
         k = "/".join(fr["token"])
         gt[k] = LaneSet.build(k, fr["gt"]["lane_centerline"], fr["gt"]["topology_lclc"], True)
-        pred[k] = LaneSet.build(k, fr["pred"]["lane_centerline"], np.asarray(fr["pred"]["topology_lclc"], dtype=np.float32), False)
+        pred[k] = LaneSet.build(
+            k, fr["pred"]["lane_centerline"], np.asarray(fr["pred"]["topology_lclc"], dtype=np.float32), False
+        )
     return gt, pred
 
 
@@ -32,16 +34,16 @@ def test_case_matches_devkit(case_id):
     assert res.n_gt == exp["n_gt"] and res.n_pred == exp["n_pred"]
     assert res.matches == exp["matches"]
     assert res.tp_per_threshold == exp["tp_per_threshold"]
-    assert res.DET_l == pytest.approx(exp["DET_l"], abs=1e-6)
+    assert res.DET_l == pytest.approx(exp["DET_l"], abs=1e-7)
     for t in ("1.0", "2.0", "3.0"):
-        assert res.DET_l_per_threshold[t] == pytest.approx(exp["DET_l_per_threshold"][t], abs=1e-6)
+        assert res.DET_l_per_threshold[t] == pytest.approx(exp["DET_l_per_threshold"][t], abs=1e-7)
     if exp["tie_sensitive"]:
         variants = [v["TOP_ll"] for v in exp["tie_variants"].values()]
-        assert min(variants) - 1e-6 <= res.TOP_ll <= max(variants) + 1e-6
+        assert min(variants) - 1e-7 <= res.TOP_ll <= max(variants) + 1e-7
     else:
-        assert res.TOP_ll == pytest.approx(exp["TOP_ll"], abs=1e-6)
+        assert res.TOP_ll == pytest.approx(exp["TOP_ll"], abs=1e-7)
         for t in ("1.0", "2.0", "3.0"):
-            assert res.TOP_ll_per_threshold[t] == pytest.approx(exp["TOP_ll_per_threshold"][t], abs=1e-6)
+            assert res.TOP_ll_per_threshold[t] == pytest.approx(exp["TOP_ll_per_threshold"][t], abs=1e-7)
 
 
 def test_batched_frechet_equals_reference():

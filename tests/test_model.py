@@ -13,7 +13,9 @@ from smartmodel.model.build import build
 from smartmodel.model.matcher import hungarian_match
 from smartmodel.model.resnet import ResNet
 
-MICRO = dict(d_model=32, n_heads=4, bev_h=20, bev_w=10, num_queries=12, image_h=64, image_w=32, ffn_dim=64, backbone_width=8)
+MICRO = dict(
+    d_model=32, n_heads=4, bev_h=20, bev_w=10, num_queries=12, image_h=64, image_w=32, ffn_dim=64, backbone_width=8
+)
 
 
 def synthetic_batch(b=2, lanes=3, seed=0, cfg=None):
@@ -29,7 +31,13 @@ def synthetic_batch(b=2, lanes=3, seed=0, cfg=None):
         "proposal_conf": torch.rand(b, 64, generator=g),
         "proposal_topology": (torch.rand(b, 64, 64, generator=g) > 0.9).float(),
     }
-    batch["targets"] = [{"points": torch.rand(lanes, 11, 3, generator=g), "topology": (torch.rand(lanes, lanes, generator=g) > 0.6).float()} for _ in range(b)]
+    batch["targets"] = [
+        {
+            "points": torch.rand(lanes, 11, 3, generator=g),
+            "topology": (torch.rand(lanes, lanes, generator=g) > 0.6).float(),
+        }
+        for _ in range(b)
+    ]
     return batch
 
 
@@ -58,8 +66,14 @@ def test_registry_and_errors():
 
 def test_resnet_uses_torchvision_parameter_names():
     names = set(ResNet("resnet50").state_dict())
-    for n in ("conv1.weight", "bn1.running_mean", "layer1.0.conv3.weight", "layer1.0.downsample.0.weight", "layer1.0.downsample.1.weight",
-              "layer4.2.bn3.bias"):
+    for n in (
+        "conv1.weight",
+        "bn1.running_mean",
+        "layer1.0.conv3.weight",
+        "layer1.0.downsample.0.weight",
+        "layer1.0.downsample.1.weight",
+        "layer4.2.bn3.bias",
+    ):
         assert n in names
     # torchvision's resnet50 has 107 weight tensors: 53 conv, 53 bn, 1 fc (the classifier, left out here)
     assert len([n for n in names if n.endswith(".weight")]) == 106 and not any(n.startswith("fc.") for n in names)
@@ -71,8 +85,8 @@ def test_matcher_is_invariant_to_gt_order():
     points = torch.rand(1, 12, 11, 3)
     gt = torch.rand(5, 11, 3)
     perm = torch.tensor([3, 0, 4, 1, 2])
-    (q1, g1), = hungarian_match(logits, points, [gt], 2.0, 5.0)
-    (q2, g2), = hungarian_match(logits, points, [gt[perm]], 2.0, 5.0)
+    ((q1, g1),) = hungarian_match(logits, points, [gt], 2.0, 5.0)
+    ((q2, g2),) = hungarian_match(logits, points, [gt[perm]], 2.0, 5.0)
     a = {int(q): int(g) for q, g in zip(q1, g1)}
     b = {int(q): int(perm[g]) for q, g in zip(q2, g2)}
     assert a == b
@@ -112,7 +126,9 @@ def _ddp_worker(rank, world, port, queue):
     half["targets"] = batch["targets"][rank * 2 : rank * 2 + 2]
     crit(ddp(half), half["targets"])["loss"].backward()
     if rank == 0:
-        queue.put({n: p.grad.numpy().copy() for n, p in model.named_parameters() if p.grad is not None})  # plain arrays: no shared memory
+        queue.put(
+            {n: p.grad.numpy().copy() for n, p in model.named_parameters() if p.grad is not None}
+        )  # plain arrays: no shared memory
     torch.distributed.barrier()
     torch.distributed.destroy_process_group()
 

@@ -16,8 +16,10 @@ from .frame_data import LaneSet
 from .frechet import frechet_batch
 
 
-def _stack_by_length(points: list[np.ndarray]) -> dict[int, tuple[np.ndarray, np.ndarray]]:
+def _stack_by_length(points) -> dict[int, tuple[np.ndarray, np.ndarray]]:
     """Lanes grouped by point count: ``{n: (indices [K], float32 points [K, n, 3])}``."""
+    if isinstance(points, np.ndarray):  # LaneSet keeps [N, P, 3] when every lane has P points
+        return {points.shape[1]: (np.arange(len(points)), points)}
     lengths = {len(p) for p in points}
     if len(lengths) == 1:  # the usual case: every lane has 11 points
         return {lengths.pop(): (np.arange(len(points)), np.stack(points))}
@@ -38,7 +40,7 @@ def _relaxation_of_stacks(stacks: dict[int, tuple[np.ndarray, np.ndarray]], n: i
 def relaxed_distances(pairs: list[tuple[LaneSet, LaneSet]], max_threshold_m: float = 3.0) -> list[np.ndarray]:
     """For each (gt, pred) frame pair, the ``[N, M]`` matrix of D (inf where provably ≥ the threshold)."""
     out: list[np.ndarray] = []
-    jobs: dict[tuple[int, int], list] = defaultdict(list)  # (n_gt_pts, n_pred_pts) → [(frame, gi, pj)]
+    jobs: dict[tuple[int, int], list] = defaultdict(list)  # (n_gt_pts, n_pred_pts) → [(frame, gi, pj, ga, pa)]
     factors = []
     for f, (gt, pred) in enumerate(pairs):
         n, m = len(gt), len(pred)
@@ -50,21 +52,32 @@ def relaxed_distances(pairs: list[tuple[LaneSet, LaneSet]], max_threshold_m: flo
         r = _relaxation_of_stacks(gs, n)
         factors.append(r)
         for ng, (gi, ga) in gs.items():
-            ga = ga.astype(np.float64)
             for mp, (pj, pa) in ps.items():
-                pa = pa.astype(np.float64)
-                ends = ga[:, None, [0, -1], :] - pa[None, :, [0, -1], :]  # [n, m, 2, 3]
-                bound = np.sqrt(ends[..., 0] ** 2 + ends[..., 1] ** 2 + ends[..., 2] ** 2).max(-1) * r[gi][:, None]
+                bound = _end_point_bound(ga, pa) * r[gi][:, None]
                 ii, jj = np.nonzero(bound < max_threshold_m)
                 if len(ii):
                     jobs[(ng, mp)].append((f, gi[ii], pj[jj], ga[ii], pa[jj]))
-    for (_, _), items in jobs.items():
-        a = np.concatenate([it[3] for it in items])
-        b = np.concatenate([it[4] for it in items])
-        dist = frechet_batch(a, b)
+    for items in jobs.values():
+        dist = frechet_batch(np.concatenate([it[3] for it in items]), np.concatenate([it[4] for it in items]))
         s = 0
         for f, gi, pj, _, _ in items:
             k = len(gi)
             out[f][gi, pj] = dist[s : s + k] * factors[f][gi]
             s += k
     return out
+
+
+def _end_point_bound(ga: np.ndarray, pa: np.ndarray) -> np.ndarray:
+    """max(‖g_1 − p_1‖, ‖g_n − p_m‖) for ``ga [n, P, 3]``, ``pa [m, Q, 3]`` → ``[n, m]`` float64, computed with the
+    very operations of the Fréchet cell distance (difference, squares summed in x, y, z order, square root), so that
+    the bound never exceeds F. Coordinates first, so that every operation runs on contiguous ``[n, m]`` arrays."""
+    g = ga[:, [0, -1], :].astype(np.float64).transpose(1, 2, 0)  # [2, 3, n]
+    p = pa[:, [0, -1], :].astype(np.float64).transpose(1, 2, 0)  # [2, 3, m]
+    bound = None
+    for e in (0, 1):
+        dx = g[e, 0][:, None] - p[e, 0][None, :]
+        dy = g[e, 1][:, None] - p[e, 1][None, :]
+        dz = g[e, 2][:, None] - p[e, 2][None, :]
+        d = np.sqrt(dx * dx + dy * dy + dz * dz)
+        bound = d if bound is None else np.maximum(bound, d)
+    return bound

@@ -17,8 +17,8 @@ from ..errors import EvaluationInputError
 from .det import average_precision, mean_float32
 from .distance import relaxed_distances
 from .frame_data import LaneSet
-from .matching import match_frame
-from .top import frame_vertex_aps
+from .matching import match_thresholds
+from .top import vertex_aps_of_frames
 
 THRESHOLDS_M = (1.0, 2.0, 3.0)
 
@@ -97,34 +97,48 @@ def evaluate(
     return result
 
 
+def _matched_pred_of_gt(n_gt: int, matched: np.ndarray) -> np.ndarray:
+    """Inverse of the matching: for each GT lane, the index of its prediction or −1."""
+    out = np.full(n_gt, -1, dtype=np.int64)
+    hit = np.nonzero(matched >= 0)[0]
+    out[matched[hit]] = hit
+    return out
+
+
 def _evaluate_pairs(pairs: list[tuple[LaneSet, LaneSet]], thresholds_m: tuple[float, ...]) -> EvaluationResult:
     dists = relaxed_distances(pairs, max_threshold_m=max(thresholds_m))
     n_gt = sum(len(g) for g, _ in pairs)
     n_pred = sum(len(p) for _, p in pairs)
     confidence = np.concatenate([p.confidence for _, p in pairs]) if n_pred else np.zeros(0)
+    # per frame, per threshold: the matched GT index of every prediction (−1: none)
+    frame_matches = [match_thresholds(d, p.confidence, thresholds_m) for d, (_, p) in zip(dists, pairs)]
+    with_gt = [f for f, (g, _) in enumerate(pairs) if len(g)]  # frames without GT lanes have no vertices
+    vertex_aps = vertex_aps_of_frames(
+        [
+            (
+                pairs[f][0].topology_lclc,
+                pairs[f][1].topology_lclc,
+                [_matched_pred_of_gt(len(pairs[f][0]), m) for m in frame_matches[f]],
+            )
+            for f in with_gt
+        ]
+    )
     det: dict[str, float] = {}
     top: dict[str, float] = {}
     matches: dict[str, list] = {}
     tps: dict[str, int] = {}
     all_vertex_aps: list[np.ndarray] = []
     aps = []
-    for tau in thresholds_m:
+    for t, tau in enumerate(thresholds_m):
         key = str(float(tau))
-        per_frame = [match_frame(d, p.confidence, tau) for d, (_, p) in zip(dists, pairs)]
+        per_frame = [ms[t] for ms in frame_matches]
         is_tp = np.concatenate(per_frame) >= 0 if n_pred else np.zeros(0, dtype=bool)
         ap = average_precision(confidence, is_tp, n_gt)
         aps.append(ap)
         det[key] = float(ap)
         tps[key] = int(is_tp.sum())
-        matches[key] = [[int(x) if x >= 0 else None for x in m] for m in per_frame]
-        vertex = []
-        for (g, p), m in zip(pairs, per_frame):
-            if len(g) == 0:
-                continue
-            matched_pred_of_gt = np.full(len(g), -1, dtype=np.int64)
-            hit = np.nonzero(m >= 0)[0]
-            matched_pred_of_gt[m[hit]] = hit
-            vertex.append(frame_vertex_aps(g.topology_lclc, p.topology_lclc, matched_pred_of_gt))
+        matches[key] = [[None if x < 0 else x for x in m.tolist()] for m in per_frame]
+        vertex = [v[t] for v in vertex_aps]
         v = np.concatenate(vertex) if vertex else np.zeros(0)
         all_vertex_aps.append(v)
         top[key] = float(v.mean()) if len(v) else 0.0

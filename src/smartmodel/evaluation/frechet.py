@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 
-def frechet_batch(a: np.ndarray, b: np.ndarray, chunk_pairs: int = 65536) -> np.ndarray:
+def frechet_batch(a: np.ndarray, b: np.ndarray, chunk_pairs: int = 4096) -> np.ndarray:
     """F for ``a`` ``[B, n, 3]`` and ``b`` ``[B, m, 3]`` → ``[B]`` float64."""
     a = np.asarray(a, dtype=np.float64)
     b = np.asarray(b, dtype=np.float64)
@@ -25,18 +25,26 @@ def frechet_batch(a: np.ndarray, b: np.ndarray, chunk_pairs: int = 65536) -> np.
 
 
 def _frechet_chunk(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """The recurrence with the batch as the last, contiguous axis (``[n, m, B]``), in preallocated buffers small
+    enough for the cache: every step reads and writes whole cache lines (``[B, n, m]`` made it a strided gather)."""
     n, m = a.shape[1], b.shape[1]
-    diff = a[:, :, None, :] - b[:, None, :, :]  # [B, n, m, 3]
-    d = np.sqrt(diff[..., 0] ** 2 + diff[..., 1] ** 2 + diff[..., 2] ** 2)  # [B, n, m], sum in x, y, z order
-    prev = np.maximum.accumulate(d[:, 0, :], axis=1)  # row 0: C(1, j)
+    at = np.ascontiguousarray(a.transpose(1, 2, 0))  # [n, 3, B]
+    bt = np.ascontiguousarray(b.transpose(1, 2, 0))  # [m, 3, B]
+    d = np.square(at[:, None, 0] - bt[None, :, 0])  # [n, m, B]; squares summed in x, y, z order, as d(i, j) reads
+    d += np.square(at[:, None, 1] - bt[None, :, 1])
+    d += np.square(at[:, None, 2] - bt[None, :, 2])
+    np.sqrt(d, out=d)
+    prev = np.maximum.accumulate(d[0], axis=0)  # row 0: C(1, j), [m, B]
+    row = np.empty_like(prev)
+    best = np.empty_like(prev[0])
     for i in range(1, n):
-        row = np.empty_like(prev)
-        row[:, 0] = np.maximum(prev[:, 0], d[:, i, 0])
+        np.maximum(prev[0], d[i, 0], out=row[0])
         for j in range(1, m):
-            best = np.minimum(np.minimum(prev[:, j], row[:, j - 1]), prev[:, j - 1])
-            row[:, j] = np.maximum(best, d[:, i, j])
-        prev = row
-    return prev[:, m - 1]
+            np.minimum(prev[j], row[j - 1], out=best)
+            np.minimum(best, prev[j - 1], out=best)
+            np.maximum(best, d[i, j], out=row[j])
+        prev, row = row, prev
+    return prev[m - 1].copy()
 
 
 def frechet_pair(a: np.ndarray, b: np.ndarray) -> float:

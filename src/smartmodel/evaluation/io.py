@@ -1,53 +1,56 @@
-"""Reading ground truth and predictions for the evaluator.
+"""Reading ground truth and predictions for the evaluator, by the path's suffix.
 
-Accepted forms:
-* our JSON: ``{frame_key: {"lane_centerline": [{"id", "points", "confidence"?}], "topology_lclc": [[…]]}}``
-  (GT without confidences; optional per-frame ``"city"`` used by ``--by city``);
-* the official OpenLane-V2 submission pickle (``{"results": {(split, segment, timestamp): {"predictions": …}}}``)
-  and OpenLane-V2 ground-truth pickles keyed by the same tuples (annotation dicts, or ``{"annotation": …}``);
-* a dataset folder of our Parquet shards (ground truth from ``lane_points`` / ``lane_succ``).
-Tuple keys become ``"split/segment/timestamp"``.
+* ``.json``: our JSON form (see ``mapping``), parsed with msgspec; the standard library's parser is the fallback for
+  files msgspec rejects (``NaN`` tokens), so that such files get the evaluator's own error message;
+* ``.pkl`` / ``.pickle``: the official OpenLane-V2 submission pickle, or OpenLane-V2 ground-truth pickles;
+* ``.npz``: the compact binary form (``lanes_npz``), written by ``write.write_predictions``;
+* a folder: a dataset of our Parquet shards (ground truth from ``lane_points`` / ``lane_succ``).
+
+Parsing creates millions of small lists; the cyclic garbage collector is paused meanwhile (it would otherwise walk
+them again and again: orjson took 4.2 s with it on and 1.0 s with it paused on 189 MB of predictions).
 """
 
 from __future__ import annotations
 
+import gc
 import json
 import pickle
+from contextlib import contextmanager
 from pathlib import Path
 
 from ..errors import EvaluationInputError
 from .frame_data import LaneSet
+from .mapping import frame_key, lane_sets_from_mapping
+
+__all__ = ["frame_key", "lane_sets_from_mapping", "load_lane_sets", "read_json"]
+
+PICKLE_SUFFIXES = (".pkl", ".pickle")
 
 
-def frame_key(key) -> str:
-    if isinstance(key, (tuple, list)):
-        return "/".join(str(k) for k in key)
-    return str(key)
+@contextmanager
+def gc_paused():
+    was_enabled = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if was_enabled:
+            gc.enable()
 
 
-def lane_sets_from_mapping(data: dict, is_gt: bool, source: str) -> dict[str, LaneSet]:
-    if not isinstance(data, dict):
-        raise EvaluationInputError(f"{source}: expected a mapping of frame keys to frames")
-    if "results" in data and isinstance(data["results"], dict):
-        data = data["results"]  # official submission
-    out: dict[str, LaneSet] = {}
-    for key, frame in data.items():
-        k = frame_key(key)
-        if isinstance(frame, dict) and "predictions" in frame:
-            frame = frame["predictions"]
-        if isinstance(frame, dict) and "annotation" in frame:
-            frame = frame["annotation"]
-        if not isinstance(frame, dict) or "lane_centerline" not in frame:
-            raise EvaluationInputError(f"{source}: frame {k!r} has no 'lane_centerline' list")
-        meta = {m: frame[m] for m in ("city", "scenario_id") if m in frame}
-        try:
-            out[k] = LaneSet.build(k, frame["lane_centerline"], frame.get("topology_lclc"), is_gt, meta)
-        except EvaluationInputError as exc:
-            raise EvaluationInputError(f"{source}: {exc}") from None
-    return out
+def read_json(path: Path):
+    import msgspec
+
+    data = path.read_bytes()
+    try:
+        return msgspec.json.decode(data)
+    except msgspec.DecodeError:
+        return json.loads(data)  # NaN / Infinity tokens, which the lane checks then report by frame and lane
 
 
-def load_lane_sets(path: str | Path, is_gt: bool, split: str | None = None, splits_file: str | None = None) -> dict[str, LaneSet]:
+def load_lane_sets(
+    path: str | Path, is_gt: bool, split: str | None = None, splits_file: str | None = None
+) -> dict[str, LaneSet]:
     p = Path(path)
     if p.is_dir():
         from .shard_gt import gt_from_dataset
@@ -55,12 +58,17 @@ def load_lane_sets(path: str | Path, is_gt: bool, split: str | None = None, spli
         return gt_from_dataset(p, split=split, splits_file=splits_file)
     if not p.is_file():
         raise EvaluationInputError(f"{p}: file not found")
-    try:
-        if p.suffix in (".pkl", ".pickle"):
-            with p.open("rb") as fh:
-                data = pickle.load(fh)
-        else:
-            data = json.loads(p.read_text())
-    except (OSError, ValueError, pickle.UnpicklingError, EOFError) as exc:
-        raise EvaluationInputError(f"{p}: cannot read ({type(exc).__name__}: {exc})") from None
-    return lane_sets_from_mapping(data, is_gt, str(p))
+    if p.suffix == ".npz":
+        from .lanes_npz import read_lanes_npz
+
+        return read_lanes_npz(p, is_gt)
+    with gc_paused():
+        try:
+            if p.suffix in PICKLE_SUFFIXES:
+                with p.open("rb") as fh:
+                    data = pickle.load(fh)
+            else:
+                data = read_json(p)
+        except (OSError, ValueError, pickle.UnpicklingError, EOFError) as exc:
+            raise EvaluationInputError(f"{p}: cannot read ({type(exc).__name__}: {exc})") from None
+        return lane_sets_from_mapping(data, is_gt, str(p))

@@ -14,17 +14,25 @@ import numpy as np
 
 def match_frame(dist: np.ndarray, confidence: np.ndarray, threshold_m: float) -> np.ndarray:
     """``dist`` ``[N, M]`` relaxed distances, ``confidence`` ``[M]`` → ``[M]`` int (GT index or −1)."""
+    return match_thresholds(dist, confidence, (threshold_m,))[0]
+
+
+def match_thresholds(dist: np.ndarray, confidence: np.ndarray, thresholds_m) -> list[np.ndarray]:
+    """``match_frame`` for several thresholds: the nearest GT lanes and the confidence order are found once."""
     n, m = dist.shape
-    matched = np.full(m, -1, dtype=np.int64)
     if n == 0 or m == 0:
-        return matched
+        return [np.full(m, -1, dtype=np.int64) for _ in thresholds_m]
     nearest = np.argmin(dist, axis=0)  # first index on ties
     d_star = dist[nearest, np.arange(m)]
     order = np.argsort(-confidence, kind="stable")
-    candidates = order[d_star[order] < threshold_m]
-    if len(candidates) == 0:
-        return matched
-    _, first = np.unique(nearest[candidates], return_index=True)
-    winners = candidates[first]
-    matched[winners] = nearest[winners]
-    return matched
+    d_ordered = d_star[order]
+    out = []
+    for tau in thresholds_m:
+        matched = np.full(m, -1, dtype=np.int64)
+        candidates = order[d_ordered < tau]
+        if len(candidates):
+            _, first = np.unique(nearest[candidates], return_index=True)
+            winners = candidates[first]
+            matched[winners] = nearest[winners]
+        out.append(matched)
+    return out

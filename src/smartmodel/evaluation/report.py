@@ -24,4 +24,6 @@ def print_table(result: EvaluationResult, title: str = "OpenLane-V2 lane metrics
     if result.OLS is not None:
         console.print(f"OLS = {result.OLS:.4f}")
     if result.ignored_pred_frames:
-        console.print(f"[yellow]{result.ignored_pred_frames} prediction frame(s) not in the ground truth were ignored[/yellow]")
+        console.print(
+            f"[yellow]{result.ignored_pred_frames} prediction frame(s) not in the ground truth were ignored[/yellow]"
+        )

@@ -7,8 +7,10 @@ from pathlib import Path
 from smartdata.dataset.gt_export import ground_truth_json
 
 from .frame_data import LaneSet
-from .io import lane_sets_from_mapping
+from .mapping import lane_sets_from_mapping
 
 
-def gt_from_dataset(dataset_dir: Path, split: str | None = None, splits_file: str | Path | None = None) -> dict[str, LaneSet]:
+def gt_from_dataset(
+    dataset_dir: Path, split: str | None = None, splits_file: str | Path | None = None
+) -> dict[str, LaneSet]:
     return lane_sets_from_mapping(ground_truth_json(dataset_dir, split, splits_file), True, str(dataset_dir))

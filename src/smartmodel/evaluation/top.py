@@ -11,6 +11,8 @@ TOP_ll = mean of all 2N vertex APs over frames and thresholds.
 
 from __future__ import annotations
 
+from collections import defaultdict
+
 import numpy as np
 
 FILL_SCORE = 0.5 + 2.0**-23
@@ -47,6 +49,34 @@ def vertex_ap_rows(scores: np.ndarray, truth: np.ndarray) -> np.ndarray:
 
 def frame_vertex_aps(gt_adj: np.ndarray, pred_scores: np.ndarray, matched_pred_of_gt: np.ndarray) -> np.ndarray:
     """The 2N vertex APs of one frame: N rows (successors) then N columns (predecessors)."""
-    s = score_matrix(gt_adj, pred_scores, matched_pred_of_gt)
-    a = gt_adj.astype(np.int64)
-    return vertex_ap_rows(np.concatenate([s, s.T]), np.concatenate([a, a.T]))
+    return vertex_aps_of_frames([(gt_adj, pred_scores, [matched_pred_of_gt])])[0][0]
+
+
+def vertex_aps_of_frames(
+    frames: list[tuple[np.ndarray, np.ndarray, list[np.ndarray]]], max_rows: int = 32768
+) -> list[list[np.ndarray]]:
+    """``frame_vertex_aps`` for many frames ``(gt_adj [N, N], pred_scores [M, M], [matched_pred_of_gt [N]] per
+    threshold)`` → per frame, per threshold, the 2N vertex APs. Rows are independent, so the rows of all frames with
+    the same N are ranked in one call (up to ``max_rows`` at a time): a few calls instead of one per frame."""
+    out: list[list[np.ndarray]] = [[] for _ in frames]
+    by_size: dict[int, list[int]] = defaultdict(list)
+    for f, (adj, _, _) in enumerate(frames):
+        by_size[len(adj)].append(f)
+    for n, idx in by_size.items():
+        per_frame = 2 * n * len(frames[idx[0]][2])
+        step = max(1, max_rows // max(per_frame, 1))
+        for c in range(0, len(idx), step):
+            chunk = idx[c : c + step]
+            scores, truth = [], []
+            for f in chunk:
+                adj, pred, matched = frames[f]
+                a = adj.astype(np.int8)
+                for m in matched:
+                    s = score_matrix(adj, pred, m)
+                    scores += [s, s.T]
+                    truth += [a, a.T]
+            aps = vertex_ap_rows(np.concatenate(scores), np.concatenate(truth))
+            for k, f in enumerate(chunk):
+                mine = aps[k * per_frame : (k + 1) * per_frame]
+                out[f] = [mine[t * 2 * n : (t + 1) * 2 * n] for t in range(len(frames[f][2]))]
+    return out

@@ -41,9 +41,17 @@ def sigmoid_focal(logits: torch.Tensor, targets: torch.Tensor, alpha: float = 0.
 
 
 class SetCriterion(nn.Module):
-    def __init__(self, w_cls: float, w_pts: float, w_topo: float, aux_loss: bool = True, quality_cls: bool = True) -> None:
+    def __init__(
+        self, w_cls: float, w_pts: float, w_topo: float, aux_loss: bool = True, quality_cls: bool = True
+    ) -> None:
         super().__init__()
-        self.w_cls, self.w_pts, self.w_topo, self.aux_loss, self.quality_cls = w_cls, w_pts, w_topo, aux_loss, quality_cls
+        self.w_cls, self.w_pts, self.w_topo, self.aux_loss, self.quality_cls = (
+            w_cls,
+            w_pts,
+            w_topo,
+            aux_loss,
+            quality_cls,
+        )
 
     def forward(self, outputs: dict, targets: list[dict]) -> dict:
         losses = self.layer_loss(outputs, targets)
@@ -71,4 +79,9 @@ class SetCriterion(nn.Module):
         l_cls = (quality_focal(logits, cls_t) if self.quality_cls else sigmoid_focal(logits, cls_t)) / n_gt
         l_topo = sigmoid_focal(topo, topo_t) / n_gt if topo is not None else logits.new_zeros(())
         loss = self.w_cls * l_cls + self.w_pts * l_pts / n_gt + self.w_topo * l_topo
-        return {"loss": loss, "loss_cls": l_cls.detach(), "loss_pts": (l_pts / n_gt).detach(), "loss_topo": l_topo.detach()}
+        return {
+            "loss": loss,
+            "loss_cls": l_cls.detach(),
+            "loss_pts": (l_pts / n_gt).detach(),
+            "loss_topo": l_topo.detach(),
+        }

@@ -2,8 +2,8 @@
 
 * class: MLP → logit ``[B, Q]``;
 * points: MLP → ``[B, Q, 11, 3]`` in normalised ego coordinates (sigmoid; x over [−50, 50], y over
-  [−25, 25] with a 5 m margin, z over [−5, 5] m), as offsets (in logit space) from the query's base lane
-  (see ``lane_decoder``);
+  [−25, 25] with a 5 m margin, z over [−5, 5] m: ``smartmodel.point_norm``), as offsets (in logit space) from the
+  query's base lane (see ``lane_decoder``);
 * topology: logit_ij = MLP(ReLU(W_a a_i + W_b b_j)) — the first layer of the pair classifier is split
   into a "from" and a "to" projection and added by broadcasting (``[B, Q, 1, C] + [B, 1, Q, C]``), never
   materialising the concatenated ``[B, Q, Q, 2D]`` pair tensor; plus a learned term of the gap between
@@ -19,9 +19,10 @@ import math
 import torch
 from torch import nn
 
-# normalisation range: the region plus a 5 m margin, so points on the region's edge stay reachable by a sigmoid
-RANGE_LO = torch.tensor([-55.0, -30.0, -5.0])
-RANGE_HI = torch.tensor([55.0, 30.0, 5.0])
+from ..point_norm import RANGE_HI, RANGE_LO, denormalise_points, normalise_points
+
+# normalisation range (``point_norm``): the region plus a 5 m margin, so points on its edge stay reachable by a sigmoid
+__all__ = ["RANGE_HI", "RANGE_LO", "LaneHeads", "denormalise_points", "normalise_points"]
 
 
 def mlp(d_in: int, d_hidden: int, d_out: int, layers: int = 3) -> nn.Sequential:
@@ -34,8 +35,15 @@ def mlp(d_in: int, d_hidden: int, d_out: int, layers: int = 3) -> nn.Sequential:
 
 
 class TopologyHead(nn.Module):
+    """Without autograd (``fast``), the ``[B, Q, Q, C]`` pair tensor is built and reduced in blocks of about
+    ``CHUNK_PAIRS`` pairs, small enough to stay in the cache (at Q = 200, C = 256 the whole tensor is 41 MB a frame,
+    and every one of its four element-wise passes went through memory)."""
+
+    CHUNK_PAIRS = 4096
+
     def __init__(self, d_model: int, hidden: int) -> None:
         super().__init__()
+        self.fast = True
         self.w_a = nn.Linear(d_model, hidden)
         self.w_b = nn.Linear(d_model, hidden, bias=False)
         self.rest = nn.Sequential(nn.ReLU(), nn.Linear(hidden, hidden), nn.ReLU(), nn.Linear(hidden, 1))
@@ -43,7 +51,21 @@ class TopologyHead(nn.Module):
     def forward(self, q: torch.Tensor) -> torch.Tensor:
         a = self.w_a(q).unsqueeze(2)  # [B, Q, 1, C]
         b = self.w_b(q).unsqueeze(1)  # [B, 1, Q, C]
+        if self.fast and not torch.is_grad_enabled():
+            return self._in_blocks(a, b)
         return self.rest(a + b).squeeze(-1)  # [B, Q, Q]
+
+    def _in_blocks(self, a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+        hidden, last = self.rest[1], self.rest[3]
+        bsz, nq = a.shape[0], a.shape[1]
+        out = a.new_empty(bsz, nq, b.shape[2])
+        rows = max(1, self.CHUNK_PAIRS // b.shape[2])
+        for f in range(bsz):
+            for i in range(0, nq, rows):
+                x = torch.relu_(a[f, i : i + rows] + b[f])  # [r, Q, C]
+                x = torch.relu_(hidden(x))
+                out[f, i : i + rows] = last(x).squeeze(-1)
+        return out
 
 
 class SimpleGCN(nn.Module):
@@ -79,8 +101,13 @@ class LaneHeads(nn.Module):
         nn.init.zeros_(self.pts[-1].weight)  # start from the base lanes exactly (an SD proposal is kept as is)
         nn.init.zeros_(self.pts[-1].bias)
 
-    def forward(self, q: torch.Tensor, base_points: torch.Tensor | None = None, topology: bool = True,
-                prior_topology: torch.Tensor | None = None) -> dict:
+    def forward(
+        self,
+        q: torch.Tensor,
+        base_points: torch.Tensor | None = None,
+        topology: bool = True,
+        prior_topology: torch.Tensor | None = None,
+    ) -> dict:
         """``base_points [B, Q, P, 3]`` (normalised): each query's base lane, from which the points are offsets in
         logit space. ``topology=False`` (intermediate decoder layers): scores and points only, no GCN, no pairs."""
         if topology:
@@ -95,7 +122,9 @@ class LaneHeads(nn.Module):
         out = {"pred_logits": self.cls(q).squeeze(-1), "pred_points": pts, "queries": q}
         if topology:
             out["pred_topology"] = self.topo(q) + self.topo_geometry(pts.detach())
-            if prior_topology is not None:  # [B, Q, Q] links known in advance (SD proposals), weighted by a learned scalar
+            if (
+                prior_topology is not None
+            ):  # [B, Q, Q] links known in advance (SD proposals), weighted by a learned scalar
                 out["pred_topology"] = out["pred_topology"] + self.topo_prior_weight * prior_topology
         return out
 
@@ -104,17 +133,5 @@ class LaneHeads(nn.Module):
         predecessor ends, so this is the strongest single cue; its weights are learned."""
         ends = denormalise_points(points01[:, :, -1, :2].contiguous())
         starts = denormalise_points(points01[:, :, 0, :2].contiguous())
-        gap = torch.cdist(ends, starts)  # [B, Q, Q]
+        gap = torch.cdist(ends, starts, compute_mode="donot_use_mm_for_euclid_dist")  # [B, Q, Q], exact near 0
         return self.topo_gap(torch.stack([torch.exp(-gap / 1.0), torch.exp(-gap / 4.0)], dim=-1)).squeeze(-1)
-
-
-def normalise_points(points_m: torch.Tensor) -> torch.Tensor:
-    lo, hi = RANGE_LO.to(points_m), RANGE_HI.to(points_m)
-    return ((points_m - lo) / (hi - lo)).clamp(0, 1)
-
-
-def denormalise_points(points01: torch.Tensor) -> torch.Tensor:
-    """Normalised ``[..., 3]`` (or ``[..., 2]``: x, y only) → ego metres."""
-    c = points01.shape[-1]
-    lo, hi = RANGE_LO[:c].to(points01), RANGE_HI[:c].to(points01)
-    return points01 * (hi - lo) + lo

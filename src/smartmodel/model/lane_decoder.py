@@ -21,6 +21,7 @@ from __future__ import annotations
 import torch
 from torch import nn
 
+from ..config import ModelConfig
 from .deformable_attention import MSDeformAttn
 from .positional import sinusoidal
 from .reference_points import sampling_references, uv_to_points01
@@ -29,16 +30,27 @@ PROPOSAL_FREQS = 4
 
 
 class DecoderLayer(nn.Module):
-    def __init__(self, d_model: int, n_heads: int, n_points: int, ffn_dim: int, dropout: float, sat_levels: int = 0) -> None:
+    def __init__(
+        self, *, d_model: int, n_heads: int, n_points: int, ffn_dim: int, dropout: float, sat_levels: int = 0
+    ) -> None:
         super().__init__()
         self.self_attn = nn.MultiheadAttention(d_model, n_heads, dropout, batch_first=True)
         self.cross = MSDeformAttn(d_model, n_heads, 1, n_points)
         self.sat_cross = MSDeformAttn(d_model, n_heads, sat_levels, n_points) if sat_levels else None
         self.norm1, self.norm2, self.norm3 = nn.LayerNorm(d_model), nn.LayerNorm(d_model), nn.LayerNorm(d_model)
         self.norm_sat = nn.LayerNorm(d_model) if sat_levels else None
-        self.ffn = nn.Sequential(nn.Linear(d_model, ffn_dim), nn.ReLU(), nn.Dropout(dropout), nn.Linear(ffn_dim, d_model))
+        self.ffn = nn.Sequential(
+            nn.Linear(d_model, ffn_dim), nn.ReLU(), nn.Dropout(dropout), nn.Linear(ffn_dim, d_model)
+        )
 
-    def forward(self, q: torch.Tensor, pos: torch.Tensor, refs: torch.Tensor, bev: torch.Tensor, sat: list[torch.Tensor] | None = None) -> torch.Tensor:
+    def forward(
+        self,
+        q: torch.Tensor,
+        pos: torch.Tensor,
+        refs: torch.Tensor,
+        bev: torch.Tensor,
+        sat: list[torch.Tensor] | None = None,
+    ) -> torch.Tensor:
         a, _ = self.self_attn(q + pos, q + pos, q, need_weights=False)
         q = self.norm1(q + a)
         q = self.norm2(q + self.cross(q + pos, refs, [bev]))
@@ -48,21 +60,52 @@ class DecoderLayer(nn.Module):
 
 
 class LaneDecoder(nn.Module):
-    def __init__(self, d_model: int, n_heads: int, num_queries: int, layers: int, n_points: int, ffn_dim: int, dropout: float,
-                 num_lane_points: int = 11, num_proposals: int = 0, sat_levels: int = 0) -> None:
+    def __init__(
+        self,
+        *,
+        d_model: int,
+        n_heads: int,
+        num_queries: int,
+        layers: int,
+        n_points: int,
+        ffn_dim: int,
+        dropout: float,
+        num_lane_points: int = 11,
+        num_proposals: int = 0,
+        sat_levels: int = 0,
+    ) -> None:
         super().__init__()
-        self.n_points, self.num_lane_points, self.num_proposals = n_points, num_lane_points, min(num_proposals, num_queries)
+        self.n_points, self.num_lane_points = n_points, num_lane_points
+        self.num_proposals = min(num_proposals, num_queries)
         self.query = nn.Embedding(num_queries, d_model)
         self.query_pos = nn.Embedding(num_queries, d_model)
         self.ref = nn.Linear(d_model, 2)
-        self.layers = nn.ModuleList(DecoderLayer(d_model, n_heads, n_points, ffn_dim, dropout, sat_levels) for _ in range(layers))
+        self.layers = nn.ModuleList(
+            DecoderLayer(
+                d_model=d_model,
+                n_heads=n_heads,
+                n_points=n_points,
+                ffn_dim=ffn_dim,
+                dropout=dropout,
+                sat_levels=sat_levels,
+            )
+            for _ in range(layers)
+        )
         if self.num_proposals:
             in_dim = num_lane_points * 2 * 2 * PROPOSAL_FREQS + 1
             self.proposal_embed = nn.Sequential(nn.Linear(in_dim, d_model), nn.ReLU(), nn.Linear(d_model, 2 * d_model))
 
-    def forward(self, bev: torch.Tensor, heads: nn.Module, refine: bool = True, proposals: torch.Tensor | None = None,
-                proposal_mask: torch.Tensor | None = None, proposal_conf: torch.Tensor | None = None,
-                proposal_topology: torch.Tensor | None = None, sat: list[torch.Tensor] | None = None) -> list[dict]:
+    def forward(
+        self,
+        bev: torch.Tensor,
+        heads: nn.Module,
+        refine: bool = True,
+        proposals: torch.Tensor | None = None,
+        proposal_mask: torch.Tensor | None = None,
+        proposal_conf: torch.Tensor | None = None,
+        proposal_topology: torch.Tensor | None = None,
+        sat: list[torch.Tensor] | None = None,
+    ) -> list[dict]:
         b = bev.shape[0]
         nq = self.query.weight.shape[0]
         prior = None
@@ -82,6 +125,8 @@ class LaneDecoder(nn.Module):
                 prior = bev.new_zeros(b, nq, nq)
                 mm = proposal_mask[:, :n].float()
                 prior[:, :n, :n] = proposal_topology[:, :n, :n] * mm[:, :, None] * mm[:, None, :]
+        if sat is not None and any(getattr(layer.sat_cross, "fast", False) for layer in self.layers):
+            sat = [s.contiguous(memory_format=torch.channels_last) for s in sat]  # once for all layers' samples
         outs = []
         for k, layer in enumerate(self.layers):
             q = layer(q, pos, sampling_references(base, self.n_points), bev, sat)
@@ -91,3 +136,19 @@ class LaneDecoder(nn.Module):
             if refine:
                 base = out["pred_points"].detach()
         return outs
+
+
+def build_lane_decoder(cfg: ModelConfig, use_sd: bool, use_sat: bool) -> LaneDecoder:
+    """The decoder of ``cfg``: SD proposal queries only with the SD modality, satellite levels only with the image."""
+    return LaneDecoder(
+        d_model=cfg.d_model,
+        n_heads=cfg.n_heads,
+        num_queries=cfg.num_queries,
+        layers=cfg.decoder_layers,
+        n_points=cfg.deform_points,
+        ffn_dim=cfg.ffn_dim,
+        dropout=cfg.dropout,
+        num_lane_points=cfg.num_points,
+        num_proposals=cfg.num_proposals if use_sd else 0,
+        sat_levels=cfg.decoder_sat_levels if use_sat else 0,
+    )

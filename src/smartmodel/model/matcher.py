@@ -13,12 +13,16 @@ from scipy.optimize import linear_sum_assignment
 
 
 @torch.no_grad()
-def hungarian_match(logits: torch.Tensor, points: torch.Tensor, gt_points: list[torch.Tensor], w_cls: float, w_pts: float) -> list[tuple[torch.Tensor, torch.Tensor]]:
+def hungarian_match(
+    logits: torch.Tensor, points: torch.Tensor, gt_points: list[torch.Tensor], w_cls: float, w_pts: float
+) -> list[tuple[torch.Tensor, torch.Tensor]]:
     """``logits [B, Q]``, ``points [B, Q, P, 3]``, ``gt_points[b] [G_b, P, 3]`` → per sample (query idx, gt idx)."""
     out = []
     prob = logits.sigmoid()
     alpha, gamma = 0.25, 2.0
-    cost_cls = alpha * (1 - prob) ** gamma * (-(prob + 1e-8).log()) - (1 - alpha) * prob**gamma * (-(1 - prob + 1e-8).log())
+    cost_cls = alpha * (1 - prob) ** gamma * (-(prob + 1e-8).log()) - (1 - alpha) * prob**gamma * (
+        -(1 - prob + 1e-8).log()
+    )
     for b, g in enumerate(gt_points):
         if len(g) == 0:
             empty = torch.zeros(0, dtype=torch.long)

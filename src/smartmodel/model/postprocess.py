@@ -15,8 +15,13 @@ from .heads import denormalise_points
 
 
 @torch.no_grad()
-def to_predictions(outputs: dict, frame_ids: list[str], max_lanes: int | None = None, min_score: float = 0.0,
-                   topology_threshold: float = 0.5) -> dict:
+def to_predictions(
+    outputs: dict,
+    frame_ids: list[str],
+    max_lanes: int | None = None,
+    min_score: float = 0.0,
+    topology_threshold: float = 0.5,
+) -> dict:
     if not 0.0 < topology_threshold < 1.0:
         raise ValueError(f"topology_threshold must lie in (0, 1), got {topology_threshold}")
     scores = outputs["pred_logits"].sigmoid().cpu()
@@ -30,7 +35,11 @@ def to_predictions(outputs: dict, frame_ids: list[str], max_lanes: int | None = 
         idx = order.numpy()
         out[fid] = {
             "lane_centerline": [
-                {"id": int(k), "points": np.round(pts[b, i].numpy().astype(np.float64), 3).tolist(), "confidence": float(scores[b, i])}
+                {
+                    "id": int(k),
+                    "points": np.round(pts[b, i].numpy().astype(np.float64), 3).tolist(),
+                    "confidence": float(scores[b, i]),
+                }
                 for k, i in enumerate(idx)
             ],
             "topology_lclc": np.round(topo[b][np.ix_(idx, idx)].numpy().astype(np.float64), 4).tolist(),

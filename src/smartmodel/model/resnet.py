@@ -1,8 +1,9 @@
 """ResNet-18/34/50 with torchvision's parameter names (``conv1``, ``bn1``, ``layer1.0.conv1`` …,
 ``downsample.0/1``), so ``backbone.load_state_dict(torch.load("resnet50-….pth"), strict=False)`` takes a
 user-supplied ImageNet checkpoint (its ``fc.*`` entries are the only unexpected keys: the classifier is
-not part of a feature backbone, and an unused parameter would break DDP). Nothing is downloaded. ``forward`` returns the last three stages
-(strides 8, 16, 32): ``[B, C2, H/8, W/8]``, ``[B, C3, H/16, W/16]``, ``[B, C4, H/32, W/32]``.
+not part of a feature backbone, and an unused parameter would break DDP). Nothing is downloaded. ``forward``
+returns the last three stages (strides 8, 16, 32):
+``[B, C2, H/8, W/8]``, ``[B, C3, H/16, W/16]``, ``[B, C4, H/32, W/32]``.
 """
 
 from __future__ import annotations
@@ -50,7 +51,11 @@ class Bottleneck(nn.Module):
         return self.relu(self.bn3(self.conv3(out)) + idt)
 
 
-_LAYOUT = {"resnet18": (BasicBlock, (2, 2, 2, 2)), "resnet34": (BasicBlock, (3, 4, 6, 3)), "resnet50": (Bottleneck, (3, 4, 6, 3))}
+_LAYOUT = {
+    "resnet18": (BasicBlock, (2, 2, 2, 2)),
+    "resnet34": (BasicBlock, (3, 4, 6, 3)),
+    "resnet50": (Bottleneck, (3, 4, 6, 3)),
+}
 
 
 class ResNet(nn.Module):
@@ -74,7 +79,10 @@ class ResNet(nn.Module):
     def _make_layer(self, block, planes: int, blocks: int, stride: int = 1) -> nn.Sequential:
         down = None
         if stride != 1 or self.inplanes != planes * block.expansion:
-            down = nn.Sequential(nn.Conv2d(self.inplanes, planes * block.expansion, 1, stride, bias=False), nn.BatchNorm2d(planes * block.expansion))
+            down = nn.Sequential(
+                nn.Conv2d(self.inplanes, planes * block.expansion, 1, stride, bias=False),
+                nn.BatchNorm2d(planes * block.expansion),
+            )
         mods = [block(self.inplanes, planes, stride, down)]
         self.inplanes = planes * block.expansion
         mods += [block(self.inplanes, planes) for _ in range(1, blocks)]

@@ -17,7 +17,17 @@ NUM_FREQS = 8
 
 
 class SDEncoder(nn.Module):
-    def __init__(self, d_model: int, n_heads: int, layers: int, num_points: int, num_attributes: int, ffn_dim: int, dropout: float) -> None:
+    def __init__(
+        self,
+        *,
+        d_model: int,
+        n_heads: int,
+        layers: int,
+        num_points: int,
+        num_attributes: int,
+        ffn_dim: int,
+        dropout: float,
+    ) -> None:
         super().__init__()
         in_dim = num_points * 2 * 2 * NUM_FREQS + num_attributes
         self.proj = nn.Sequential(nn.Linear(in_dim, d_model), nn.ReLU(), nn.Linear(d_model, d_model))

@@ -19,21 +19,31 @@ from __future__ import annotations
 import torch
 from torch import nn
 
+from smartdata.geometry.region import DEFAULT_REGION
+
+from .reference_points import LENGTH_M, WIDTH_M, X_MAX_M, Y_MAX_M
+
+HALF_EXTENT_M = DEFAULT_REGION.half_extent_m  # (x, y): SD points are normalised by these
+
 K_NEAREST = 2
 PER_POLYLINE = 5  # exp(−d/5), lateral, t_x, t_y, valid
 CHUNK_CELLS = 2048
 
 
 @torch.no_grad()
-def sd_geometry(points_norm: torch.Tensor, attrs: torch.Tensor, mask: torch.Tensor, cells01: torch.Tensor, k: int = K_NEAREST) -> torch.Tensor:
+def sd_geometry(
+    points_norm: torch.Tensor, attrs: torch.Tensor, mask: torch.Tensor, cells01: torch.Tensor, k: int = K_NEAREST
+) -> torch.Tensor:
     """The raw field ``[B, N, k · (5 + A)]`` (see the module docstring)."""
     b, m, _, _ = points_norm.shape
     a_dim = attrs.shape[-1]
-    pts = points_norm * points_norm.new_tensor([50.0, 25.0])  # ego metres
+    pts = points_norm * points_norm.new_tensor(HALF_EXTENT_M)  # ego metres
     seg_a, seg_b = pts[:, :, :-1], pts[:, :, 1:]  # [B, M, S, 2]
     seg = seg_b - seg_a
     seg_len2 = (seg**2).sum(-1).clamp_min(1e-6)
-    cells = torch.stack([50.0 - 100.0 * cells01[:, 1], 25.0 - 50.0 * cells01[:, 0]], dim=-1).to(pts)  # [N, 2] ego metres
+    cells = torch.stack([X_MAX_M - LENGTH_M * cells01[:, 1], Y_MAX_M - WIDTH_M * cells01[:, 0]], dim=-1).to(
+        pts
+    )  # [N, 2] m
     k = min(k, m)
     out = []
     for c0 in range(0, len(cells), CHUNK_CELLS):
@@ -54,7 +64,9 @@ def sd_geometry(points_norm: torch.Tensor, attrs: torch.Tensor, mask: torch.Tens
         lateral = tan_k[..., 0] * rel_k[..., 1] - tan_k[..., 1] * rel_k[..., 0]  # cross(t, c − a): + left
         valid = torch.isfinite(d2_k)
         dist = d2_k.clamp_max(1e6).sqrt()
-        geo = torch.stack([torch.exp(-dist / 5.0), (lateral / 10.0).clamp(-2, 2), tan_k[..., 0], tan_k[..., 1], valid.float()], dim=-1)
+        geo = torch.stack(
+            [torch.exp(-dist / 5.0), (lateral / 10.0).clamp(-2, 2), tan_k[..., 0], tan_k[..., 1], valid.float()], dim=-1
+        )
         geo = geo * valid[..., None]
         att = attrs.gather(1, m_idx.reshape(b, -1, 1).expand(-1, -1, a_dim)).view(b, k, -1, a_dim) * valid[..., None]
         out.append(torch.cat([geo, att], dim=-1).permute(0, 2, 1, 3).reshape(b, len(c), -1))  # [B, n, k·(5+A)]
@@ -65,7 +77,11 @@ class SDField(nn.Module):
     def __init__(self, d_model: int, num_attributes: int, k: int = K_NEAREST) -> None:
         super().__init__()
         self.k = k
-        self.mlp = nn.Sequential(nn.Linear(k * (PER_POLYLINE + num_attributes), d_model), nn.ReLU(), nn.Linear(d_model, d_model))
+        self.mlp = nn.Sequential(
+            nn.Linear(k * (PER_POLYLINE + num_attributes), d_model), nn.ReLU(), nn.Linear(d_model, d_model)
+        )
 
-    def forward(self, points_norm: torch.Tensor, attrs: torch.Tensor, mask: torch.Tensor, cells01: torch.Tensor) -> torch.Tensor:
+    def forward(
+        self, points_norm: torch.Tensor, attrs: torch.Tensor, mask: torch.Tensor, cells01: torch.Tensor
+    ) -> torch.Tensor:
         return self.mlp(sd_geometry(points_norm, attrs, mask, cells01, self.k))

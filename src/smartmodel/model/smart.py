@@ -1,8 +1,8 @@
 """The SMART map-prior model (Ye et al., ICRA 2025), DETR-style.
 
     SD polylines ──► SDEncoder (+ SDField) ─┐
-                                            ├─► BEVFusion (BEV query map: SD, then satellite) ─► LaneDecoder ─► heads (+GCN)
-    satellite crop ─► ResNet (C3–C5) ─► 1×1 ┘
+                                            ├─► BEVFusion (BEV query map: SD, then satellite) ─► LaneDecoder ─►
+    satellite crop ─► ResNet (C3–C5) ─► 1×1 ┘                                              heads (+GCN)
 
 Inputs: ``image [B, 3, H, W]`` (RGB in [0, 1], BEV convention), ``sd_points [B, M, 11, 2]`` (normalised to
 [−1, 1] by the region half-extents), ``sd_attrs [B, M, 13]``, ``sd_mask [B, M]``; with ``num_proposals``
@@ -19,9 +19,9 @@ from torch import nn
 from smartdata.sd.encoding import NUM_ATTRIBUTES
 
 from ..config import ModelConfig
-from .bev_fusion import BEVFusion
+from .bev_fusion import build_bev_fusion
 from .heads import LaneHeads
-from .lane_decoder import LaneDecoder
+from .lane_decoder import build_lane_decoder
 from .resnet import ResNet
 from .sd_encoder import SDEncoder
 from .sd_field import SDField
@@ -38,19 +38,28 @@ class SMART(nn.Module):
         self.use_sd = cfg.modality in ("both", "sd")
         self.use_sat = cfg.modality in ("both", "sat")
         if self.use_sd:
-            self.sd_encoder = SDEncoder(d, cfg.n_heads, cfg.sd_layers, cfg.num_points, NUM_ATTRIBUTES, cfg.ffn_dim, cfg.dropout)
+            self.sd_encoder = SDEncoder(
+                d_model=d,
+                n_heads=cfg.n_heads,
+                layers=cfg.sd_layers,
+                num_points=cfg.num_points,
+                num_attributes=NUM_ATTRIBUTES,
+                ffn_dim=cfg.ffn_dim,
+                dropout=cfg.dropout,
+            )
             self.sd_field = SDField(d, NUM_ATTRIBUTES) if cfg.sd_field else None
         if self.use_sat:
             self.backbone = ResNet(cfg.backbone, cfg.backbone_width)
-            self.input_proj = nn.ModuleList(nn.Sequential(nn.Conv2d(c, d, 1), nn.GroupNorm(min(32, d // 4), d)) for c in self.backbone.out_channels)
+            self.input_proj = nn.ModuleList(
+                nn.Sequential(nn.Conv2d(c, d, 1), nn.GroupNorm(min(32, d // 4), d)) for c in self.backbone.out_channels
+            )
             if cfg.decoder_sat_levels:  # the finest stage too (stride 4), for the decoder's direct look at the image
                 c1 = self.backbone.layer1[-1].conv1.in_channels
                 self.fine_proj = nn.Sequential(nn.Conv2d(c1, d, 1), nn.GroupNorm(min(32, d // 4), d))
             self.register_buffer("mean", torch.tensor(IMAGENET_MEAN).view(1, 3, 1, 1), persistent=False)
             self.register_buffer("std", torch.tensor(IMAGENET_STD).view(1, 3, 1, 1), persistent=False)
-        self.fusion = BEVFusion(d, cfg.n_heads, cfg.bev_h, cfg.bev_w, 3, cfg.deform_points, cfg.ffn_dim, cfg.dropout, cfg.modality)
-        self.decoder = LaneDecoder(d, cfg.n_heads, cfg.num_queries, cfg.decoder_layers, cfg.deform_points, cfg.ffn_dim, cfg.dropout,
-                                   cfg.num_points, cfg.num_proposals if self.use_sd else 0, cfg.decoder_sat_levels if self.use_sat else 0)
+        self.fusion = build_bev_fusion(cfg)
+        self.decoder = build_lane_decoder(cfg, self.use_sd, self.use_sat)
         self.heads = LaneHeads(d, cfg.num_points, cfg.gcn_layers, cfg.topo_dim)
 
     def bev_features(self, batch: dict) -> torch.Tensor:
@@ -74,8 +83,16 @@ class SMART(nn.Module):
 
     def forward(self, batch: dict) -> dict:
         bev, fine = self._encode(batch)
-        outs = self.decoder(bev, self.heads, self.cfg.refine_reference, batch.get("proposals"), batch.get("proposal_mask"),
-                            batch.get("proposal_conf"), batch.get("proposal_topology"), fine)
+        outs = self.decoder(
+            bev,
+            self.heads,
+            self.cfg.refine_reference,
+            batch.get("proposals"),
+            batch.get("proposal_mask"),
+            batch.get("proposal_conf"),
+            batch.get("proposal_topology"),
+            fine,
+        )
         out = outs[-1]
         out["aux"] = outs[:-1]  # earlier layers' predictions, for the auxiliary losses
         out["bev"] = bev
