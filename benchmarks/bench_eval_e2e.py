@@ -160,7 +160,7 @@ def main() -> None:
                     [
                         sys.executable,
                         "-m",
-                        "smartdata.cli",
+                        "smartmodel.cli",
                         "eval",
                         "--gt",
                         str(files["gt"]),

@@ -117,7 +117,7 @@ def _build(pipe: Path, out: Path) -> dict:
         [
             sys.executable,
             "-m",
-            "smartdata.cli",
+            "smartmodel.cli",
             "dataset",
             "build",
             str(pipe),

@@ -8,6 +8,8 @@
 #   sat_budget     sat   [train] schedule = "budget": cosine over the minutes, ends annealed
 #   sat_dense      sat   budget + dense_aux (lane heatmap / direction / offset heads on the stride-4 features)
 #   both_dense     both  budget + dense_aux
+#   both_budget    both  budget, no dense heads (only when ROWS names it)
+# ROWS="sat_base sat_budget" trains only those rows (two at a time); the summary covers every row trained so far.
 # Then: calibrate on 400 training frames, predict the validation split, evaluate, and print one line per row.
 set -euo pipefail
 OUT=${1:-out/pieces}
@@ -56,12 +58,23 @@ TOML
   $SMART eval --gt "$OUT/gt_val.json" --pred "$OUT/pred_$NAME.json" --json > "$OUT/eval_$NAME.json"
 }
 STEPS_SAT=$(python3 -c "print(int(7.5 * $MINUTES * 60 / 4 * 0.95))")
-run sat_base sat steps "$STEPS_SAT" false &
-run sat_budget sat budget 1000000 false &
-wait
-run sat_dense sat budget 1000000 true &
-run both_dense both budget 1000000 true &
-wait
+ROWS=${ROWS:-"sat_base sat_budget sat_dense both_dense"}  # the rows to (re)train, two at a time
+row() {
+  case $1 in
+    sat_base) run sat_base sat steps "$STEPS_SAT" false ;;
+    sat_budget) run sat_budget sat budget 1000000 false ;;
+    sat_dense) run sat_dense sat budget 1000000 true ;;
+    both_dense) run both_dense both budget 1000000 true ;;
+    both_budget) run both_budget both budget 1000000 false ;;
+  esac
+}
+set -- $ROWS
+while [ $# -gt 0 ]; do
+  row "$1" &
+  if [ $# -gt 1 ]; then row "$2" & shift; fi
+  shift
+  wait
+done
 for f in "$OUT"/eval_*.json; do
   n=$(basename "$f" .json); n=${n#eval_}
   steps=$(python3 -c "import json; r=[json.loads(l) for l in open('$OUT/run_$n/metrics.jsonl')] if '$n' != 'sd_baseline' else []; s=[x['step'] for x in r if 'loss' in x]; print(s[-1] if s else '-')" 2>/dev/null || echo -)

@@ -53,5 +53,5 @@ row_group_rows = 8
 
 def smart(*args, **kw):
     return subprocess.run(
-        [sys.executable, "-m", "smartdata.cli", *map(str, args)], capture_output=True, text=True, **kw
+        [sys.executable, "-m", "smartmodel.cli", *map(str, args)], capture_output=True, text=True, **kw
     )

@@ -12,7 +12,7 @@ from .conftest import AV2, FORECAST_DIR, SENSOR_DIR
 
 
 def smart(*args):
-    return subprocess.run([sys.executable, "-m", "smartdata.cli", *map(str, args)], capture_output=True, text=True)
+    return subprocess.run([sys.executable, "-m", "smartmodel.cli", *map(str, args)], capture_output=True, text=True)
 
 
 def test_frames_json_2hz():

@@ -83,7 +83,7 @@ def test_kill_9_then_resume_gives_the_same_rows(tmp_path, reference, sim_cache, 
     ds_ref, pipe = reference
     out = tmp_path / "ds"
     proc = subprocess.Popen(
-        [sys.executable, "-m", "smartdata.cli", "dataset", "build", pipe, "--out", out, "--workers", "1"],
+        [sys.executable, "-m", "smartmodel.cli", "dataset", "build", pipe, "--out", out, "--workers", "1"],
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
     )

@@ -14,7 +14,7 @@ EXPECTED = json.loads((CASES / "expected.json").read_text())["cases"]
 
 
 def smart(*args):
-    return subprocess.run([sys.executable, "-m", "smartdata.cli", *map(str, args)], capture_output=True, text=True)
+    return subprocess.run([sys.executable, "-m", "smartmodel.cli", *map(str, args)], capture_output=True, text=True)
 
 
 @pytest.fixture()

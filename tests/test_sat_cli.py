@@ -14,7 +14,7 @@ from .sat_fixtures import coordinate_provider
 
 def test_crop_frames_file(tmp_path):
     frames = subprocess.run(
-        [sys.executable, "-m", "smartdata.cli", "av2", "frames", FORECAST_DIR, "--json", "--rate-hz", "0.5"],
+        [sys.executable, "-m", "smartmodel.cli", "av2", "frames", FORECAST_DIR, "--json", "--rate-hz", "0.5"],
         capture_output=True,
         text=True,
         check=True,
@@ -25,7 +25,7 @@ def test_crop_frames_file(tmp_path):
             [
                 sys.executable,
                 "-m",
-                "smartdata.cli",
+                "smartmodel.cli",
                 "sat",
                 "crop",
                 "--source",
@@ -52,7 +52,7 @@ def test_missing_source_is_one_line(tmp_path):
         [
             sys.executable,
             "-m",
-            "smartdata.cli",
+            "smartmodel.cli",
             "sat",
             "crop",
             "--source",

@@ -51,7 +51,7 @@ def test_a_wrong_heading_is_detected():
 def test_cli_crop_from_frames_file(tmp_path):
     folder = sdpp_scenarios()[0]
     frames = subprocess.run(
-        [sys.executable, "-m", "smartdata.cli", "av2", "frames", folder, "--json", "--rate-hz", "0.5"],
+        [sys.executable, "-m", "smartmodel.cli", "av2", "frames", folder, "--json", "--rate-hz", "0.5"],
         capture_output=True,
         text=True,
         check=True,
@@ -61,7 +61,7 @@ def test_cli_crop_from_frames_file(tmp_path):
         [
             sys.executable,
             "-m",
-            "smartdata.cli",
+            "smartmodel.cli",
             "sd",
             "crop",
             next(folder.glob("*.osm")),

@@ -172,7 +172,7 @@ def test_retry_after_forms():
 
 
 def smart(*args):
-    return subprocess.run([sys.executable, "-m", "smartdata.cli", *map(str, args)], capture_output=True, text=True)
+    return subprocess.run([sys.executable, "-m", "smartmodel.cli", *map(str, args)], capture_output=True, text=True)
 
 
 def test_cli_crop_point_empty_and_errors(tmp_path):

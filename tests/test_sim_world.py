@@ -59,7 +59,7 @@ def test_real_readers_consume_the_world(world, tmp_path):
     lg = smart("av2", "lanegraph", sorted((world / "scenarios").iterdir())[0], "--timestep", "30", "--json")
     assert lg.returncode == 0 and json.loads(lg.stdout)["lane_centerline"]
     server = subprocess.Popen(
-        [sys.executable, "-m", "smartdata.cli", "tiles", "serve", world / "tiles"], stdout=subprocess.PIPE, text=True
+        [sys.executable, "-m", "smartmodel.cli", "tiles", "serve", world / "tiles"], stdout=subprocess.PIPE, text=True
     )
     try:
         template = server.stdout.readline().strip()
@@ -151,7 +151,7 @@ def test_world_dataset_rows_are_labelled_simulated(world, tmp_path):
         [
             sys.executable,
             "-m",
-            "smartdata.cli",
+            "smartmodel.cli",
             "dataset",
             "build",
             "pipeline.toml",

@@ -126,7 +126,7 @@ def test_token_absent_from_cli_output_logs_and_cache(tmp_path):
             [
                 sys.executable,
                 "-m",
-                "smartdata.cli",
+                "smartmodel.cli",
                 "sat",
                 "crop",
                 "--source",
@@ -215,7 +215,7 @@ def test_tiles_serve_cli_prints_template_first(tmp_path):
         (tmp_path / str(t.z) / str(t.x)).mkdir(parents=True, exist_ok=True)
         (tmp_path / str(t.z) / str(t.x) / f"{t.y}.png").write_bytes(coordinate_tile_png(t))
     proc = subprocess.Popen(
-        [sys.executable, "-m", "smartdata.cli", "tiles", "serve", tmp_path, "--port", "0"],
+        [sys.executable, "-m", "smartmodel.cli", "tiles", "serve", tmp_path, "--port", "0"],
         stdout=subprocess.PIPE,
         text=True,
     )

@@ -500,3 +500,31 @@ def test_budget_schedule_ends_annealed_when_the_budget_stops_the_run(small_ds, t
     assert all(b <= a + 1e-12 for a, b in zip(lrs[2:], lrs[3:]))
     with pytest.raises(Exception, match="budget"):
         replace(cfg, max_minutes=0.0)
+
+
+def test_dense_heads_alone_drive_their_loss_down_on_real_frames(small_ds, tmp_path):
+    torch.set_num_threads(2)
+    ids = sorted(json.loads((small_ds / "splits.json").read_text())["train"])
+    dense_only = dict(modality="sat", dense_aux=True, w_cls=0.0, w_pts=0.0, w_topo=0.0, image_h=128, image_w=64)
+    cfg = TrainConfig(
+        model="smart_tiny",
+        overrides=dense_only,
+        max_steps=200,
+        split=None,
+        val_split=None,
+        batch_size=2,
+        lr=2e-3,
+        warmup_steps=10,
+        log_every=10,
+        ckpt_every=10_000,
+        num_workers=0,
+    )
+    train(cfg, small_ds, tmp_path / "run", frame_ids={ids[0], ids[len(ids) // 2]}, progress=False)
+    rows = [json.loads(line) for line in (tmp_path / "run" / "metrics.jsonl").read_text().splitlines()]
+    first, last = rows[0], rows[-1]
+    for k in ("loss_dense_heat", "loss_dense_dir", "loss_dense_offset"):
+        assert last[k] < 0.6 * first[k], (k, first[k], last[k])
+    model, mc, _ = load_model(tmp_path / "run")
+    assert mc.dense_hw == (32, 16) and "dense" not in model(
+        next(iter(inference_loader(small_ds, None, None, mc, 1, 0)[0]))
+    )  # eval mode: the dense heads are a training signal only

@@ -13,7 +13,7 @@ from collections.abc import Iterable
 import torch
 
 from .device import autocast, to_device
-from .inference import batched_outputs, targets_as_gt
+from .inference import batched_outputs, prediction_lane_sets, target_lane_sets
 
 
 def train_one_step(
@@ -65,17 +65,17 @@ def as_float32(obj):
 
 
 def evaluate(model, postprocess, batches: Iterable[dict], device: torch.device, precision: str = "fp32") -> dict:
-    """DET_l / TOP_ll of the model's predictions against the batches' own targets."""
+    """DET_l / TOP_ll of the model's predictions against the batches' own targets (arrays straight into the
+    evaluator: no JSON round trip). ``postprocess`` is kept for callers that pass the model's trio."""
     from .evaluation.evaluate import evaluate as evaluate_sets
-    from .evaluation.io import lane_sets_from_mapping
 
     preds, gts = {}, {}
     for batch, outputs in batched_outputs(model, batches, device, precision):
-        preds.update(postprocess(outputs, batch["frame_ids"]))
-        gts.update(targets_as_gt(batch))
+        preds.update(prediction_lane_sets(outputs, batch["frame_ids"]))
+        gts.update(target_lane_sets(batch))
     if not gts:
         return {"frames": 0}
-    res = evaluate_sets(lane_sets_from_mapping(gts, True, "val"), lane_sets_from_mapping(preds, False, "pred"))
+    res = evaluate_sets(gts, preds)
     return {
         "DET_l": res.DET_l,
         "TOP_ll": res.TOP_ll,

@@ -34,14 +34,31 @@ def batched_outputs(
         model.train(was_training)
 
 
-def targets_as_gt(batch: dict) -> dict:
-    """The batch's targets in the evaluator's JSON form, keyed by frame id (metres, 11 points per lane)."""
+def target_lane_sets(batch: dict) -> dict:
+    """The batch's targets as the evaluator's ground truth (``LaneSet`` per frame id; metres, 11 points a lane)."""
+    from .evaluation.frame_data import LaneSet
+
     return {
-        fid: {
-            "lane_centerline": [
-                {"id": k, "points": p.tolist()} for k, p in enumerate(denormalise_points(t["points"].cpu()))
-            ],
-            "topology_lclc": t["topology"].int().tolist(),
-        }
+        fid: LaneSet.from_arrays(fid, denormalise_points(t["points"].cpu()).numpy(), t["topology"].cpu().numpy())
         for fid, t in zip(batch["frame_ids"], batch["targets"])
     }
+
+
+def prediction_lane_sets(outputs: dict, frame_ids: list[str], topology_threshold: float = 0.5) -> dict:
+    """Model outputs as the evaluator's predictions (``LaneSet`` per frame id), without the JSON form: lanes by
+    descending score, topology σ(logit − logit(t)) as in ``model.postprocess``."""
+    import math
+
+    from .evaluation.frame_data import LaneSet
+
+    scores = outputs["pred_logits"].sigmoid().cpu()
+    pts = denormalise_points(outputs["pred_points"]).cpu()
+    shift = math.log(topology_threshold / (1.0 - topology_threshold))
+    topo = (outputs["pred_topology"].float() - shift).sigmoid().cpu()
+    out = {}
+    for b, fid in enumerate(frame_ids):
+        order = torch.argsort(scores[b], descending=True)
+        out[fid] = LaneSet.from_arrays(
+            fid, pts[b, order].numpy(), topo[b][order][:, order].numpy(), scores[b, order].numpy()
+        )
+    return out

@@ -19,8 +19,7 @@ from pathlib import Path
 from smartdata.atomic import atomic_write_json
 
 from .errors import DataError
-from .inference import batched_outputs, targets_as_gt
-from .model.postprocess import to_predictions
+from .inference import batched_outputs, prediction_lane_sets, target_lane_sets
 
 CALIBRATION_FILE = "topology_calibration.json"
 THRESHOLD_GRID = (0.5, 0.4, 0.3, 0.25, 0.2, 0.15, 0.1, 0.07, 0.05)
@@ -38,23 +37,22 @@ class TopologyCalibration:
 def calibrate_topology_threshold(
     model, batches, split: str, device=None, precision: str = "fp32", grid: tuple[float, ...] = THRESHOLD_GRID
 ) -> TopologyCalibration:
-    """Best TOP_ll threshold of ``grid`` on the frames of ``batches`` (ties go to the threshold nearest 0.5)."""
+    """Best TOP_ll threshold of ``grid`` on the frames of ``batches`` (ties go to the threshold nearest 0.5).
+    The frames are predicted once; each threshold only re-shifts the link scores (arrays, no JSON)."""
     from .evaluation.evaluate import evaluate
-    from .evaluation.io import lane_sets_from_mapping
 
     outs, gts = [], {}
     for batch, out in batched_outputs(model, batches, device, precision):
         outs.append(({k: out[k].cpu() for k in ("pred_logits", "pred_points", "pred_topology")}, batch["frame_ids"]))
-        gts.update(targets_as_gt(batch))
+        gts.update(target_lane_sets(batch))
     if not gts:
         raise DataError(f"no {split!r} frames to calibrate the topology threshold on: check the split file")
-    gt_sets = lane_sets_from_mapping(gts, True, f"{split} targets")
     scores = {}
     for t in grid:
         preds = {}
         for out, ids in outs:
-            preds.update(to_predictions(out, ids, topology_threshold=t))
-        scores[t] = evaluate(gt_sets, lane_sets_from_mapping(preds, False, "calibration")).TOP_ll
+            preds.update(prediction_lane_sets(out, ids, topology_threshold=t))
+        scores[t] = evaluate(gts, preds).TOP_ll
     best = max(grid, key=lambda t: (round(scores[t], 6), -abs(t - 0.5)))
     return TopologyCalibration(best, split, len(gts), {f"{t:g}": scores[t] for t in grid})
 

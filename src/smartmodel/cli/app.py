@@ -5,19 +5,21 @@
   exit 2 (``--debug`` before the sub-command shows the traceback);
 * Ctrl-C: "interrupted", exit 130 (every command writes its files atomically, so nothing is left half-written);
 * anything else is a bug: one line, exit 1 (``--debug`` for the traceback).
+
+Sub-commands are imported only when they run (``COMMANDS``): ``smart eval`` loads the evaluator, not the dataset
+builder; ``smart --help`` and unknown commands load them all, so that click can list them.
 """
 
 from __future__ import annotations
 
+import importlib
 import sys
 
 import typer
 
-from smartdata.cli import av2_cmd, baseline_cmd, dataset_cmd, hdmap_cmd, sat_cmd, sd_cmd, sim_cmd, tiles_cmd
 from smartdata.errors import SmartDataError
 
 from ..errors import SmartModelError
-from . import eval_cmd, predict_cmd, priors_cmd, train_cmd
 
 try:  # typer ≥ 0.2x bundles its own click; older releases use the click package
     from typer._click.exceptions import ClickException
@@ -26,43 +28,61 @@ except ImportError:  # pragma: no cover
 
 INTERRUPTED = 130
 
-app = typer.Typer(
-    help="smart: map priors for lane-graph perception (SMART).",
-    no_args_is_help=True,
-    pretty_exceptions_enable=False,
-    rich_markup_mode=None,
-)
+# command name → (module, attribute): a typer group (``app``) or a single command function
+COMMANDS = {
+    "av2": ("smartdata.cli.av2_cmd", "app"),
+    "hdmap": ("smartdata.cli.hdmap_cmd", "app"),
+    "sd": ("smartdata.cli.sd_cmd", "app"),
+    "sat": ("smartdata.cli.sat_cmd", "app"),
+    "tiles": ("smartdata.cli.tiles_cmd", "app"),
+    "sim": ("smartdata.cli.sim_cmd", "app"),
+    "dataset": ("smartdata.cli.dataset_cmd", "app"),
+    "baseline": ("smartmodel.cli.baseline_cmd", "app"),
+    "eval": ("smartmodel.cli.eval_cmd", "eval_cmd"),
+    "train": ("smartmodel.cli.train_cmd", "train_cmd"),
+    "calibrate": ("smartmodel.cli.train_cmd", "calibrate_cmd"),
+    "predict": ("smartmodel.cli.predict_cmd", "predict_cmd"),
+    "show-pred": ("smartmodel.cli.predict_cmd", "show_pred_cmd"),
+    "priors": ("smartmodel.cli.priors_cmd", "app"),
+}
 
 
-@app.callback()
-def _root(debug: bool = typer.Option(False, "--debug", help="Show tracebacks.")) -> None:
-    """(--debug is read by ``main`` before typer runs, so that it also covers errors raised while parsing.)"""
+def build_app(only: str | None = None) -> typer.Typer:
+    """The app with every sub-command, or with ``only`` that one (when it is a known command)."""
+    app = typer.Typer(
+        help="smart: map priors for lane-graph perception (SMART).",
+        no_args_is_help=True,
+        pretty_exceptions_enable=False,
+        rich_markup_mode=None,
+    )
+
+    @app.callback()
+    def _root(debug: bool = typer.Option(False, "--debug", help="Show tracebacks.")) -> None:
+        """(--debug is read by ``main`` before typer runs, so that it also covers errors raised while parsing.)"""
+
+    names = [only] if only in COMMANDS else list(COMMANDS)
+    for name in names:
+        module, attr = COMMANDS[name]
+        obj = getattr(importlib.import_module(module), attr)
+        if isinstance(obj, typer.Typer):
+            app.add_typer(obj, name=name)
+        else:
+            app.command(name)(obj)
+    return app
 
 
-for _module, _name in (
-    (av2_cmd, "av2"),
-    (sd_cmd, "sd"),
-    (sat_cmd, "sat"),
-    (tiles_cmd, "tiles"),
-    (sim_cmd, "sim"),
-    (dataset_cmd, "dataset"),
-    (hdmap_cmd, "hdmap"),
-    (baseline_cmd, "baseline"),
-    (priors_cmd, "priors"),
-):
-    app.add_typer(_module.app, name=_name)
-app.command("eval")(eval_cmd.eval_cmd)
-app.command("train")(train_cmd.train_cmd)
-app.command("calibrate")(train_cmd.calibrate_cmd)
-app.command("predict")(predict_cmd.predict_cmd)
-app.command("show-pred")(predict_cmd.show_pred_cmd)
+def _command_of(args: list[str]) -> str | None:
+    for a in args:
+        if not a.startswith("-"):
+            return a
+    return None
 
 
 def main(argv: list[str] | None = None) -> None:
     args = list(sys.argv[1:] if argv is None else argv)
     debug = "--debug" in args
     try:
-        code = app(args=args, prog_name="smart", standalone_mode=False)
+        code = build_app(_command_of(args))(args=args, prog_name="smart", standalone_mode=False)
     except (SmartDataError, SmartModelError) as exc:
         if debug:
             raise
@@ -79,12 +99,8 @@ def main(argv: list[str] | None = None) -> None:
     except Exception as exc:
         if debug:
             raise
-        print(
-            f"error: internal error {type(exc).__name__}: {exc} (rerun with --debug for the traceback)".replace(
-                "\n", " "
-            ),
-            file=sys.stderr,
-        )
+        message = f"error: internal error {type(exc).__name__}: {exc} (rerun with --debug for the traceback)"
+        print(message.replace("\n", " "), file=sys.stderr)
         sys.exit(1)
     if isinstance(code, int) and code:  # typer turns Ctrl-C into Exit(130) and returns the code here
         if code == INTERRUPTED:

@@ -9,8 +9,10 @@ import typer
 
 
 def eval_cmd(
-    gt: Path = typer.Option(..., "--gt", help="Ground truth: our JSON, an OpenLane-V2 pickle, or a dataset folder."),
-    pred: Path = typer.Option(..., "--pred", help="Predictions: our JSON or the official submission pickle."),
+    gt: Path = typer.Option(
+        ..., "--gt", help="Ground truth: our JSON, .npz, an OpenLane-V2 pickle, or a dataset folder."
+    ),
+    pred: Path = typer.Option(..., "--pred", help="Predictions: our JSON, .npz, or the official submission pickle."),
     split: Optional[str] = typer.Option(None, "--split", help="With a dataset folder as --gt: the split to evaluate."),
     splits: Optional[Path] = typer.Option(None, "--splits", help="Splits file (default <dataset>/splits.json)."),
     as_json: bool = typer.Option(False, "--json", help="One JSON object on stdout."),

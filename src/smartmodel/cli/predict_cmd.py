@@ -14,7 +14,12 @@ from .options import DEVICE, PRECISION, WORKERS
 def predict_cmd(
     ckpt: Path = typer.Argument(..., help="Checkpoint (.pt) or run folder."),
     data: Path = typer.Option(..., "--data"),
-    out: Path = typer.Option(..., "--out", help="Predictions JSON (the evaluator's form)."),
+    out: Path = typer.Option(
+        ...,
+        "--out",
+        help="Predictions: .json (the evaluator's JSON form), .npz (compact, fastest for smart eval) or "
+        ".pkl (the official OpenLane-V2 submission).",
+    ),
     split: Optional[str] = typer.Option(None, "--split"),
     splits: Optional[Path] = typer.Option(None, "--splits"),
     batch_size: int = typer.Option(8, "--batch-size", min=1),
@@ -31,21 +36,21 @@ def predict_cmd(
     progress: bool = typer.Option(True, "--progress/--no-progress", help="Progress bar with frames/s on stderr."),
 ) -> None:
     """Predict lane graphs for a dataset split."""
-    from smartdata.json_map_writer import JsonMapWriter
-
     from ..batch_stream import inference_loader
     from ..checkpoint import load_model
     from ..device import check_precision, resolve_device
+    from ..evaluation.write import LaneSetWriter, format_of
     from ..inference import batched_outputs
     from ..topology_calibration import read_threshold
 
+    format_of(out)  # an unknown suffix fails before any work
     dev = resolve_device(device or "auto")
     precision = check_precision(precision or "fp32")
     model, mcfg, post = load_model(ckpt, dev)
     threshold = topology_threshold if topology_threshold is not None else read_threshold(ckpt)
     loader, n = inference_loader(data, split, splits, mcfg, batch_size, workers, pin_memory=dev.type == "cuda")
     t0 = time.perf_counter()
-    with JsonMapWriter(out) as writer, _bar(n, progress) as bar:
+    with LaneSetWriter(out) as writer, _bar(n, progress) as bar:
         for batch, outputs in batched_outputs(model, loader, dev, precision):
             for fid, frame in post(outputs, batch["frame_ids"], topology_threshold=threshold).items():
                 writer.write(fid, frame)

@@ -9,4 +9,5 @@ from .smart import SMART
 
 
 def build(cfg: ModelConfig):
-    return SMART(cfg), SetCriterion(cfg.w_cls, cfg.w_pts, cfg.w_topo, cfg.aux_loss, cfg.quality_cls), to_predictions
+    criterion = SetCriterion(cfg.w_cls, cfg.w_pts, cfg.w_topo, cfg.aux_loss, cfg.quality_cls, cfg.w_dense)
+    return SMART(cfg), criterion, to_predictions

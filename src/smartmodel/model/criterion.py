@@ -9,6 +9,8 @@ back to the binary focal loss of DETR-style models). A*_{ik} = A[m(i), m(k)] for
 and N = max(1, #GT).
 With ``aux_loss`` the same loss, matched anew, is added for every earlier decoder layer's prediction
 (``outputs["aux"]``, scores and points only), as in DETR; the reported components are those of the last layer.
+With ``dense_aux`` the dense heads' loss (``dense_heads.dense_loss``: heatmap, direction, offset) is added with
+weight ``w_dense``.
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
+from .dense_heads import dense_loss
 from .heads import denormalise_points
 from .matcher import hungarian_match
 
@@ -42,9 +45,16 @@ def sigmoid_focal(logits: torch.Tensor, targets: torch.Tensor, alpha: float = 0.
 
 class SetCriterion(nn.Module):
     def __init__(
-        self, w_cls: float, w_pts: float, w_topo: float, aux_loss: bool = True, quality_cls: bool = True
+        self,
+        w_cls: float,
+        w_pts: float,
+        w_topo: float,
+        aux_loss: bool = True,
+        quality_cls: bool = True,
+        w_dense: float = 1.0,
     ) -> None:
         super().__init__()
+        self.w_dense = w_dense
         self.w_cls, self.w_pts, self.w_topo, self.aux_loss, self.quality_cls = (
             w_cls,
             w_pts,
@@ -58,6 +68,10 @@ class SetCriterion(nn.Module):
         if self.aux_loss:
             for aux in outputs.get("aux", []):
                 losses["loss"] = losses["loss"] + self.layer_loss(aux, targets)["loss"]
+        if "dense" in outputs and targets and "dense" in targets[0]:
+            dense = dense_loss(outputs["dense"], targets)
+            losses["loss"] = losses["loss"] + self.w_dense * sum(dense.values())
+            losses.update({k: v.detach() for k, v in dense.items()})
         return losses
 
     def layer_loss(self, outputs: dict, targets: list[dict]) -> dict:

@@ -25,8 +25,14 @@ from ..dense_targets import DenseTargetConfig
 class DenseHeads(nn.Module):
     def __init__(self, in_channels: int, hidden: int = 64) -> None:
         super().__init__()
-        self.trunk = nn.Sequential(nn.Conv2d(in_channels, hidden, 3, padding=1), nn.GroupNorm(8, hidden), nn.ReLU(),
-                                   nn.Conv2d(hidden, hidden, 3, padding=1), nn.GroupNorm(8, hidden), nn.ReLU())
+        self.trunk = nn.Sequential(
+            nn.Conv2d(in_channels, hidden, 3, padding=1),
+            nn.GroupNorm(8, hidden),
+            nn.ReLU(),
+            nn.Conv2d(hidden, hidden, 3, padding=1),
+            nn.GroupNorm(8, hidden),
+            nn.ReLU(),
+        )
         self.heat = nn.Conv2d(hidden, 1, 1)
         self.direction = nn.Conv2d(hidden, 2, 1)
         self.offset = nn.Conv2d(hidden, 2, 1)
@@ -40,8 +46,9 @@ class DenseHeads(nn.Module):
         return {"heat": self.heat(x), "direction": F.normalize(self.direction(x), dim=1), "offset": self.offset(x)}
 
 
-def dense_loss(pred: dict, targets: list[dict], cfg: DenseTargetConfig = DenseTargetConfig(),
-               pos_weight: float = 10.0) -> dict:
+def dense_loss(
+    pred: dict, targets: list[dict], cfg: DenseTargetConfig = DenseTargetConfig(), pos_weight: float = 10.0
+) -> dict:
     """The three terms, averaged over the batch (band terms over band cells)."""
     heat_t = torch.stack([t["dense"]["heat"] for t in targets]).unsqueeze(1).to(pred["heat"])  # [B, 1, H, W]
     band = torch.stack([t["dense"]["band"] for t in targets]).unsqueeze(1).to(pred["heat"])

@@ -20,6 +20,7 @@ from smartdata.sd.encoding import NUM_ATTRIBUTES
 
 from ..config import ModelConfig
 from .bev_fusion import build_bev_fusion
+from .dense_heads import DenseHeads
 from .heads import LaneHeads
 from .lane_decoder import build_lane_decoder
 from .resnet import ResNet
@@ -61,13 +62,16 @@ class SMART(nn.Module):
         self.fusion = build_bev_fusion(cfg)
         self.decoder = build_lane_decoder(cfg, self.use_sd, self.use_sat)
         self.heads = LaneHeads(d, cfg.num_points, cfg.gcn_layers, cfg.topo_dim)
+        if cfg.dense_aux:  # on the raw stride-4 satellite features, else on the BEV map (SD only)
+            self.dense_heads = DenseHeads(self.backbone.layer1[-1].conv1.in_channels if self.use_sat else d)
 
     def bev_features(self, batch: dict) -> torch.Tensor:
         return self._encode(batch)[0]
 
-    def _encode(self, batch: dict) -> tuple[torch.Tensor, list[torch.Tensor] | None]:
-        """BEV features and, when the decoder looks at the image directly, its finest satellite levels."""
-        sd_tokens = sd_mask = sat = field = fine = None
+    def _encode(self, batch: dict) -> tuple[torch.Tensor, list[torch.Tensor] | None, torch.Tensor | None]:
+        """BEV features; when the decoder looks at the image directly, its finest satellite levels; and the raw
+        stride-4 satellite features (for the dense heads)."""
+        sd_tokens = sd_mask = sat = field = fine = stride4 = None
         if self.use_sd:
             sd_mask = batch["sd_mask"]
             sd_tokens = self.sd_encoder(batch["sd_points"], batch["sd_attrs"], sd_mask)  # [B, M, D]
@@ -76,13 +80,14 @@ class SMART(nn.Module):
         if self.use_sat:
             img = (batch["image"] - self.mean) / self.std
             feats = self.backbone.features(img)
+            stride4 = feats[0]
             sat = [proj(f) for proj, f in zip(self.input_proj, feats[1:])]  # 3 × [B, D, h, w]
             if self.cfg.decoder_sat_levels:
                 fine = ([self.fine_proj(feats[0])] + sat)[: self.cfg.decoder_sat_levels]
-        return self.fusion(sd_tokens, sd_mask, sat, field), fine  # [B, D, H_bev, W_bev]
+        return self.fusion(sd_tokens, sd_mask, sat, field), fine, stride4  # [B, D, H_bev, W_bev], …
 
     def forward(self, batch: dict) -> dict:
-        bev, fine = self._encode(batch)
+        bev, fine, stride4 = self._encode(batch)
         outs = self.decoder(
             bev,
             self.heads,
@@ -96,4 +101,6 @@ class SMART(nn.Module):
         out = outs[-1]
         out["aux"] = outs[:-1]  # earlier layers' predictions, for the auxiliary losses
         out["bev"] = bev
+        if self.cfg.dense_aux and self.training:  # training signal only: not part of the prediction
+            out["dense"] = self.dense_heads(stride4 if self.use_sat else bev, self.cfg.dense_hw)
         return out

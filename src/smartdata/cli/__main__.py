@@ -1,3 +1,0 @@
-from smartmodel.cli.app import main
-
-main()
