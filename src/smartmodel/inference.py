@@ -47,14 +47,10 @@ def target_lane_sets(batch: dict) -> dict:
 def prediction_lane_sets(outputs: dict, frame_ids: list[str], topology_threshold: float = 0.5) -> dict:
     """Model outputs as the evaluator's predictions (``LaneSet`` per frame id), without the JSON form: lanes by
     descending score, topology σ(logit − logit(t)) as in ``model.postprocess``."""
-    import math
-
     from .evaluation.frame_data import LaneSet
+    from .model.postprocess import prediction_arrays
 
-    scores = outputs["pred_logits"].sigmoid().cpu()
-    pts = denormalise_points(outputs["pred_points"]).cpu()
-    shift = math.log(topology_threshold / (1.0 - topology_threshold))
-    topo = (outputs["pred_topology"].float() - shift).sigmoid().cpu()
+    scores, pts, topo = prediction_arrays(outputs, topology_threshold)
     out = {}
     for b, fid in enumerate(frame_ids):
         order = torch.argsort(scores[b], descending=True)

@@ -18,7 +18,7 @@ import numpy as np
 from google.protobuf.message import DecodeError
 
 from .apollo_proto import lane_type_name, message_classes
-from .errors import HDMapError
+from .errors import HDMapError, map_bytes
 from .georef import MapGeoref
 from .lane_map import LaneMap, MapLane, build_lane_map, file_sha256
 
@@ -47,11 +47,7 @@ def _curve_points(curve) -> np.ndarray:
 
 def read_apollo(path: str | Path, data: bytes | None = None) -> LaneMap:
     """Read an Apollo ``base_map.bin``; :class:`HDMapError` names the file and the problem."""
-    p = Path(path)
-    if data is None:
-        if not p.is_file():
-            raise HDMapError(p, "map file not found")
-        data = p.read_bytes()
+    p, data = map_bytes(path, data)
     try:
         msg = parse_apollo_map(data)
     except (DecodeError, RuntimeError, ValueError) as exc:

@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from ..av2.hd_map import PedestrianCrossing
-from .errors import HDMapError
+from .errors import HDMapError, map_bytes
 from .georef import MapGeoref
 from .lane_map import LaneMap, MapLane, build_lane_map, file_sha256
 
@@ -176,11 +176,7 @@ def lanelet_successors(lanelets: list[_Lanelet]) -> dict[int, list[int]]:
 
 def read_lanelet2(path: str | Path, data: bytes | None = None) -> LaneMap:
     """Read a Lanelet2 OSM file; :class:`HDMapError` names the file and the problem."""
-    p = Path(path)
-    if data is None:
-        if not p.is_file():
-            raise HDMapError(p, "map file not found")
-        data = p.read_bytes()
+    p, data = map_bytes(path, data)
     try:
         osm = parse_osm_xml(data)
     except ET.ParseError as exc:

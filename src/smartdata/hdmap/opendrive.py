@@ -28,7 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import HDMapError
+from .errors import HDMapError, map_bytes
 from .georef import MapGeoref
 from .lane_map import LaneMap, MapLane, build_lane_map, file_sha256
 from .opendrive_geometry import PlanGeometry, Poly3, ReferenceLine, piecewise_poly3
@@ -296,11 +296,7 @@ def _successors(roads: dict[str, _Road], contacts) -> dict[str, set[str]]:
 
 def read_opendrive(path: str | Path, data: bytes | None = None) -> LaneMap:
     """Read an OpenDRIVE file; :class:`HDMapError` names the file and the problem."""
-    p = Path(path)
-    if data is None:
-        if not p.is_file():
-            raise HDMapError(p, "map file not found")
-        data = p.read_bytes()
+    p, data = map_bytes(path, data)
     try:
         root = ET.fromstring(data)
     except ET.ParseError as exc:

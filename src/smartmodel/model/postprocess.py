@@ -15,6 +15,19 @@ from .heads import denormalise_points
 
 
 @torch.no_grad()
+def prediction_arrays(outputs: dict, topology_threshold: float = 0.5):
+    """(scores [B, Q], points [B, Q, P, 3] metres, topology [B, Q, Q]) on the CPU: σ(logit), denormalised points,
+    σ(topology logit − logit(t)) so that the decision threshold t reads 0.5."""
+    if not 0.0 < topology_threshold < 1.0:
+        raise ValueError(f"topology_threshold must lie in (0, 1), got {topology_threshold}")
+    scores = outputs["pred_logits"].sigmoid().cpu()
+    pts = denormalise_points(outputs["pred_points"]).cpu()
+    shift = math.log(topology_threshold / (1.0 - topology_threshold))
+    topo = (outputs["pred_topology"].float() - shift).sigmoid().cpu()
+    return scores, pts, topo
+
+
+@torch.no_grad()
 def to_predictions(
     outputs: dict,
     frame_ids: list[str],
@@ -22,12 +35,7 @@ def to_predictions(
     min_score: float = 0.0,
     topology_threshold: float = 0.5,
 ) -> dict:
-    if not 0.0 < topology_threshold < 1.0:
-        raise ValueError(f"topology_threshold must lie in (0, 1), got {topology_threshold}")
-    scores = outputs["pred_logits"].sigmoid().cpu()
-    pts = denormalise_points(outputs["pred_points"]).cpu()
-    shift = math.log(topology_threshold / (1.0 - topology_threshold))
-    topo = (outputs["pred_topology"].float() - shift).sigmoid().cpu()
+    scores, pts, topo = prediction_arrays(outputs, topology_threshold)
     out = {}
     for b, fid in enumerate(frame_ids):
         order = torch.argsort(scores[b], descending=True)
