@@ -383,3 +383,17 @@ def test_written_files_honour_the_umask(world):
     shard = next((world / "ds").rglob("*.parquet"))
     for f in (shard, world / "ds" / "manifest.json", world / "run" / "last.pt"):
         assert f.stat().st_mode & 0o044 == 0o044, (f, oct(f.stat().st_mode))  # readable by group and others
+
+
+def test_a_build_whose_tiles_all_answer_404_fails_and_says_so(tmp_path, sim_cache):
+    from smartdata.tiles.loopback_server import TileServer
+
+    from .sat_fixtures import coordinate_provider
+
+    root = copy_scenarios(tmp_path / "in", which=[1])
+    with TileServer(coordinate_provider(), "png") as srv:
+        template = srv.url_template.replace("/{z}/", "/missing/{z}/")  # not a tile path: every request gets 404
+        pipe = write_pipeline(tmp_path / "p.toml", [root], sim_cache, imagery=template)
+        r = smart("dataset", "build", pipe, "--out", tmp_path / "ds", "--workers", "1", "--no-preview")
+    assert r.returncode == 1, r.stderr[-2000:]
+    assert "HTTP 404" in r.stderr and "cache-only" not in r.stderr, r.stderr[-2000:]

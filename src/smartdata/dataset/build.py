@@ -193,6 +193,7 @@ def _network_imagery(cfg: PipelineConfig, plan: FramePlan, report: PlanReport, c
     provider = open_tile_provider(
         im.source, cfg.cache_root, im.cache_only, im.workers, im.rate_limit_rps, policy=policy, timeout_s=im.timeout_s
     )
+    fetch = None
     if provider.fetcher is not None:
         if report.over_max_tiles:
             raise ConfigError(
@@ -228,7 +229,14 @@ def _network_imagery(cfg: PipelineConfig, plan: FramePlan, report: PlanReport, c
             )
     simulated = _is_simulated_tiles(im.source)
     label = f"{SIMULATED_LABEL}:{provider.label}" if simulated else provider.label
-    return ImageryPlan({}, {}, simulated=simulated, default_spec=im.source, default_label=label)
+    failures = {}
+    if fetch is not None:
+        failures = {
+            f"{t.z}/{t.x}/{t.y}": f"tile {t.z}/{t.x}/{t.y}: the server answered HTTP 404 (no such tile)"
+            for t in fetch.missing
+        }
+        failures.update({f"{t.z}/{t.x}/{t.y}": f"tile {t.z}/{t.x}/{t.y}: {msg}" for t, msg in fetch.failed})
+    return ImageryPlan({}, {}, simulated=simulated, default_spec=im.source, default_label=label, tile_failures=failures)
 
 
 def _is_simulated_tiles(spec: str) -> bool:

@@ -60,6 +60,7 @@ class ImageryPlan:
     default_label: str = ""
     spec_by_input: dict[str, str] = field(default_factory=dict)  # HD-map input key → its own rendered tiles
     label_by_input: dict[str, str] = field(default_factory=dict)
+    tile_failures: dict[str, str] = field(default_factory=dict)  # "z/x/y" → what the server answered in prefetch
 
     def for_city(self, city: str) -> tuple[str, str]:
         return self.spec_by_city.get(city, self.default_spec), self.label_by_city.get(city, self.default_label)
@@ -229,7 +230,10 @@ def _rows(
         except SmartDataError as exc:
             if strict:
                 raise
-            skipped.append({"input": key, "frame_id": f.frame_id, "reason": f"imagery: {exc}"})
+            tile = getattr(exc, "tile", None)
+            answer = imagery.tile_failures.get(f"{tile.z}/{tile.x}/{tile.y}") if tile is not None else None
+            reason = f"imagery: {answer}" if answer else f"imagery: {exc}"
+            skipped.append({"input": key, "frame_id": f.frame_id, "reason": reason})
             continue
         graph = lane_graph_for_frame(hd_map, f.city_SE3_ego(), f.frame_id, lg_cfg, _chains=chains)
         crop = index.crop(f.lat_deg, f.lon_deg, f.heading_enu_rad, f.frame_id, margin_m=cfg.sd.margin_m)

@@ -148,9 +148,11 @@ class TileFetcher:
                     self.report.from_cache += 1
                 return data
         if self.cache_only:
-            raise CacheMissError(
+            exc = CacheMissError(
                 f"tile {tile.z}/{tile.x}/{tile.y} of {self.source.name} not in the cache (cache-only mode)"
             )
+            exc.tile = tile  # the build replaces this message with the server's answer during prefetch
+            raise exc
         data = self._download(tile)
         if self.cache is not None:
             self.cache.put(tile, data)
