@@ -22,8 +22,11 @@ def _real_frames(n=4):
 
 
 def _dist_to_lanes(centres, lanes):
-    dense = np.concatenate([np.linspace(a, b, 50)[:, :2] for lane in lanes for a, b in zip(lane[:-1], lane[1:])])
-    return np.min(np.linalg.norm(centres[:, :, None, :] - dense[None, None], axis=-1), axis=-1)
+    """Distances from every cell centre to the lanes, by GEOS (an independent implementation)."""
+    import shapely
+
+    lines = shapely.MultiLineString([lane[:, :2] for lane in lanes])
+    return shapely.distance(shapely.points(centres.reshape(-1, 2)), lines).reshape(centres.shape[:2])
 
 
 def test_lane_cells_are_on_and_cells_three_metres_away_are_off():
@@ -38,7 +41,7 @@ def test_lane_cells_are_on_and_cells_three_metres_away_are_off():
                 assert t["band"][r, c]
         d = _dist_to_lanes(centres, lanes)
         assert (t["heat"][d >= 3.0] < 0.01).all() and not t["band"][d > 3.05].any()
-        np.testing.assert_allclose(np.linalg.norm(t["offset"], axis=0)[t["band"]], d[t["band"]], atol=0.12)  # sampled d
+        np.testing.assert_allclose(np.linalg.norm(t["offset"], axis=0)[t["band"]], d[t["band"]], atol=1e-3)
 
 
 def test_direction_and_offset_follow_the_lane_and_turn_with_the_scene():

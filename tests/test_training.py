@@ -152,7 +152,8 @@ def test_tiny_model_overfits_a_handful_of_frames(small_ds, tmp_path):
         warmup_steps=20,
         log_every=100,
         ckpt_every=10_000,
-        num_workers=1,
+        num_workers=0,
+        cache_samples=2,
         device="cpu",
     )
     train(cfg, small_ds, tmp_path / "run", frame_ids=keep, progress=False)

@@ -50,10 +50,12 @@ class BatchStream(IterableDataset):
         seed: int = 0,
         rank: int = 0,
         cache_groups: int = 16,
+        cache_samples: int = 0,
     ) -> None:
         super().__init__()
         self.index, self.plan, self.steps, self.encode = index, plan, steps, encode
         self.rot180_prob, self.seed, self.rank, self.cache_groups = rot180_prob, seed, rank, cache_groups
+        self.cache_samples = cache_samples  # encoded samples kept per worker (runs that cycle over a few frames)
 
     def __len__(self) -> int:
         return len(self.steps)
@@ -79,23 +81,27 @@ class BatchStream(IterableDataset):
             out.append(table.slice(ref.row, 1).to_pylist()[0])
         return out
 
-    def batch_at(self, step: int, cache: OrderedDict | None = None) -> dict:
+    def batch_at(self, step: int, cache: OrderedDict | None = None, encoded: OrderedDict | None = None) -> dict:
         refs = self.plan.batch(step)
-        rows = self._rows(refs, OrderedDict() if cache is None else cache)
+        encoded = OrderedDict() if encoded is None else encoded
+        todo = [r for r in refs if r not in encoded]
+        rows = dict(zip(todo, self._rows(todo, OrderedDict() if cache is None else cache)))
         samples = []
-        for ref, row in zip(refs, rows):
+        for ref in refs:
+            if ref in encoded:
+                encoded.move_to_end(ref)
+                samples.append(encoded[ref])
+                continue
+            enc = self.encode
             try:
-                samples.append(
-                    encode_row(
-                        row,
-                        self.encode.image_hw,
-                        self.encode.max_polylines,
-                        self.encode.num_points,
-                        self.encode.dense_hw,
-                    )
-                )
+                sample = encode_row(rows[ref], enc.image_hw, enc.max_polylines, enc.num_points, enc.dense_hw)
             except DataError as exc:
                 raise DataError(f"{self.index.groups[ref.group].shard}: {exc}") from None
+            samples.append(sample)
+            if self.cache_samples:
+                encoded[ref] = sample
+                while len(encoded) > self.cache_samples:
+                    encoded.popitem(last=False)
         if self.rot180_prob > 0:
             flips = np.random.default_rng((self.seed, step, self.rank)).random(len(samples)) < self.rot180_prob
             samples = [rotate_180(s) if f else s for s, f in zip(samples, flips)]
@@ -107,15 +113,13 @@ class BatchStream(IterableDataset):
         info = get_worker_info()
         wid, nw = (info.id, info.num_workers) if info else (0, 1)
         cache: OrderedDict = OrderedDict()
+        encoded: OrderedDict = OrderedDict()
         for step in self.steps[wid::nw]:
-            yield self.batch_at(step, cache)
+            yield self.batch_at(step, cache, encoded)
 
 
 def _worker_init(_: int) -> None:
-    import cv2
-
-    cv2.setNumThreads(1)
-    torch.set_num_threads(1)
+    torch.set_num_threads(1)  # (OpenCV is single-threaded already: see ``samples``)
 
 
 def default_workers() -> int:

@@ -20,6 +20,10 @@ from .dense_targets import rasterise_lanes, rotate_dense_180
 from .errors import DataError
 from .point_norm import HALF_EXTENT_M, normalise_points
 
+# One OpenCV thread per process. Decoding runs in data-loader workers forked from this process; an OpenCV thread
+# pool started here would not survive the fork (a worker calling into it waits forever for threads it does not have).
+cv2.setNumThreads(1)
+
 MAX_PROPOSALS = 64  # SD-baseline lane proposals kept per frame (highest confidence first)
 COLUMNS = [
     "frame_id",

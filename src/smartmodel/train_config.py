@@ -43,6 +43,7 @@ class TrainConfig:
     num_workers: int = -1  # data-loader worker processes (-1: from the cores, see batch_stream.default_workers)
     prefetch: int = 2  # batches in flight per worker
     shuffle_groups: int = 8  # row groups whose rows are shuffled together (block shuffle window)
+    cache_samples: int = 0  # encoded samples kept per loader worker (0: none; for runs over a handful of frames)
 
     def __post_init__(self) -> None:
         positive = (
@@ -67,6 +68,8 @@ class TrainConfig:
             raise ModelConfigError(f"[train] precision {self.precision!r}: use one of {sorted(PRECISIONS)}")
         if self.schedule not in ("steps", "budget") or (self.schedule == "budget" and not self.max_minutes):
             raise ModelConfigError(f"[train] schedule {self.schedule!r}: use 'steps', or 'budget' with max_minutes > 0")
+        if self.cache_samples < 0:
+            raise ModelConfigError(f"[train] cache_samples must be ≥ 0, got {self.cache_samples}")
         if self.num_workers < -1:
             raise ModelConfigError(f"[train] num_workers must be ≥ 0 (or -1 for automatic), got {self.num_workers}")
 

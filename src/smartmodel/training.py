@@ -179,8 +179,9 @@ def train(
         MetricsLog.cut(out / METRICS, run.step)
     step, end, acc = run.step, min(tcfg.max_steps, tcfg.stop_at or tcfg.max_steps), tcfg.accumulate
     plan = ShuffledPlan(index, tcfg.batch_size, tcfg.seed, ctx.rank, ctx.world_size, tcfg.shuffle_groups)
+    steps = range(step * acc, max(step, end) * acc)
     stream = BatchStream(
-        index, plan, range(step * acc, max(step, end) * acc), enc, tcfg.rot180_prob, tcfg.seed, ctx.rank
+        index, plan, steps, enc, tcfg.rot180_prob, tcfg.seed, ctx.rank, cache_samples=tcfg.cache_samples
     )
     workers = default_workers() if tcfg.num_workers < 0 else tcfg.num_workers
     batches = iter(make_loader(stream, workers, tcfg.prefetch, pin_memory=device.type == "cuda"))
