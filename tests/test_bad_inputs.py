@@ -75,6 +75,11 @@ def world(tmp_path_factory, sim_cache):
     (d / "truncated.osm").write_text((HDMAP / "karlsruhe_lanelet2_example" / "mapping_example.osm").read_text()[:5000])
     (d / "frames_bad.json").write_text(json.dumps([{"frame_id": "x", "lat_deg": 95.0}]))
     (d / "user_notes.txt").write_text("mine")
+    case = json.loads((CASES / "v001_tiny_recall_topo.json").read_text())
+    gt = {"/".join(f["token"]): f["gt"] for f in case["frames"]}
+    pred = {"/".join(f["token"]): {"lane_centerline": f["pred"]["lane_centerline"]} for f in case["frames"]}
+    (d / "case_gt.json").write_text(json.dumps(gt))
+    (d / "pred_no_topology.json").write_text(json.dumps(pred))
     return d
 
 
@@ -131,6 +136,13 @@ CASES_TABLE = [
         False,
     ),
     ("eval_zero_frames", ["eval", "--gt", f"{S}/empty.json", "--pred", f"{S}/empty.json"], 2, "no ground-truth", False),
+    (
+        "eval_no_topology_strict",
+        ["eval", "--gt", f"{S}/case_gt.json", "--pred", f"{S}/pred_no_topology.json", "--strict"],
+        2,
+        "no topology_lclc",
+        False,
+    ),
     ("baseline_no_splits", ["baseline", "sd", f"{S}/ds", "--split", "val", "--out", f"{S}/b.json"], 2, "splits", False),
     (
         "sd_crop_lon_400",
@@ -397,3 +409,12 @@ def test_a_build_whose_tiles_all_answer_404_fails_and_says_so(tmp_path, sim_cach
         r = smart("dataset", "build", pipe, "--out", tmp_path / "ds", "--workers", "1", "--no-preview")
     assert r.returncode == 1, r.stderr[-2000:]
     assert "HTTP 404" in r.stderr and "cache-only" not in r.stderr, r.stderr[-2000:]
+
+
+def test_predictions_without_topology_are_scored_with_a_warning(world):
+    argv = ["eval", "--gt", world / "case_gt.json", "--pred", world / "pred_no_topology.json", "--json"]
+    r = smart(*argv)
+    assert r.returncode == 0 and json.loads(r.stdout)["TOP_ll"] >= 0
+    assert (
+        r.stderr.startswith("warning: ") and "2 of 3 prediction frames" in r.stderr
+    )  # the third has a single lane, r.stderr

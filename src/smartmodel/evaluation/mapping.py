@@ -14,6 +14,9 @@ from .frame_data import LaneSet
 META_FIELDS = ("city", "scenario_id")
 
 
+TOPOLOGY_MISSING = "topology_missing"  # meta flag: the frame had lanes but no topology_lclc
+
+
 def frame_key(key) -> str:
     if isinstance(key, (tuple, list)):
         return "/".join(str(k) for k in key)
@@ -36,6 +39,8 @@ def lane_sets_from_mapping(data: dict, is_gt: bool, source: str) -> dict[str, La
         if not isinstance(frame, dict) or "lane_centerline" not in frame:
             raise EvaluationInputError(f"{source}: frame {k!r} has no 'lane_centerline' list")
         meta = {m: frame[m] for m in META_FIELDS if m in frame}
+        if "topology_lclc" not in frame and len(frame["lane_centerline"]) > 1:
+            meta[TOPOLOGY_MISSING] = True  # scored as "no links"; `smart eval` warns (or fails with --strict)
         try:
             out[k] = LaneSet.build(k, frame["lane_centerline"], frame.get("topology_lclc"), is_gt, meta)
         except EvaluationInputError as exc:
