@@ -72,13 +72,14 @@ def model_rate(cfg, batches: list[dict], device, precision: str, steps: int) -> 
     model.to(device).train()
     opt, sched = make_optimizer(model, 1e-3, 0.5, 1e-4, 2, 1000)
     scaler = grad_scaler(device, precision)
+    kw = {"device": device, "precision": precision, "grad_clip": 1.0, "seed": 0}
     batches = [to_device(b, device) for b in batches]
-    train_one_step(model, crit, opt, sched, scaler, [batches[0]], device, precision, 1.0, 0, 0)  # warm-up
+    train_one_step(model, crit, opt, sched, scaler, [batches[0]], **kw, step=0)  # warm-up
     sync = torch.cuda.synchronize if device.type == "cuda" else (lambda: None)
     sync()
     t0 = time.perf_counter()
     for k, b in zip(range(steps), itertools.cycle(batches)):
-        train_one_step(model, crit, opt, sched, scaler, [b], device, precision, 1.0, 0, k + 1)
+        train_one_step(model, crit, opt, sched, scaler, [b], **kw, step=k + 1)
     sync()
     return steps * len(batches[0]["frame_ids"]) / (time.perf_counter() - t0)
 
@@ -89,11 +90,12 @@ def end_to_end_rate(cfg, stream: BatchStream, workers: int, device, precision: s
     model.to(device).train()
     opt, sched = make_optimizer(model, 1e-3, 0.5, 1e-4, 2, 1000)
     scaler = grad_scaler(device, precision)
+    kw = {"device": device, "precision": precision, "grad_clip": 1.0, "seed": 0}
     it = iter(make_loader(stream, workers, prefetch=4, pin_memory=device.type == "cuda"))
-    train_one_step(model, crit, opt, sched, scaler, [next(it)], device, precision, 1.0, 0, 0)
+    train_one_step(model, crit, opt, sched, scaler, [next(it)], **kw, step=0)
     t0, n = time.perf_counter(), 0
     for k, b in enumerate(it):
-        train_one_step(model, crit, opt, sched, scaler, [b], device, precision, 1.0, 0, k + 1)
+        train_one_step(model, crit, opt, sched, scaler, [b], **kw, step=k + 1)
         n += len(b["frame_ids"])
     if device.type == "cuda":
         torch.cuda.synchronize()

@@ -159,7 +159,7 @@ def test_tiny_model_overfits_a_handful_of_frames(small_ds, tmp_path):
     train(cfg, small_ds, tmp_path / "run", frame_ids=keep, progress=False)
     model, mc, post = load_model(tmp_path / "run")
     loader, _ = inference_loader(small_ds, None, None, mc, 2, 0, frame_ids=keep)
-    res = evaluate(model, post, loader, torch.device("cpu"))
+    res = evaluate(model, loader, torch.device("cpu"))
     assert res["DET_l"] >= 0.9, res
     losses = _losses(tmp_path / "run")
     assert losses[-1][1] < 0.2 * losses[0][1]

@@ -12,10 +12,10 @@ import json
 import os
 from pathlib import Path
 
-from .atomic import default_file_mode, make_temp
+from .atomic import CloseOrAbort, default_file_mode, make_temp
 
 
-class JsonMapWriter:
+class JsonMapWriter(CloseOrAbort):
     def __init__(self, path: str | Path) -> None:
         self.path = Path(path)
         fd, self._tmp = make_temp(self.path)
@@ -38,12 +38,3 @@ class JsonMapWriter:
     def abort(self) -> None:
         self._fh.close()
         Path(self._tmp).unlink(missing_ok=True)
-
-    def __enter__(self) -> "JsonMapWriter":
-        return self
-
-    def __exit__(self, exc_type, *_) -> None:
-        if exc_type is None:
-            self.close()
-        else:
-            self.abort()

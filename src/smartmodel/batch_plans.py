@@ -103,6 +103,10 @@ class SequentialPlan:
         self._refs = self.index.refs()[: self.limit]
 
     @property
+    def num_rows(self) -> int:
+        return len(self._refs)
+
+    @property
     def num_batches(self) -> int:
         return -(-len(self._refs) // self.batch_size)
 

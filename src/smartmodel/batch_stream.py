@@ -33,10 +33,7 @@ class EncodeSettings:
 
     @classmethod
     def for_model(cls, mcfg) -> "EncodeSettings":
-        dense = getattr(mcfg, "dense_hw", None)
-        return cls(
-            (mcfg.image_h, mcfg.image_w), mcfg.sd_max_polylines, mcfg.num_points, tuple(dense) if dense else None
-        )
+        return cls((mcfg.image_h, mcfg.image_w), mcfg.sd_max_polylines, mcfg.num_points, mcfg.dense_hw)
 
 
 class BatchStream(IterableDataset):
@@ -145,12 +142,14 @@ def inference_loader(
     frame_ids: set[str] | None = None,
     prefetch: int = 2,
     pin_memory: bool = False,
+    limit: int | None = None,
 ):
-    """(loader, number of frames): a split's frames in file order, batched, for predict / calibrate / priors."""
+    """(loader, number of frames): a split's frames in file order (the first ``limit``), batched, for predict,
+    calibrate, priors and validation. The DataLoader can be iterated again (validation runs several times)."""
     from .batch_plans import SequentialPlan
 
     index = RowGroupIndex.build(data_dir, split, splits_file, frame_ids)
-    plan = SequentialPlan(index, batch_size)
+    plan = SequentialPlan(index, batch_size, limit)
     stream = BatchStream(index, plan, range(plan.num_batches), EncodeSettings.for_model(mcfg))
     workers = min(default_workers(), 2) if workers is None else workers
-    return make_loader(stream, workers, prefetch, pin_memory), index.num_rows
+    return make_loader(stream, workers, prefetch, pin_memory), plan.num_rows

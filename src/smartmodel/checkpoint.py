@@ -7,7 +7,6 @@ model configuration and the training configuration as plain dicts, and ``format`
 
 from __future__ import annotations
 
-import hashlib
 import os
 import pickle
 from dataclasses import asdict
@@ -16,6 +15,7 @@ from pathlib import Path
 import torch
 
 from smartdata.atomic import default_file_mode, make_temp
+from smartdata.shards.writer import file_sha256
 
 from .config import get_config
 from .errors import DataError
@@ -30,7 +30,7 @@ def checkpoint_path(ckpt: str | Path) -> Path:
     return p / LAST if p.is_dir() else p
 
 
-def save_checkpoint(path: Path, model, opt, sched, scaler, step: int, mcfg, tcfg, elapsed_s: float = 0.0) -> None:
+def save_checkpoint(path: Path, *, model, opt, sched, scaler, step: int, mcfg, tcfg, elapsed_s: float = 0.0) -> None:
     core = model.module if hasattr(model, "module") else model
     state = {
         "format": FORMAT,
@@ -71,11 +71,7 @@ def load_checkpoint(ckpt: str | Path) -> dict:
 
 def file_digest(ckpt: str | Path) -> str:
     """sha256 of the checkpoint file: ties derived files (the topology calibration) to the weights they came from."""
-    h = hashlib.sha256()
-    with open(checkpoint_path(ckpt), "rb") as fh:
-        for chunk in iter(lambda: fh.read(1 << 20), b""):
-            h.update(chunk)
-    return h.hexdigest()
+    return file_sha256(checkpoint_path(ckpt))
 
 
 def load_model(ckpt: str | Path, device: torch.device | None = None):

@@ -62,6 +62,17 @@ def grad_scaler(device: torch.device, precision: str) -> torch.amp.GradScaler:
     return torch.amp.GradScaler(device.type, enabled=check_precision(precision) == "fp16")
 
 
+def as_float32(obj):
+    """Floating tensors of (nested) model outputs in float32: mixed precision stops at the model's output."""
+    if torch.is_tensor(obj):
+        return obj.float() if obj.is_floating_point() else obj
+    if isinstance(obj, dict):
+        return {k: as_float32(v) for k, v in obj.items()}
+    if isinstance(obj, list):
+        return [as_float32(v) for v in obj]
+    return obj
+
+
 def to_device(obj, device: torch.device, non_blocking: bool = True):
     """Tensors in nested dicts / lists moved to ``device`` (strings and numbers unchanged)."""
     if isinstance(obj, torch.Tensor):

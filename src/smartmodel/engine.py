@@ -12,7 +12,7 @@ from collections.abc import Iterable
 
 import torch
 
-from .device import autocast, to_device
+from .device import as_float32, autocast, to_device
 from .inference import batched_outputs, prediction_lane_sets, target_lane_sets
 
 
@@ -23,6 +23,7 @@ def train_one_step(
     sched,
     scaler,
     micro_batches: list[dict],
+    *,
     device: torch.device,
     precision: str,
     grad_clip: float,
@@ -53,20 +54,9 @@ def train_one_step(
     return {**totals, "grad_norm": float(gnorm), "lr": lr}
 
 
-def as_float32(obj):
-    """Floating tensors of (nested) model outputs in float32: mixed precision stops at the model's output."""
-    if torch.is_tensor(obj):
-        return obj.float() if obj.is_floating_point() else obj
-    if isinstance(obj, dict):
-        return {k: as_float32(v) for k, v in obj.items()}
-    if isinstance(obj, list):
-        return [as_float32(v) for v in obj]
-    return obj
-
-
-def evaluate(model, postprocess, batches: Iterable[dict], device: torch.device, precision: str = "fp32") -> dict:
+def evaluate(model, batches: Iterable[dict], device: torch.device, precision: str = "fp32") -> dict:
     """DET_l / TOP_ll of the model's predictions against the batches' own targets (arrays straight into the
-    evaluator: no JSON round trip). ``postprocess`` is kept for callers that pass the model's trio."""
+    evaluator: no JSON round trip)."""
     from .evaluation.evaluate import evaluate as evaluate_sets
 
     preds, gts = {}, {}

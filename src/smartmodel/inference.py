@@ -7,7 +7,7 @@ from collections.abc import Iterable, Iterator
 
 import torch
 
-from .device import autocast, to_device
+from .device import as_float32, autocast, to_device
 from .point_norm import denormalise_points
 
 
@@ -26,10 +26,7 @@ def batched_outputs(
                 batch = to_device(batch, device)
                 with autocast(device, precision):
                     out = model(batch)
-                yield (
-                    batch,
-                    {k: v.float() if torch.is_tensor(v) and v.is_floating_point() else v for k, v in out.items()},
-                )
+                yield batch, as_float32(out)
     finally:
         model.train(was_training)
 

@@ -18,8 +18,8 @@ import torch
 
 from smartdata.atomic import atomic_write_text
 
-from .batch_plans import SequentialPlan, ShuffledPlan
-from .batch_stream import BatchStream, EncodeSettings, default_workers, make_loader
+from .batch_plans import ShuffledPlan
+from .batch_stream import BatchStream, EncodeSettings, default_workers, inference_loader, make_loader
 from .checkpoint import LAST, load_checkpoint, save_checkpoint
 from .config import get_config
 from .device import check_precision, grad_scaler, resolve_device
@@ -92,7 +92,6 @@ class RunParts:
     core: torch.nn.Module  # the model itself (validation, checkpoints)
     model: torch.nn.Module  # the model, or its DDP wrapper (training steps)
     criterion: torch.nn.Module
-    postprocess: object
     opt: torch.optim.Optimizer
     sched: object
     scaler: torch.amp.GradScaler
@@ -105,7 +104,7 @@ def build_run(tcfg: TrainConfig, device: torch.device, ctx: DistContext, out: Pa
 
     mcfg = get_config(tcfg.model, **tcfg.overrides)
     torch.manual_seed(tcfg.seed)
-    core, criterion, postprocess = build(mcfg)
+    core, criterion, _ = build(mcfg)
     core.to(device)
     state = load_checkpoint(out) if resume else {}
     clock = BudgetClock(tcfg.max_minutes, float(state.get("elapsed_s", 0.0)))
@@ -133,7 +132,7 @@ def build_run(tcfg: TrainConfig, device: torch.device, ctx: DistContext, out: Pa
             core, device_ids=[device.index] if device.type == "cuda" else None
         )
     model.train()
-    return RunParts(mcfg, core, model, criterion, postprocess, opt, sched, scaler, step, clock)
+    return RunParts(mcfg, core, model, criterion, opt, sched, scaler, step, clock)
 
 
 def _progress(total: int, start: int):
@@ -174,7 +173,7 @@ def train(
     index = RowGroupIndex.build(data_dir, tcfg.split, splits_file, frame_ids)
     if index.num_rows == 0:
         raise DataError(f"{data_dir}: no frames in split {tcfg.split!r}")
-    val_loader = _validation_loader(tcfg, data_dir, splits_file, enc, ctx)
+    val_loader = _validation_loader(tcfg, data_dir, splits_file, run.mcfg, ctx)
     if resume and ctx.is_main:
         MetricsLog.cut(out / METRICS, run.step)
     step, end, acc = run.step, min(tcfg.max_steps, tcfg.stop_at or tcfg.max_steps), tcfg.accumulate
@@ -200,11 +199,11 @@ def train(
                 run.sched,
                 run.scaler,
                 micro,
-                device,
-                tcfg.precision,
-                tcfg.grad_clip,
-                tcfg.seed,
-                step,
+                device=device,
+                precision=tcfg.precision,
+                grad_clip=tcfg.grad_clip,
+                seed=tcfg.seed,
+                step=step,
             )
             step += 1
             frames_done += sum(len(b["frame_ids"]) for b in micro) * ctx.world_size
@@ -217,11 +216,19 @@ def train(
             out_of_time = bool(tcfg.max_minutes) and any_rank(run.clock.fraction() >= 1.0, ctx, device)
             if ctx.is_main and (step % tcfg.ckpt_every == 0 or step == end or out_of_time):
                 save_checkpoint(
-                    out / LAST, run.model, run.opt, run.sched, run.scaler, step, run.mcfg, tcfg, run.clock.elapsed_s()
+                    out / LAST,
+                    model=run.model,
+                    opt=run.opt,
+                    sched=run.sched,
+                    scaler=run.scaler,
+                    step=step,
+                    mcfg=run.mcfg,
+                    tcfg=tcfg,
+                    elapsed_s=run.clock.elapsed_s(),
                 )
             if val_loader is not None and ((tcfg.val_every and step % tcfg.val_every == 0) or step == tcfg.max_steps):
                 if ctx.is_main:
-                    last["val"] = evaluate(run.core, run.postprocess, val_loader, device, tcfg.precision)
+                    last["val"] = evaluate(run.core, val_loader, device, tcfg.precision)
                     log.write({"step": step, "val": last["val"]})
                 barrier(ctx)
             if out_of_time:
@@ -235,27 +242,21 @@ def train(
     return last
 
 
-def _validation_loader(tcfg: TrainConfig, data_dir, splits_file, enc: EncodeSettings, ctx: DistContext):
+def _validation_loader(tcfg: TrainConfig, data_dir, splits_file, mcfg, ctx: DistContext):
+    """The first ``max_val_frames`` frames of the validation split (a DataLoader: iterated again at every pass)."""
     if not tcfg.val_split:
         return None
     splits_path = Path(splits_file) if splits_file else Path(data_dir) / "splits.json"
-    index = RowGroupIndex.build(data_dir, tcfg.val_split, splits_file) if splits_path.is_file() else None
-    if index is None or index.num_rows == 0:
+    loader, n = (None, 0)
+    if splits_path.is_file():
+        workers = 0 if tcfg.num_workers == 0 else None
+        loader, n = inference_loader(
+            data_dir, tcfg.val_split, splits_file, mcfg, 8, workers, prefetch=tcfg.prefetch, limit=tcfg.max_val_frames
+        )
+    if n == 0:
         if ctx.is_main:
             import sys
 
             print(f"no {tcfg.val_split!r} frames ({splits_path}): training without validation", file=sys.stderr)
         return None
-    plan = SequentialPlan(index, 8, limit=tcfg.max_val_frames)
-    stream = BatchStream(index, plan, range(plan.num_batches), enc)
-    return _Reiterable(stream, 0 if tcfg.num_workers == 0 else min(2, default_workers()), tcfg.prefetch)
-
-
-class _Reiterable:
-    """A loader made afresh at every pass (validation runs several times in a run)."""
-
-    def __init__(self, stream: BatchStream, workers: int, prefetch: int) -> None:
-        self.stream, self.workers, self.prefetch = stream, workers, prefetch
-
-    def __iter__(self):
-        return iter(make_loader(self.stream, self.workers, self.prefetch))
+    return loader

@@ -20,7 +20,7 @@ from google.protobuf.message import DecodeError
 from .apollo_proto import lane_type_name, message_classes
 from .errors import HDMapError, map_bytes
 from .georef import MapGeoref
-from .lane_map import LaneMap, MapLane, build_lane_map, file_sha256
+from .lane_map import LaneMap, MapLane, build_lane_map, bytes_sha256
 
 LANE_TYPES = {"CITY_DRIVING": "VEHICLE", "BIKING": "BIKE"}
 
@@ -108,6 +108,6 @@ def read_apollo(path: str | Path, data: bytes | None = None) -> LaneMap:
     lanes = [by_id[ln.native_id] for ln in lanes]
     notes = (f"{skipped} lane(s) of other types (sidewalk, parking, shoulder, none) are not lanes",) if skipped else ()
     try:
-        return build_lane_map(p, "apollo", lanes, georef, file_sha256(data), notes=notes)
+        return build_lane_map(p, "apollo", lanes, georef, bytes_sha256(data), notes=notes)
     except ValueError as exc:
         raise HDMapError(p, f"bad Apollo map: {exc}") from None

@@ -102,7 +102,7 @@ class LaneMap:
         return MapSummary(self.format, len(lanes), float(km), succ, bbox, self.georef.crs_text)
 
 
-def file_sha256(data: bytes) -> str:
+def bytes_sha256(data: bytes) -> str:
     return hashlib.sha256(data).hexdigest()
 
 

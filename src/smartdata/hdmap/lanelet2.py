@@ -27,7 +27,7 @@ import numpy as np
 from ..av2.hd_map import PedestrianCrossing
 from .errors import HDMapError, map_bytes
 from .georef import MapGeoref
-from .lane_map import LaneMap, MapLane, build_lane_map, file_sha256
+from .lane_map import LaneMap, MapLane, build_lane_map, bytes_sha256
 
 LANE_TYPE_OF_SUBTYPE = {
     "road": "VEHICLE",
@@ -184,7 +184,7 @@ def read_lanelet2(path: str | Path, data: bytes | None = None) -> LaneMap:
     except (ValueError, TypeError) as exc:
         raise HDMapError(p, f"not a Lanelet2 map: {exc}") from None
     try:
-        return _to_lane_map(p, osm, file_sha256(data))
+        return _to_lane_map(p, osm, bytes_sha256(data))
     except ValueError as exc:
         raise HDMapError(p, f"bad Lanelet2 map: {exc}") from None
 

@@ -30,7 +30,7 @@ import numpy as np
 
 from .errors import HDMapError, map_bytes
 from .georef import MapGeoref
-from .lane_map import LaneMap, MapLane, build_lane_map, file_sha256
+from .lane_map import LaneMap, MapLane, build_lane_map, bytes_sha256
 from .opendrive_geometry import PlanGeometry, Poly3, ReferenceLine, piecewise_poly3
 
 SAMPLE_M = 0.5
@@ -338,6 +338,6 @@ def read_opendrive(path: str | Path, data: bytes | None = None) -> LaneMap:
             )
             for ln in lanes
         ]
-        return build_lane_map(p, "opendrive", lanes, georef, file_sha256(data))
+        return build_lane_map(p, "opendrive", lanes, georef, bytes_sha256(data))
     except (ValueError, TypeError, KeyError, StopIteration) as exc:
         raise HDMapError(p, f"bad OpenDRIVE map: {exc}") from None

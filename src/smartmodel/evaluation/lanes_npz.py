@@ -29,13 +29,15 @@ from pathlib import Path
 
 import numpy as np
 
+from smartdata.atomic import CloseOrAbort
+
 from ..errors import EvaluationInputError
 from .frame_data import LaneSet
 
 NPZ_FORMAT = "smart-lanes-npz-v1"
 
 
-class NpzLaneWriter:
+class NpzLaneWriter(CloseOrAbort):
     """Writes the ``.npz`` frame by frame with bounded memory: each array is streamed to a temporary file beside the
     target, and ``close()`` assembles them into the archive (atomically: temporary name, then rename)."""
 
@@ -91,15 +93,6 @@ class NpzLaneWriter:
         for col in self._columns.values():
             col.fh.close()
         shutil.rmtree(self._dir, ignore_errors=True)
-
-    def __enter__(self) -> "NpzLaneWriter":
-        return self
-
-    def __exit__(self, exc_type, *_) -> None:
-        if exc_type is None:
-            self.close()
-        else:
-            self.abort()
 
 
 def _columns(is_gt: bool) -> dict[str, tuple[np.dtype, tuple[int, ...]]]:

@@ -18,6 +18,8 @@ from pathlib import Path
 
 import numpy as np
 
+from smartdata.atomic import CloseOrAbort
+
 from ..errors import EvaluationInputError
 from .frame_data import LaneSet
 from .mapping import META_FIELDS
@@ -32,7 +34,7 @@ def format_of(path: str | Path) -> str:
     return FORMATS[suffix]
 
 
-class LaneSetWriter:
+class LaneSetWriter(CloseOrAbort):
     """``with LaneSetWriter(path) as w: w.write(frame_key, frame)``; an exception leaves no file behind."""
 
     def __init__(self, path: str | Path, is_gt: bool = False, fmt: str | None = None) -> None:
@@ -78,15 +80,6 @@ class LaneSetWriter:
             self._json.abort()
         elif self.fmt == "npz":
             self._npz.abort()
-
-    def __enter__(self) -> "LaneSetWriter":
-        return self
-
-    def __exit__(self, exc_type, *_) -> None:
-        if exc_type is None:
-            self.close()
-        else:
-            self.abort()
 
 
 def write_predictions(path: str | Path, preds: Mapping[str, LaneSet | dict], fmt: str | None = None) -> int:

@@ -19,8 +19,8 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
+from ..point_norm import denormalise_points
 from .dense_heads import dense_loss
-from .heads import denormalise_points
 from .matcher import hungarian_match
 
 

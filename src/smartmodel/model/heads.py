@@ -19,10 +19,9 @@ import math
 import torch
 from torch import nn
 
-from ..point_norm import RANGE_HI, RANGE_LO, denormalise_points, normalise_points
+from ..point_norm import denormalise_points
 
 # normalisation range (``point_norm``): the region plus a 5 m margin, so points on its edge stay reachable by a sigmoid
-__all__ = ["RANGE_HI", "RANGE_LO", "LaneHeads", "denormalise_points", "normalise_points"]
 
 
 def mlp(d_in: int, d_hidden: int, d_out: int, layers: int = 3) -> nn.Sequential:

@@ -11,7 +11,7 @@ import math
 import numpy as np
 import torch
 
-from .heads import denormalise_points
+from ..point_norm import denormalise_points
 
 
 @torch.no_grad()
