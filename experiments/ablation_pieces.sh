@@ -8,7 +8,11 @@
 #   sat_budget     sat   [train] schedule = "budget": cosine over the minutes, ends annealed
 #   sat_dense      sat   budget + dense_aux (lane heatmap / direction / offset heads on the stride-4 features)
 #   both_dense     both  budget + dense_aux
-#   both_budget    both  budget, no dense heads (only when ROWS names it)
+#   both_budget    both  budget, no dense heads
+#   sat_prop       sat   budget + dense_aux + sat_proposals = 48 (lanes traced in the dense fields seed 48 of the
+#                        100 queries)
+#   both_prop      both  budget + dense_aux + sat_proposals = 48 (64 SD proposals, then 36 traced lanes)
+#   sd             sd    budget (the SD-only model; dense heads and satellite proposals need the image)
 # ROWS="sat_base sat_budget" trains only those rows (two at a time); the summary covers every row trained so far.
 # Then: calibrate on 400 training frames, predict the validation split, evaluate, and print one line per row.
 set -euo pipefail
@@ -27,14 +31,15 @@ fi
 $SMART baseline sd "$OUT/ds" --split val --out "$OUT/pred_sd_baseline.json"
 $SMART eval --gt "$OUT/gt_val.json" --pred "$OUT/pred_sd_baseline.json" --json > "$OUT/eval_sd_baseline.json"
 
-run() {  # NAME MODALITY SCHEDULE STEPS DENSE
-  local NAME=$1 MOD=$2 SCHEDULE=$3 STEPS=$4 DENSE=$5
+run() {  # NAME MODALITY SCHEDULE STEPS DENSE [SAT_PROPOSALS]
+  local NAME=$1 MOD=$2 SCHEDULE=$3 STEPS=$4 DENSE=$5 SATP=${6:-0}
   cat > "$OUT/train_$NAME.toml" <<TOML
 [model]
 config = "$MODEL"
 [model.overrides]
 modality = "$MOD"
 dense_aux = $DENSE
+sat_proposals = $SATP
 [train]
 batch_size = 4
 lr = 1e-3
@@ -66,6 +71,9 @@ row() {
     sat_dense) run sat_dense sat budget 1000000 true ;;
     both_dense) run both_dense both budget 1000000 true ;;
     both_budget) run both_budget both budget 1000000 false ;;
+    sat_prop) run sat_prop sat budget 1000000 true 48 ;;
+    both_prop) run both_prop both budget 1000000 true 48 ;;
+    sd) run sd sd budget 1000000 false ;;
   esac
 }
 set -- $ROWS
@@ -75,6 +83,7 @@ while [ $# -gt 0 ]; do
   shift
   wait
 done
+for n in $ROWS; do [ -f "$OUT/eval_$n.json" ] || { echo "row $n failed: see $OUT/train_$n.log" >&2; exit 1; }; done
 for f in "$OUT"/eval_*.json; do
   n=$(basename "$f" .json); n=${n#eval_}
   steps=$(python3 -c "import json; r=[json.loads(l) for l in open('$OUT/run_$n/metrics.jsonl')] if '$n' != 'sd_baseline' else []; s=[x['step'] for x in r if 'loss' in x]; print(s[-1] if s else '-')" 2>/dev/null || echo -)

@@ -42,6 +42,11 @@ def test_lane_cells_are_on_and_cells_three_metres_away_are_off():
         d = _dist_to_lanes(centres, lanes)
         assert (t["heat"][d >= 3.0] < 0.01).all() and not t["band"][d > 3.05].any()
         np.testing.assert_allclose(np.linalg.norm(t["offset"], axis=0)[t["band"]], d[t["band"]], atol=1e-3)
+        import shapely
+
+        ends = shapely.MultiPoint(np.concatenate([lanes[:, 0, :2], lanes[:, -1, :2]]))
+        e = shapely.distance(shapely.points(centres.reshape(-1, 2)), ends).reshape(h, w)
+        assert (t["ends"][e <= 0.25] > 0.96).all() and (t["ends"][e >= 3.0] < 0.012).all()
 
 
 def test_direction_and_offset_follow_the_lane_and_turn_with_the_scene():
@@ -52,7 +57,7 @@ def test_direction_and_offset_follow_the_lane_and_turn_with_the_scene():
     np.testing.assert_allclose(t["offset"][:, r, c], [0, 3], atol=1e-6)
     turned = rotate_dense_180({k: torch.from_numpy(v) for k, v in t.items()})
     flipped = rasterise_lanes(-lane, 50, 25)  # the same lane turned half a turn about the ego
-    for k in ("heat", "direction", "offset", "band"):
+    for k in ("heat", "direction", "offset", "band", "ends"):
         np.testing.assert_allclose(turned[k].numpy().astype(np.float32), flipped[k].astype(np.float32), atol=1e-5)
     empty = rasterise_lanes(np.zeros((0, 11, 3)), 50, 25)
     assert empty["heat"].shape == (50, 25) and not empty["band"].any()

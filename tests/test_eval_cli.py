@@ -118,3 +118,21 @@ def test_wrong_shapes_and_nans(case_files):
     del bad[k]["lane_centerline"][0]["confidence"]
     (d / "p.json").write_text(json.dumps(bad))
     _error(smart("eval", "--gt", d / "gt.json", "--pred", d / "p.json"), "confidence")
+
+
+def test_convert_to_npz_scores_the_same_and_keeps_cities(case_files):
+    d, _, _ = case_files
+    r = smart("convert", d / "gt.json", "--gt", "--out", d / "gt.npz")
+    assert r.returncode == 0 and "frames → " in r.stderr, r.stderr
+    r = smart("convert", d / "sub.pkl", "--out", d / "pred.npz")
+    assert r.returncode == 0, r.stderr
+    by_form = {}
+    for gt, pred in (("gt.json", "pred.json"), ("gt.npz", "pred.npz")):
+        r = smart("eval", "--gt", d / gt, "--pred", d / pred, "--json", "--by", "city")
+        assert r.returncode == 0, r.stderr
+        by_form[gt] = json.loads(r.stdout)
+    a, b = by_form["gt.json"], by_form["gt.npz"]
+    assert (a["DET_l"], a["TOP_ll"]) == (b["DET_l"], b["TOP_ll"])
+    assert set(a["by"]) == {"ATX", "PIT"} and a["by"] == b["by"]  # the per-frame city went through .npz
+    r = smart("convert", d / "pred.json", "--gt", "--out", d / "x.npz")  # predictions are not ground truth
+    assert r.returncode == 2 and "x.npz" not in {p.name for p in d.iterdir()}

@@ -523,7 +523,7 @@ def test_dense_heads_alone_drive_their_loss_down_on_real_frames(small_ds, tmp_pa
     train(cfg, small_ds, tmp_path / "run", frame_ids={ids[0], ids[len(ids) // 2]}, progress=False)
     rows = [json.loads(line) for line in (tmp_path / "run" / "metrics.jsonl").read_text().splitlines()]
     first, last = rows[0], rows[-1]
-    for k in ("loss_dense_heat", "loss_dense_dir", "loss_dense_offset"):
+    for k in ("loss_dense_heat", "loss_dense_dir", "loss_dense_offset", "loss_dense_ends"):
         assert last[k] < 0.6 * first[k], (k, first[k], last[k])
     model, mc, _ = load_model(tmp_path / "run")
     assert mc.dense_hw == (32, 16) and "dense" not in model(

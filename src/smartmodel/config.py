@@ -52,6 +52,8 @@ class ModelConfig:
     aux_loss: bool = True  # losses on every decoder layer's prediction, not only the last
     quality_cls: bool = True  # lane scores trained to the match quality exp(−d / 2 m) (quality focal loss), not 0/1
     dense_aux: bool = False  # dense heads (lane heatmap, direction, offset) on the finest satellite level or the BEV
+    dense_stride: int = 4  # dense fields at stride 4 of the image (layer1), or 2 (stem + layer1 + layer2, upsampled)
+    sat_proposals: int = 0  # query slots after the SD ones seeded with lanes traced in the dense fields (dense_aux)
     # loss weights
     w_cls: float = 2.0
     w_pts: float = 5.0
@@ -63,6 +65,13 @@ class ModelConfig:
             raise ModelConfigError(f"modality must be one of {MODALITIES}, got {self.modality!r}")
         if self.d_model % self.n_heads:
             raise ModelConfigError(f"d_model {self.d_model} must be divisible by n_heads {self.n_heads}")
+        if self.sat_proposals < 0 or (self.sat_proposals and not self.dense_aux):
+            raise ModelConfigError(
+                f"sat_proposals = {self.sat_proposals} needs dense_aux = true and a count ≥ 0: the satellite proposals "
+                "are lanes traced in the dense heads' fields"
+            )
+        if self.dense_stride not in (2, 4):
+            raise ModelConfigError(f"dense_stride must be 2 or 4, got {self.dense_stride}")
         if self.backbone not in ("resnet18", "resnet34", "resnet50"):
             raise ModelConfigError(f"unknown backbone {self.backbone!r}: use resnet18, resnet34 or resnet50")
 
@@ -72,7 +81,7 @@ class ModelConfig:
         if not self.dense_aux:
             return None
         if self.modality in ("both", "sat"):
-            return (self.image_h // 4, self.image_w // 4)
+            return (self.image_h // self.dense_stride, self.image_w // self.dense_stride)
         return (self.bev_h, self.bev_w)
 
     def to_json(self) -> dict:

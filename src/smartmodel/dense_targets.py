@@ -9,6 +9,8 @@ centre p and the ground-truth centrelines (polylines in ego metres):
     dir(p)     = unit tangent (x, y) of that nearest segment, in the direction of travel
     offset(p)  = (nearest point − p) in metres (x, y): where the centreline is, from the cell
     band(p)    = d(p) ≤ ``band_m``: the cells where dir and offset are supervised
+    ends(p)    = exp(−e² / 2σₑ²), e = distance from p to the nearest lane start or end point, σₑ = ``end_sigma_m``
+                 (lanes begin and end at junction borders: ``lane_tracing`` cuts its traced paths there)
 
 Computed per frame in the data-loader workers (NumPy: cells × segments distances), so dense supervision costs the
 model nothing but its small heads.
@@ -27,6 +29,7 @@ from smartdata.geometry.region import DEFAULT_REGION, EgoRegion
 class DenseTargetConfig:
     sigma_m: float = 0.75  # heatmap width
     band_m: float = 3.0  # direction and offset are supervised within this distance of a centreline
+    end_sigma_m: float = 1.0  # width of the lane start / end heatmap
 
 
 def cell_centres(h: int, w: int, region: EgoRegion = DEFAULT_REGION) -> np.ndarray:
@@ -45,7 +48,7 @@ def rasterise_lanes(
     region: EgoRegion = DEFAULT_REGION,
 ) -> dict[str, np.ndarray]:
     """``lanes_m`` [G, P, ≥2] centrelines in ego metres → ``heat`` [H, W], ``direction`` [2, H, W],
-    ``offset`` [2, H, W] (metres), ``band`` [H, W] bool; all float32 but ``band``."""
+    ``offset`` [2, H, W] (metres), ``band`` [H, W] bool, ``ends`` [H, W]; all float32 but ``band``."""
     centres = cell_centres(h, w, region).reshape(-1, 2)  # [N, 2]
     n = len(centres)
     if len(lanes_m) == 0:
@@ -55,6 +58,7 @@ def rasterise_lanes(
             "direction": zeros,
             "offset": zeros.copy(),
             "band": np.zeros((h, w), bool),
+            "ends": np.zeros((h, w), np.float32),
         }
     pts = np.asarray(lanes_m, np.float64)[..., :2]
     a = pts[:, :-1].reshape(-1, 2)  # [S, 2] segment starts
@@ -70,11 +74,15 @@ def rasterise_lanes(
     offset = nearest[np.arange(n), k] - centres
     band = d <= cfg.band_m
     heat = np.exp(-(d**2) / (2 * cfg.sigma_m**2))
+    endpoints = np.concatenate([pts[:, 0], pts[:, -1]])  # [2G, 2]
+    e2 = ((centres[:, None, :] - endpoints[None]) ** 2).sum(-1).min(axis=1)
+    ends = np.exp(-e2 / (2 * cfg.end_sigma_m**2))
     return {
         "heat": heat.reshape(h, w).astype(np.float32),
         "direction": (tangent * band[:, None]).T.reshape(2, h, w).astype(np.float32),
         "offset": (offset * band[:, None]).T.reshape(2, h, w).astype(np.float32),
         "band": band.reshape(h, w),
+        "ends": ends.reshape(h, w).astype(np.float32),
     }
 
 

@@ -39,6 +39,7 @@ COMMANDS = {
     "dataset": ("smartdata.cli.dataset_cmd", "app"),
     "baseline": ("smartmodel.cli.baseline_cmd", "app"),
     "eval": ("smartmodel.cli.eval_cmd", "eval_cmd"),
+    "convert": ("smartmodel.cli.convert_cmd", "convert_cmd"),
     "train": ("smartmodel.cli.train_cmd", "train_cmd"),
     "calibrate": ("smartmodel.cli.train_cmd", "calibrate_cmd"),
     "predict": ("smartmodel.cli.predict_cmd", "predict_cmd"),

@@ -6,11 +6,15 @@ and give the features they read a dense gradient from the first step:
   must say where the lanes are;
 * else on the BEV features (SD only).
 
-    heat logits [B, 1, H, W], direction [B, 2, H, W] (unit after normalisation), offset [B, 2, H, W] metres
+    heat logits [B, 1, H, W], direction [B, 2, H, W] (unit after normalisation), offset [B, 2, H, W] metres,
+    ends logits [B, 1, H, W] (lane start / end points)
 
 Loss (``dense_loss``), with targets from ``dense_targets.rasterise_lanes`` on the same grid:
 
-    L = BCE_pos-weighted(heat, y) + mean_band |d̂ − d|₁ + mean_band |o − o*|₁ / band_m
+    L = BCE_pos-weighted(heat, y) + mean_band |d̂ − d|₁ + mean_band |o − o*|₁ / band_m + BCE_pos-weighted(ends, e)
+
+With ``[model] sat_proposals`` the fields are also computed at inference: ``lane_tracing`` traces lanes in them,
+which seed decoder queries (the satellite branch's own proposals).
 """
 
 from __future__ import annotations
@@ -23,10 +27,13 @@ from ..dense_targets import DenseTargetConfig
 
 
 class DenseHeads(nn.Module):
-    def __init__(self, in_channels: int, hidden: int = 64) -> None:
+    def __init__(self, in_channels: int, hidden: int = 64, reduce: bool = False) -> None:
+        """``reduce``: a 1 × 1 convolution to ``hidden`` channels first (for wide inputs on fine grids)."""
         super().__init__()
+        first = [nn.Conv2d(in_channels, hidden, 1), nn.GroupNorm(8, hidden), nn.ReLU()] if reduce else []
         self.trunk = nn.Sequential(
-            nn.Conv2d(in_channels, hidden, 3, padding=1),
+            *first,
+            nn.Conv2d(hidden if reduce else in_channels, hidden, 3, padding=1),
             nn.GroupNorm(8, hidden),
             nn.ReLU(),
             nn.Conv2d(hidden, hidden, 3, padding=1),
@@ -36,14 +43,21 @@ class DenseHeads(nn.Module):
         self.heat = nn.Conv2d(hidden, 1, 1)
         self.direction = nn.Conv2d(hidden, 2, 1)
         self.offset = nn.Conv2d(hidden, 2, 1)
+        self.ends = nn.Conv2d(hidden, 1, 1)
         nn.init.constant_(self.heat.bias, -2.0)  # lanes cover a few per cent of the cells
+        nn.init.constant_(self.ends.bias, -3.0)  # lane ends even fewer
 
     def forward(self, feats: torch.Tensor, out_hw: tuple[int, int]) -> dict:
         """``feats`` [B, C, h, w] → the three fields on the target grid ``out_hw`` (bilinear when h, w differ)."""
         if tuple(feats.shape[-2:]) != tuple(out_hw):
             feats = F.interpolate(feats, size=out_hw, mode="bilinear", align_corners=False)
         x = self.trunk(feats)
-        return {"heat": self.heat(x), "direction": F.normalize(self.direction(x), dim=1), "offset": self.offset(x)}
+        return {
+            "heat": self.heat(x),
+            "direction": F.normalize(self.direction(x), dim=1),
+            "offset": self.offset(x),
+            "ends": self.ends(x),
+        }
 
 
 def dense_loss(
@@ -54,9 +68,11 @@ def dense_loss(
     band = torch.stack([t["dense"]["band"] for t in targets]).unsqueeze(1).to(pred["heat"])
     dir_t = torch.stack([t["dense"]["direction"] for t in targets]).to(pred["heat"])
     off_t = torch.stack([t["dense"]["offset"] for t in targets]).to(pred["heat"])
+    ends_t = torch.stack([t["dense"]["ends"] for t in targets]).unsqueeze(1).to(pred["heat"])
     weight = 1.0 + (pos_weight - 1.0) * heat_t
     heat = F.binary_cross_entropy_with_logits(pred["heat"], heat_t, weight=weight)
+    ends = F.binary_cross_entropy_with_logits(pred["ends"], ends_t, weight=1.0 + (pos_weight - 1.0) * ends_t)
     n_band = band.sum().clamp(min=1.0)
     direction = ((pred["direction"] - dir_t).abs() * band).sum() / n_band
     offset = ((pred["offset"] - off_t).abs() * band).sum() / (n_band * cfg.band_m)
-    return {"loss_dense_heat": heat, "loss_dense_dir": direction, "loss_dense_offset": offset}
+    return {"loss_dense_heat": heat, "loss_dense_dir": direction, "loss_dense_offset": offset, "loss_dense_ends": ends}

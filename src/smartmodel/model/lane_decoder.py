@@ -7,7 +7,11 @@ Initially the base lane is
 * for a **free query**: a point at its learned reference location (from its positional embedding);
 * for an **SD proposal query** (the first ``num_proposals`` slots, when the SD modality is on): a lane
   guessed from the OSM roads by the SD baseline (``baselines.sd_baseline``), embedded into the query's
-  content and position. Slots without a proposal in a frame stay free queries.
+  content and position;
+* for a **satellite proposal query** (up to ``sat_proposals`` slots after the SD ones, within the ``num_queries``,
+  when the image is seen): a lane traced in the dense heads' fields (``lane_tracing``), embedded the same way
+  with a source flag.
+Slots without a proposal in a frame stay free queries.
 After each layer the base lane becomes that layer's prediction (detached, as in Deformable DETR's box
 refinement). Intermediate layers predict scores and points only; the pairwise topology head and the GCN
 run on the last layer, where the SD baseline's links between proposals enter as a topology prior. With
@@ -72,11 +76,14 @@ class LaneDecoder(nn.Module):
         dropout: float,
         num_lane_points: int = 11,
         num_proposals: int = 0,
+        sat_proposals: int = 0,
         sat_levels: int = 0,
     ) -> None:
         super().__init__()
         self.n_points, self.num_lane_points = n_points, num_lane_points
-        self.num_proposals = min(num_proposals, num_queries)
+        self.num_sd = min(num_proposals, num_queries)
+        self.num_sat = min(sat_proposals, num_queries - self.num_sd)  # the slots after the SD ones
+        self.num_proposals = self.num_sd + self.num_sat
         self.query = nn.Embedding(num_queries, d_model)
         self.query_pos = nn.Embedding(num_queries, d_model)
         self.ref = nn.Linear(d_model, 2)
@@ -92,7 +99,7 @@ class LaneDecoder(nn.Module):
             for _ in range(layers)
         )
         if self.num_proposals:
-            in_dim = num_lane_points * 2 * 2 * PROPOSAL_FREQS + 1
+            in_dim = num_lane_points * 2 * 2 * PROPOSAL_FREQS + 1 + (1 if self.num_sat else 0)  # + source flag
             self.proposal_embed = nn.Sequential(nn.Linear(in_dim, d_model), nn.ReLU(), nn.Linear(d_model, 2 * d_model))
 
     def forward(
@@ -116,12 +123,15 @@ class LaneDecoder(nn.Module):
             n = self.num_proposals
             prop, m = proposals[:, :n], proposal_mask[:, :n, None]
             conf = proposal_conf[:, :n, None] if proposal_conf is not None else m.float()
-            feats = torch.cat([sinusoidal(prop[..., :2] * 2 - 1, PROPOSAL_FREQS).flatten(2), conf], dim=-1)
+            feats = [sinusoidal(prop[..., :2] * 2 - 1, PROPOSAL_FREQS).flatten(2), conf]
+            if self.num_sat:  # 0 for an SD proposal slot, 1 for a satellite one
+                feats.append((torch.arange(n, device=prop.device) >= self.num_sd).to(conf).expand(b, n)[..., None])
+            feats = torch.cat(feats, dim=-1)
             e_q, e_pos = self.proposal_embed(feats).chunk(2, dim=-1)
             q = torch.cat([torch.where(m, q[:, :n] + e_q, q[:, :n]), q[:, n:]], dim=1)
             pos = torch.cat([torch.where(m, pos[:, :n] + e_pos, pos[:, :n]), pos[:, n:]], dim=1)
             base = torch.cat([torch.where(m[..., None], prop, base[:, :n]), base[:, n:]], dim=1)
-            if proposal_topology is not None:  # the SD baseline's links between its lanes, as a topology prior
+            if proposal_topology is not None:  # the proposals' own links between their lanes, as a topology prior
                 prior = bev.new_zeros(b, nq, nq)
                 mm = proposal_mask[:, :n].float()
                 prior[:, :n, :n] = proposal_topology[:, :n, :n] * mm[:, :, None] * mm[:, None, :]
@@ -139,7 +149,8 @@ class LaneDecoder(nn.Module):
 
 
 def build_lane_decoder(cfg: ModelConfig, use_sd: bool, use_sat: bool) -> LaneDecoder:
-    """The decoder of ``cfg``: SD proposal queries only with the SD modality, satellite levels only with the image."""
+    """The decoder of ``cfg``: SD proposal queries only with the SD modality; satellite levels and satellite proposal
+    queries only with the image."""
     return LaneDecoder(
         d_model=cfg.d_model,
         n_heads=cfg.n_heads,
@@ -150,5 +161,6 @@ def build_lane_decoder(cfg: ModelConfig, use_sd: bool, use_sat: bool) -> LaneDec
         dropout=cfg.dropout,
         num_lane_points=cfg.num_points,
         num_proposals=cfg.num_proposals if use_sd else 0,
+        sat_proposals=cfg.sat_proposals if use_sat else 0,
         sat_levels=cfg.decoder_sat_levels if use_sat else 0,
     )

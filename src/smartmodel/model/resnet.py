@@ -92,9 +92,12 @@ class ResNet(nn.Module):
         """The last three stages (strides 8, 16, 32)."""
         return self.features(x)[1:]
 
-    def features(self, x: torch.Tensor) -> list[torch.Tensor]:
-        """All four stages (strides 4, 8, 16, 32); channels ``[width·e] + out_channels``."""
-        s1 = self.layer1(self.maxpool(self.relu(self.bn1(self.conv1(x)))))
+    def features(self, x: torch.Tensor, with_stem: bool = False) -> list[torch.Tensor]:
+        """All four stages (strides 4, 8, 16, 32); channels ``[width·e] + out_channels``. ``with_stem``: the stem's
+        output (stride 2, ``width`` channels) first."""
+        s0 = self.relu(self.bn1(self.conv1(x)))
+        s1 = self.layer1(self.maxpool(s0))
         s2 = self.layer2(s1)
         s3 = self.layer3(s2)
-        return [s1, s2, s3, self.layer4(s3)]
+        stages = [s1, s2, s3, self.layer4(s3)]
+        return [s0] + stages if with_stem else stages

@@ -14,6 +14,7 @@ Outputs: ``pred_logits [B, Q]``, ``pred_points [B, Q, 11, 3]`` (normalised), ``p
 from __future__ import annotations
 
 import torch
+import torch.nn.functional as F
 from torch import nn
 
 from smartdata.sd.encoding import NUM_ATTRIBUTES
@@ -23,6 +24,7 @@ from .bev_fusion import build_bev_fusion
 from .dense_heads import DenseHeads
 from .heads import LaneHeads
 from .lane_decoder import build_lane_decoder
+from .lane_tracing import traced_proposals
 from .resnet import ResNet
 from .sd_encoder import SDEncoder
 from .sd_field import SDField
@@ -63,7 +65,23 @@ class SMART(nn.Module):
         self.decoder = build_lane_decoder(cfg, self.use_sd, self.use_sat)
         self.heads = LaneHeads(d, cfg.num_points, cfg.gcn_layers, cfg.topo_dim)
         if cfg.dense_aux:  # on the raw stride-4 satellite features, else on the BEV map (SD only)
-            self.dense_heads = DenseHeads(self.backbone.layer1[-1].conv1.in_channels if self.use_sat else d)
+            self.dense_heads = self._build_dense_heads(cfg, d)
+
+    def _build_dense_heads(self, cfg: ModelConfig, d: int) -> DenseHeads:
+        if not self.use_sat:
+            return DenseHeads(d)
+        c1 = self.backbone.layer1[-1].conv1.in_channels
+        if cfg.dense_stride == 2:  # stem + layer1 + layer2, reduced to 32 channels first (4× the cells of stride 4)
+            return DenseHeads(cfg.backbone_width + c1 + self.backbone.out_channels[0], hidden=32, reduce=True)
+        return DenseHeads(c1)
+
+    def _dense_input(self, feats: list[torch.Tensor]) -> torch.Tensor:
+        """The dense heads' input from the backbone's features (``with_stem`` when ``dense_stride`` is 2)."""
+        if self.cfg.dense_stride == 4:
+            return feats[0]
+        s0 = feats[0]
+        up = [F.interpolate(f, size=s0.shape[-2:], mode="bilinear", align_corners=False) for f in feats[1:3]]
+        return torch.cat([s0] + up, dim=1)
 
     def bev_features(self, batch: dict) -> torch.Tensor:
         return self._encode(batch)[0]
@@ -79,8 +97,10 @@ class SMART(nn.Module):
                 field = self.sd_field(batch["sd_points"], batch["sd_attrs"], sd_mask, self.fusion.ref)  # [B, H·W, D]
         if self.use_sat:
             img = (batch["image"] - self.mean) / self.std
-            feats = self.backbone.features(img)
-            stride4 = feats[0]
+            with_stem = self.cfg.dense_aux and self.cfg.dense_stride == 2
+            feats = self.backbone.features(img, with_stem=with_stem)
+            stride4 = self._dense_input(feats) if self.cfg.dense_aux else None
+            feats = feats[1:] if with_stem else feats
             sat = [proj(f) for proj, f in zip(self.input_proj, feats[1:])]  # 3 × [B, D, h, w]
             if self.cfg.decoder_sat_levels:
                 fine = ([self.fine_proj(feats[0])] + sat)[: self.cfg.decoder_sat_levels]
@@ -88,19 +108,42 @@ class SMART(nn.Module):
 
     def forward(self, batch: dict) -> dict:
         bev, fine, stride4 = self._encode(batch)
+        dense = None
+        if self.cfg.dense_aux and (self.training or self.decoder.num_sat):
+            dense = self.dense_heads(stride4 if self.use_sat else bev, self.cfg.dense_hw)
+        proposals = {k: batch.get(k) for k in ("proposals", "proposal_mask", "proposal_conf", "proposal_topology")}
+        if self.decoder.num_sat:  # lanes traced in the dense fields, after the SD proposals' slots
+            proposals = self._with_sat_proposals(proposals, traced_proposals(dense, self.decoder.num_sat))
         outs = self.decoder(
             bev,
             self.heads,
             self.cfg.refine_reference,
-            batch.get("proposals"),
-            batch.get("proposal_mask"),
-            batch.get("proposal_conf"),
-            batch.get("proposal_topology"),
+            proposals["proposals"],
+            proposals["proposal_mask"],
+            proposals["proposal_conf"],
+            proposals["proposal_topology"],
             fine,
         )
         out = outs[-1]
         out["aux"] = outs[:-1]  # earlier layers' predictions, for the auxiliary losses
         out["bev"] = bev
-        if self.cfg.dense_aux and self.training:  # training signal only: not part of the prediction
-            out["dense"] = self.dense_heads(stride4 if self.use_sat else bev, self.cfg.dense_hw)
+        if dense is not None and self.training:  # training signal only: not part of the prediction
+            out["dense"] = dense
         return out
+
+    def _with_sat_proposals(self, sd: dict, sat: dict) -> dict:
+        """The decoder's proposal slots: the first ``num_sd`` SD proposals (when the SD modality is on), then the
+        satellite ones; links only within each source."""
+        n = self.decoder.num_sd
+        if not n or sd["proposals"] is None:
+            return sat
+        b, k = sat["proposal_mask"].shape
+        topo = sat["proposal_topology"].new_zeros(b, n + k, n + k)
+        topo[:, :n, :n] = sd["proposal_topology"][:, :n, :n]
+        topo[:, n:, n:] = sat["proposal_topology"]
+        return {
+            "proposals": torch.cat([sd["proposals"][:, :n], sat["proposals"]], dim=1),
+            "proposal_mask": torch.cat([sd["proposal_mask"][:, :n], sat["proposal_mask"]], dim=1),
+            "proposal_conf": torch.cat([sd["proposal_conf"][:, :n], sat["proposal_conf"]], dim=1),
+            "proposal_topology": topo,
+        }

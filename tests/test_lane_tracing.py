@@ -1,0 +1,76 @@
+"""Lanes traced in the dense fields (the satellite proposals): on exact fields the traced lanes are the lanes,
+cut where lanes end, linked where one continues another; the model seeds its query slots with them."""
+
+import numpy as np
+import pytest
+import torch
+
+from smartmodel.config import get_config
+from smartmodel.dense_targets import rasterise_lanes
+from smartmodel.errors import ModelConfigError
+from smartmodel.evaluation.frechet import frechet_pair
+from smartmodel.model.build import build
+from smartmodel.model.lane_tracing import trace_lanes, traced_proposals
+from smartmodel.point_norm import denormalise_points
+
+
+def _lane(x0, x1, y, n=11):
+    return np.stack([np.linspace(x0, x1, n), np.full(n, y), np.zeros(n)], axis=1)
+
+
+def _fields(lanes, h=62, w=31):
+    t = rasterise_lanes(np.stack(lanes), h, w)
+    return t["heat"], t["ends"], t["direction"], t["offset"]
+
+
+def test_exact_fields_trace_the_lanes_cut_at_their_ends_and_linked():
+    # a lane that ends at x = 5 where its successor starts, and an oncoming lane 3.5 m to the left
+    first, second, oncoming = _lane(-45, 5, -1.75), _lane(5, 45, -1.75), _lane(45, -45, 1.75)
+    traced = trace_lanes(*_fields([first, second, oncoming]))
+    assert len(traced) == 3
+    best = []
+    for gt in (first, second, oncoming):
+        d = [frechet_pair(gt, p) for p in traced.points_m]
+        best.append(int(np.argmin(d)))
+        assert min(d) < 1.0, (gt[[0, -1]], d)
+    i, j, k = best
+    assert traced.topology[i, j] == 1 and traced.topology.sum() == 1  # first → second, nothing else
+    assert (traced.confidence > 0.5).all() and traced.points_m.shape == (3, 11, 3)
+
+
+def test_a_curved_lane_is_followed_and_no_heat_traces_nothing():
+    a = np.linspace(0, np.pi / 2, 40)
+    arc = np.stack([-30 + 25 * np.sin(a), -20 + 25 * (1 - np.cos(a)), 0 * a], axis=1)  # turns left by 90°
+    idx = np.linspace(0, 39, 11).round().astype(int)
+    traced = trace_lanes(*_fields([arc[idx]]))
+    assert len(traced) == 1 and frechet_pair(arc[idx], traced.points_m[0]) < 1.0  # as the evaluator: 11 points each
+    heat, ends, direction, offset = _fields([arc[idx]])
+    assert len(trace_lanes(heat * 0, ends, direction, offset)) == 0
+
+
+def test_traced_proposals_batch_the_lanes_for_the_decoder():
+    eps = 1e-4
+    fields = [_fields([_lane(-45, 45, -1.75)]), _fields([_lane(-45, 45, -1.75)])]
+    fields[1] = (fields[1][0] * 0, *fields[1][1:])  # the second frame has no lane
+    dense = {
+        "heat": torch.logit(torch.tensor(np.stack([f[0] for f in fields])).clamp(eps, 1 - eps))[:, None],
+        "ends": torch.logit(torch.tensor(np.stack([f[1] for f in fields])).clamp(eps, 1 - eps))[:, None],
+        "direction": torch.tensor(np.stack([f[2] for f in fields])),
+        "offset": torch.tensor(np.stack([f[3] for f in fields])),
+    }
+    p = traced_proposals(dense, k=8)
+    assert p["proposals"].shape == (2, 8, 11, 3) and p["proposal_mask"].sum(1).tolist() == [1, 0]
+    lane = denormalise_points(p["proposals"][0, 0]).numpy()
+    assert frechet_pair(_lane(-45, 45, -1.75), lane) < 1.0
+    assert (p["proposals"][1] == 0.5).all() and p["proposal_conf"][1].sum() == 0
+
+
+def test_satellite_proposal_slots_follow_the_sd_ones_within_the_queries():
+    sat = build(get_config("smart_tiny", modality="sat", dense_aux=True, sat_proposals=20))[0]
+    both = build(get_config("smart_tiny", modality="both", dense_aux=True, sat_proposals=20))[0]
+    sd = build(get_config("smart_tiny", modality="sd", dense_aux=True, sat_proposals=20))[0]
+    assert (sat.decoder.num_sd, sat.decoder.num_sat) == (0, 20)
+    assert (both.decoder.num_sd, both.decoder.num_sat) == (32, 16)  # 48 queries: 32 SD proposals, 16 traced lanes
+    assert sd.decoder.num_sat == 0  # no image, no traced lanes
+    with pytest.raises(ModelConfigError, match="dense_aux"):
+        get_config("smart_tiny", sat_proposals=8)
