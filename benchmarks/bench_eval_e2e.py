@@ -31,7 +31,7 @@ sys.path.insert(0, os.path.dirname(__file__))
 from smartdata.json_map_writer import JsonMapWriter  # noqa: E402
 from smartmodel.evaluation.evaluate import evaluate  # noqa: E402
 from smartmodel.evaluation.io import load_lane_sets  # noqa: E402
-from smartmodel.evaluation.write import write_predictions  # noqa: E402
+from smartmodel.evaluation.write import write_ground_truth, write_predictions  # noqa: E402
 from workloads import evaluation_workload, intersection_workload  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -58,6 +58,7 @@ def write_workload(folder: Path, name: str, frames: int) -> dict[str, Path]:
         "json": folder / "pred.json",
         "npz": folder / "pred.npz",
         "pkl": folder / "pred.pkl",
+        "gt_npz": folder / "gt.npz",
     }
     stamp = folder / "frames.txt"
     if stamp.is_file() and stamp.read_text() == str(frames) and all(p.is_file() for p in files.values()):
@@ -69,6 +70,7 @@ def write_workload(folder: Path, name: str, frames: int) -> dict[str, Path]:
                 w.write(k, v)
     write_predictions(files["npz"], pred)
     write_predictions(files["pkl"], pred)
+    write_ground_truth(files["gt_npz"], gt)  # what `smart convert gt.json --gt --out gt.npz` writes
     stamp.write_text(str(frames))
     return files
 
@@ -147,11 +149,13 @@ def main() -> None:
             f"{'1.0x':>9s}"
         )
         gt_sets = load_lane_sets(files["gt"], True)
-        for form in ("json", "npz", "pkl"):
+        for form in ("json", "npz", "pkl", "npz + GT npz"):
+            pred_file = files[form.split()[0]]
+            gt_file = files["gt_npz" if "GT" in form else "gt"]
             loads, metrics, walls, cpus = [], [], [], []
             for _ in range(args.repeats):
                 t0 = time.perf_counter()
-                pred = load_lane_sets(files[form], False)
+                pred = load_lane_sets(pred_file, False)
                 loads.append(time.perf_counter() - t0)
                 t0 = time.perf_counter()
                 res = evaluate(gt_sets, pred)
@@ -163,9 +167,9 @@ def main() -> None:
                         "smartmodel.cli",
                         "eval",
                         "--gt",
-                        str(files["gt"]),
+                        str(gt_file),
                         "--pred",
-                        str(files[form]),
+                        str(pred_file),
                         "--json",
                     ]
                 )
@@ -176,13 +180,14 @@ def main() -> None:
                     ref,
                 )
             del pred
-            label = f"now: {form} ({size_mb[form]:.0f} MB)"
+            label = f"now: {form} ({size_mb[form.split()[0]]:.0f} MB)"
             print(
                 f"{name:14s} {label:22s} {span(loads):>12s} {span(metrics):>12s} {span(walls):>12s} {span(cpus):>12s} "
                 f"{min(walls_before) / min(walls):8.1f}x"
             )
         print(
-            f"{'':14s} (ground truth: {size_mb['gt']:.0f} MB JSON, loaded in every run; load s = predictions only; "
+            f"{'':14s} (ground truth: {size_mb['gt']:.0f} MB JSON or {size_mb['gt_npz']:.0f} MB .npz, loaded in every "
+            f"run; load s = predictions only; "
             f"DET_l {res.DET_l:.4f}, TOP_ll {res.TOP_ll:.4f}, identical to before)"
         )
     goal_json = "≤ 3 s (JSON), ≤ 2 s (npz) end to end on the intersection workload, one core"

@@ -4,12 +4,19 @@ user-supplied ImageNet checkpoint (its ``fc.*`` entries are the only unexpected 
 not part of a feature backbone, and an unused parameter would break DDP). Nothing is downloaded. ``forward``
 returns the last three stages (strides 8, 16, 32):
 ``[B, C2, H/8, W/8]``, ``[B, C3, H/16, W/16]``, ``[B, C4, H/32, W/32]``.
+
+Inference (``fast``, eval mode, no autograd): every BatchNorm is folded into the convolution before it
+(w' = w·γ/σ, b' = β − μ·γ/σ, computed once per set of weights: ``ParameterCache``) and the convolutions run in
+channels-last memory order, which oneDNN's CPU kernels prefer; one pass over each activation instead of three.
 """
 
 from __future__ import annotations
 
 import torch
+import torch.nn.functional as F
 from torch import nn
+
+from .inference_cache import ParameterCache
 
 
 class BasicBlock(nn.Module):
@@ -72,6 +79,8 @@ class ResNet(nn.Module):
         self.layer3 = self._make_layer(block, width * 4, layers[2], 2)
         self.layer4 = self._make_layer(block, width * 8, layers[3], 2)
         self.out_channels = [width * 2 * block.expansion, width * 4 * block.expansion, width * 8 * block.expansion]
+        self.fast = True  # False: the module-by-module computation in eval mode too
+        self._folded = ParameterCache()
         for m in self.modules():
             if isinstance(m, nn.Conv2d):
                 nn.init.kaiming_normal_(m.weight, mode="fan_out", nonlinearity="relu")
@@ -95,9 +104,60 @@ class ResNet(nn.Module):
     def features(self, x: torch.Tensor, with_stem: bool = False) -> list[torch.Tensor]:
         """All four stages (strides 4, 8, 16, 32); channels ``[width·e] + out_channels``. ``with_stem``: the stem's
         output (stride 2, ``width`` channels) first."""
+        if self.fast and not self.training and not torch.is_grad_enabled():
+            return self._folded_features(x, with_stem)
         s0 = self.relu(self.bn1(self.conv1(x)))
         s1 = self.layer1(self.maxpool(s0))
         s2 = self.layer2(s1)
         s3 = self.layer3(s2)
         stages = [s1, s2, s3, self.layer4(s3)]
         return [s0] + stages if with_stem else stages
+
+    def _fold(self) -> dict[nn.Conv2d, tuple[torch.Tensor, torch.Tensor]]:
+        """Every convolution with its BatchNorm folded in: conv → (weight, bias), weights channels-last."""
+        pairs = [(self.conv1, self.bn1)]
+        for layer in (self.layer1, self.layer2, self.layer3, self.layer4):
+            for blk in layer:
+                convs = [blk.conv1, blk.conv2] + ([blk.conv3] if isinstance(blk, Bottleneck) else [])
+                bns = [blk.bn1, blk.bn2] + ([blk.bn3] if isinstance(blk, Bottleneck) else [])
+                pairs += list(zip(convs, bns))
+                if blk.downsample is not None:
+                    pairs.append((blk.downsample[0], blk.downsample[1]))
+        out = {}
+        for conv, bn in pairs:
+            scale = bn.weight / torch.sqrt(bn.running_var + bn.eps)
+            w = (conv.weight * scale[:, None, None, None]).contiguous(memory_format=torch.channels_last)
+            out[conv] = (w, bn.bias - bn.running_mean * scale)
+        return out
+
+    def _folded_features(self, x: torch.Tensor, with_stem: bool) -> list[torch.Tensor]:
+        tensors = [t for m in self.modules() if isinstance(m, (nn.Conv2d, nn.BatchNorm2d)) for t in _state_of(m)]
+        folded = self._folded.get(tensors, self._fold)
+
+        def conv(c: nn.Conv2d, t: torch.Tensor, relu: bool = True) -> torch.Tensor:
+            y = F.conv2d(t, folded[c][0], folded[c][1], c.stride, c.padding)
+            return F.relu(y, inplace=True) if relu else y
+
+        s0 = conv(self.conv1, x.contiguous(memory_format=torch.channels_last))
+        t = self.maxpool(s0)
+        stages = []
+        for layer in (self.layer1, self.layer2, self.layer3, self.layer4):
+            for blk in layer:
+                idt = t if blk.downsample is None else conv(blk.downsample[0], t, relu=False)
+                y = conv(blk.conv1, t)
+                if isinstance(blk, Bottleneck):
+                    y = conv(blk.conv2, y)
+                    y = conv(blk.conv3, y, relu=False)
+                else:
+                    y = conv(blk.conv2, y, relu=False)
+                t = F.relu(y + idt, inplace=True)
+            stages.append(t)
+        return [s0] + stages if with_stem else stages
+
+
+def _state_of(m: nn.Module) -> list[torch.Tensor]:
+    """A convolution's weight, or a BatchNorm's affine parameters and running statistics (the folded weights'
+    inputs: an optimiser step, ``load_state_dict`` or a training step's statistics update invalidates the cache)."""
+    if isinstance(m, nn.Conv2d):
+        return [m.weight]
+    return [m.weight, m.bias, m.running_mean, m.running_var]
