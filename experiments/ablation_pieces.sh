@@ -33,6 +33,7 @@ $SMART eval --gt "$OUT/gt_val.json" --pred "$OUT/pred_sd_baseline.json" --json >
 
 run() {  # NAME MODALITY SCHEDULE STEPS DENSE [SAT_PROPOSALS]
   local NAME=$1 MOD=$2 SCHEDULE=$3 STEPS=$4 DENSE=$5 SATP=${6:-0}
+  rm -f "$OUT/eval_$NAME.json"  # the check after the rows must not see an earlier run's result
   cat > "$OUT/train_$NAME.toml" <<TOML
 [model]
 config = "$MODEL"

@@ -19,6 +19,7 @@ from .contracts import BATCH_TENSOR_KEYS, Batch, Sample
 from .dense_targets import rasterise_lanes, rotate_dense_180
 from .errors import DataError
 from .point_norm import HALF_EXTENT_M, normalise_points
+from .proposal_slots import proposal_slots
 
 # One OpenCV thread per process. Decoding runs in data-loader workers forked from this process; an OpenCV thread
 # pool started here would not survive the fork (a worker calling into it waits forever for threads it does not have).
@@ -52,18 +53,7 @@ def decode_image(row: dict, image_hw: tuple[int, int]) -> torch.Tensor:
 
 def _proposals(row: dict, num_points: int) -> dict:
     guess = sd_baseline_lanes(row["sd_points"], row["sd_highway"], row["sd_lanes"], row["sd_oneway"])
-    order = sorted(range(len(guess)), key=lambda i: -guess.confidence[i])[:MAX_PROPOSALS]
-    proposals = torch.full((MAX_PROPOSALS, num_points, 3), 0.5)
-    mask = torch.zeros(MAX_PROPOSALS, dtype=torch.bool)
-    conf = torch.zeros(MAX_PROPOSALS)
-    topo = torch.zeros(MAX_PROPOSALS, MAX_PROPOSALS)
-    if order:
-        k = len(order)
-        proposals[:k] = normalise_points(torch.from_numpy(guess.points[order].astype(np.float32)))
-        mask[:k] = True
-        conf[:k] = torch.from_numpy(guess.confidence[order].astype(np.float32))
-        topo[:k, :k] = torch.from_numpy(guess.topology[np.ix_(order, order)].astype(np.float32))
-    return {"proposals": proposals, "proposal_mask": mask, "proposal_conf": conf, "proposal_topology": topo}
+    return proposal_slots(guess.points, guess.confidence, guess.topology, MAX_PROPOSALS, num_points)
 
 
 def encode_row(

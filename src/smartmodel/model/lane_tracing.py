@@ -28,7 +28,7 @@ import torch
 from smartdata.geometry.region import DEFAULT_REGION, EgoRegion
 
 from ..dense_targets import cell_centres
-from ..point_norm import normalise_points
+from ..proposal_slots import proposal_slots
 
 
 @dataclass(frozen=True)
@@ -66,9 +66,9 @@ def _resample(path_m: np.ndarray, s: np.ndarray, s0: float, s1: float, num_point
 class _Fields:
     """One frame's fields on the grid, with the walk and the bookkeeping of used cells."""
 
-    def __init__(self, heat, ends, direction, offset, settings: TraceSettings, region: EgoRegion) -> None:
+    def __init__(self, heat, direction, offset, settings: TraceSettings, region: EgoRegion) -> None:
         self.h, self.w = heat.shape
-        self.heat, self.ends, self.s, self.region = heat, ends, settings, region
+        self.s, self.region = settings, region
         self.dx, self.dy = region.length_m / self.h, region.width_m / self.w
         self.step_m = max(self.dx, self.dy)
         self.points = cell_centres(self.h, self.w, region) + np.moveaxis(offset, 0, -1)  # [H, W, 2]
@@ -87,7 +87,6 @@ class _Fields:
         cur = start
         p, d = self.points[start], self.dirs[start] * sign
         for _ in range(self.h + self.w):
-            nxt = None
             for reach in (1.0, 1.5):  # a step that stays in the current cell goes half a cell further
                 nxt = self.cell_of(p + reach * self.step_m * d)
                 if nxt != cur:
@@ -147,7 +146,7 @@ def trace_lanes(
 ) -> TracedLanes:
     """``heat``, ``ends`` [H, W] probabilities, ``direction`` [2, H, W] unit (x, y), ``offset`` [2, H, W] metres →
     the traced lanes, strongest first."""
-    f = _Fields(heat, ends, direction, offset, settings, region)
+    f = _Fields(heat, direction, offset, settings, region)
     lanes, conf, links = [], [], []
     for flat in np.argsort(-heat, axis=None):
         start = divmod(int(flat), f.w)
@@ -190,24 +189,9 @@ def traced_proposals(dense: dict, k: int, num_points: int = 11, settings: TraceS
     ends = dense["ends"].detach().float().sigmoid()[:, 0].cpu().numpy()
     direction = dense["direction"].detach().float().cpu().numpy()
     offset = dense["offset"].detach().float().cpu().numpy()
-    b = len(heat)
-    proposals = torch.full((b, k, num_points, 3), 0.5)
-    mask = torch.zeros(b, k, dtype=torch.bool)
-    conf = torch.zeros(b, k)
-    topo = torch.zeros(b, k, k)
-    for i in range(b):
+    slots = []
+    for i in range(len(heat)):
         lanes = trace_lanes(heat[i], ends[i], direction[i], offset[i], num_points, settings)
-        order = np.argsort(-lanes.confidence, kind="stable")[:k]
-        n = len(order)
-        if n:
-            proposals[i, :n] = normalise_points(torch.from_numpy(lanes.points_m[order]))
-            mask[i, :n] = True
-            conf[i, :n] = torch.from_numpy(lanes.confidence[order])
-            topo[i, :n, :n] = torch.from_numpy(lanes.topology[np.ix_(order, order)])
+        slots.append(proposal_slots(lanes.points_m, lanes.confidence, lanes.topology, k, num_points))
     device = dense["heat"].device
-    return {
-        "proposals": proposals.to(device),
-        "proposal_mask": mask.to(device),
-        "proposal_conf": conf.to(device),
-        "proposal_topology": topo.to(device),
-    }
+    return {key: torch.stack([s[key] for s in slots]).to(device) for key in slots[0]}

@@ -113,25 +113,29 @@ class ResNet(nn.Module):
         stages = [s1, s2, s3, self.layer4(s3)]
         return [s0] + stages if with_stem else stages
 
+    def _conv_bn_pairs(self) -> list[tuple[nn.Conv2d, nn.BatchNorm2d]]:
+        """Every convolution with the BatchNorm after it: every block registers each ``bn`` right after its
+        ``conv`` (and ``downsample`` as conv, bn), so the two kinds pair up in module order."""
+        convs = [m for m in self.modules() if isinstance(m, nn.Conv2d)]
+        bns = [m for m in self.modules() if isinstance(m, nn.BatchNorm2d)]
+        return list(zip(convs, bns, strict=True))
+
     def _fold(self) -> dict[nn.Conv2d, tuple[torch.Tensor, torch.Tensor]]:
-        """Every convolution with its BatchNorm folded in: conv → (weight, bias), weights channels-last."""
-        pairs = [(self.conv1, self.bn1)]
-        for layer in (self.layer1, self.layer2, self.layer3, self.layer4):
-            for blk in layer:
-                convs = [blk.conv1, blk.conv2] + ([blk.conv3] if isinstance(blk, Bottleneck) else [])
-                bns = [blk.bn1, blk.bn2] + ([blk.bn3] if isinstance(blk, Bottleneck) else [])
-                pairs += list(zip(convs, bns))
-                if blk.downsample is not None:
-                    pairs.append((blk.downsample[0], blk.downsample[1]))
+        """conv → (weight, bias) with its BatchNorm folded in, weights channels-last."""
         out = {}
-        for conv, bn in pairs:
+        for conv, bn in self._conv_bn_pairs():
             scale = bn.weight / torch.sqrt(bn.running_var + bn.eps)
             w = (conv.weight * scale[:, None, None, None]).contiguous(memory_format=torch.channels_last)
             out[conv] = (w, bn.bias - bn.running_mean * scale)
         return out
 
     def _folded_features(self, x: torch.Tensor, with_stem: bool) -> list[torch.Tensor]:
-        tensors = [t for m in self.modules() if isinstance(m, (nn.Conv2d, nn.BatchNorm2d)) for t in _state_of(m)]
+        # the folded weights' inputs: an optimiser step, load_state_dict or a statistics update invalidates them
+        tensors = [
+            t
+            for c, bn in self._conv_bn_pairs()
+            for t in (c.weight, bn.weight, bn.bias, bn.running_mean, bn.running_var)
+        ]
         folded = self._folded.get(tensors, self._fold)
 
         def conv(c: nn.Conv2d, t: torch.Tensor, relu: bool = True) -> torch.Tensor:
@@ -153,11 +157,3 @@ class ResNet(nn.Module):
                 t = F.relu(y + idt, inplace=True)
             stages.append(t)
         return [s0] + stages if with_stem else stages
-
-
-def _state_of(m: nn.Module) -> list[torch.Tensor]:
-    """A convolution's weight, or a BatchNorm's affine parameters and running statistics (the folded weights'
-    inputs: an optimiser step, ``load_state_dict`` or a training step's statistics update invalidates the cache)."""
-    if isinstance(m, nn.Conv2d):
-        return [m.weight]
-    return [m.weight, m.bias, m.running_mean, m.running_var]

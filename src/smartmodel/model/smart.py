@@ -64,7 +64,7 @@ class SMART(nn.Module):
         self.fusion = build_bev_fusion(cfg)
         self.decoder = build_lane_decoder(cfg, self.use_sd, self.use_sat)
         self.heads = LaneHeads(d, cfg.num_points, cfg.gcn_layers, cfg.topo_dim)
-        if cfg.dense_aux:  # on the raw stride-4 satellite features, else on the BEV map (SD only)
+        if cfg.dense_aux:  # on the satellite features (stride 4 or 2), else on the BEV map (SD only)
             self.dense_heads = self._build_dense_heads(cfg, d)
 
     def _build_dense_heads(self, cfg: ModelConfig, d: int) -> DenseHeads:
@@ -87,9 +87,9 @@ class SMART(nn.Module):
         return self._encode(batch)[0]
 
     def _encode(self, batch: dict) -> tuple[torch.Tensor, list[torch.Tensor] | None, torch.Tensor | None]:
-        """BEV features; when the decoder looks at the image directly, its finest satellite levels; and the raw
-        stride-4 satellite features (for the dense heads)."""
-        sd_tokens = sd_mask = sat = field = fine = stride4 = None
+        """BEV features; when the decoder looks at the image directly, its finest satellite levels; with the dense
+        heads on the image, their input (``_dense_input``)."""
+        sd_tokens = sd_mask = sat = field = fine = dense_in = None
         if self.use_sd:
             sd_mask = batch["sd_mask"]
             sd_tokens = self.sd_encoder(batch["sd_points"], batch["sd_attrs"], sd_mask)  # [B, M, D]
@@ -99,18 +99,18 @@ class SMART(nn.Module):
             img = (batch["image"] - self.mean) / self.std
             with_stem = self.cfg.dense_aux and self.cfg.dense_stride == 2
             feats = self.backbone.features(img, with_stem=with_stem)
-            stride4 = self._dense_input(feats) if self.cfg.dense_aux else None
+            dense_in = self._dense_input(feats) if self.cfg.dense_aux else None
             feats = feats[1:] if with_stem else feats
             sat = [proj(f) for proj, f in zip(self.input_proj, feats[1:])]  # 3 × [B, D, h, w]
             if self.cfg.decoder_sat_levels:
                 fine = ([self.fine_proj(feats[0])] + sat)[: self.cfg.decoder_sat_levels]
-        return self.fusion(sd_tokens, sd_mask, sat, field), fine, stride4  # [B, D, H_bev, W_bev], …
+        return self.fusion(sd_tokens, sd_mask, sat, field), fine, dense_in  # [B, D, H_bev, W_bev], …
 
     def forward(self, batch: dict) -> dict:
-        bev, fine, stride4 = self._encode(batch)
+        bev, fine, dense_in = self._encode(batch)
         dense = None
         if self.cfg.dense_aux and (self.training or self.decoder.num_sat):
-            dense = self.dense_heads(stride4 if self.use_sat else bev, self.cfg.dense_hw)
+            dense = self.dense_heads(dense_in if self.use_sat else bev, self.cfg.dense_hw)
         proposals = {k: batch.get(k) for k in ("proposals", "proposal_mask", "proposal_conf", "proposal_topology")}
         if self.decoder.num_sat:  # lanes traced in the dense fields, after the SD proposals' slots
             proposals = self._with_sat_proposals(proposals, traced_proposals(dense, self.decoder.num_sat))
