@@ -54,6 +54,7 @@ class ModelConfig:
     dense_aux: bool = False  # dense heads (lane heatmap, direction, offset) on the finest satellite level or the BEV
     dense_stride: int = 4  # dense fields at stride 4 of the image (layer1), or 2 (stem + layer1 + layer2, upsampled)
     sat_proposals: int = 0  # query slots after the SD ones seeded with lanes traced in the dense fields (dense_aux)
+    junction_connectors: bool = False  # predictions gain Bézier connectors between lanes that meet at a junction
     # loss weights
     w_cls: float = 2.0
     w_pts: float = 5.0

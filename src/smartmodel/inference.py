@@ -41,17 +41,11 @@ def target_lane_sets(batch: dict) -> dict:
     }
 
 
-def prediction_lane_sets(outputs: dict, frame_ids: list[str], topology_threshold: float = 0.5) -> dict:
+def prediction_lane_sets(outputs: dict, frame_ids: list[str], topology_threshold: float = 0.5, connectors=None) -> dict:
     """Model outputs as the evaluator's predictions (``LaneSet`` per frame id), without the JSON form: lanes by
-    descending score, topology σ(logit − logit(t)) as in ``model.postprocess``."""
+    descending score, topology σ(logit − logit(t)) and optional junction connectors as in ``model.postprocess``."""
     from .evaluation.frame_data import LaneSet
-    from .model.postprocess import prediction_arrays
+    from .model.postprocess import frame_arrays
 
-    scores, pts, topo = prediction_arrays(outputs, topology_threshold)
-    out = {}
-    for b, fid in enumerate(frame_ids):
-        order = torch.argsort(scores[b], descending=True)
-        out[fid] = LaneSet.from_arrays(
-            fid, pts[b, order].numpy(), topo[b][order][:, order].numpy(), scores[b, order].numpy()
-        )
-    return out
+    arrays = frame_arrays(outputs, topology_threshold, connectors)
+    return {fid: LaneSet.from_arrays(fid, p, t, s) for fid, (p, s, t) in zip(frame_ids, arrays)}

@@ -30,6 +30,12 @@ def predict_cmd(
         max=1 - 1e-6,
         help="Topology score mapped to 0.5 (default: the run's topology_calibration.json, else 0.5).",
     ),
+    junction_connectors: Optional[bool] = typer.Option(
+        None,
+        "--junction-connectors/--no-junction-connectors",
+        help="Append Bézier connectors between lanes that meet at a junction (default: the model's "
+        "[model] junction_connectors).",
+    ),
     device: Optional[str] = DEVICE,
     precision: Optional[str] = PRECISION,
     workers: Optional[int] = WORKERS,
@@ -41,6 +47,7 @@ def predict_cmd(
     from ..device import check_precision, resolve_device
     from ..evaluation.write import LaneSetWriter, format_of
     from ..inference import batched_outputs
+    from ..model.junction_connectors import ConnectorSettings
     from ..topology_calibration import read_threshold
 
     format_of(out)  # an unknown suffix fails before any work
@@ -48,15 +55,23 @@ def predict_cmd(
     precision = check_precision(precision or "fp32")
     model, mcfg, post = load_model(ckpt, dev)
     threshold = topology_threshold if topology_threshold is not None else read_threshold(ckpt)
+    use_connectors = mcfg.junction_connectors if junction_connectors is None else junction_connectors
+    connectors = ConnectorSettings() if use_connectors else None
     loader, n = inference_loader(data, split, splits, mcfg, batch_size, workers, pin_memory=dev.type == "cuda")
     t0 = time.perf_counter()
     with LaneSetWriter(out) as writer, _bar(n, progress) as bar:
         for batch, outputs in batched_outputs(model, loader, dev, precision):
-            for fid, frame in post(outputs, batch["frame_ids"], topology_threshold=threshold).items():
+            for fid, frame in post(
+                outputs, batch["frame_ids"], topology_threshold=threshold, connectors=connectors
+            ).items():
                 writer.write(fid, frame)
             bar.advance(len(batch["frame_ids"]))
     rate = writer.count / max(time.perf_counter() - t0, 1e-9)
-    typer.echo(f"{writer.count} frames → {out} ({rate:.1f} frames/s, topology threshold {threshold:g})", err=True)
+    typer.echo(
+        f"{writer.count} frames → {out} ({rate:.1f} frames/s, topology threshold {threshold:g}"
+        f"{', junction connectors' if connectors else ''})",
+        err=True,
+    )
 
 
 class _bar:

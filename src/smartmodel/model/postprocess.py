@@ -1,4 +1,5 @@
-"""From model outputs to the evaluator's JSON form: scores σ(logit), metric points, topology σ(logit − logit(t)).
+"""From model outputs to the evaluator's JSON form: scores σ(logit), metric points, topology σ(logit − logit(t)),
+and, with ``connectors`` settings, junction connectors appended per frame (``junction_connectors``).
 
 The topology decision threshold t (default 0.5) is mapped to 0.5, the cut the OpenLane-V2 TOP_ll metric
 applies; a run's calibrated t lives in ``<run>/topology_calibration.json`` (see ``topology_calibration``).
@@ -12,6 +13,7 @@ import numpy as np
 import torch
 
 from ..point_norm import denormalise_points
+from .junction_connectors import ConnectorSettings, complete_junctions
 
 
 @torch.no_grad()
@@ -34,22 +36,32 @@ def to_predictions(
     max_lanes: int | None = None,
     min_score: float = 0.0,
     topology_threshold: float = 0.5,
+    connectors: ConnectorSettings | None = None,
 ) -> dict:
-    scores, pts, topo = prediction_arrays(outputs, topology_threshold)
     out = {}
-    for b, fid in enumerate(frame_ids):
-        order = torch.argsort(scores[b], descending=True)
-        order = order[scores[b][order] >= min_score][:max_lanes]
-        idx = order.numpy()
+    for fid, (points, score, topology) in zip(frame_ids, frame_arrays(outputs, topology_threshold, connectors)):
+        keep = np.nonzero(score >= min_score)[0][:max_lanes]  # frame_arrays sorts by score
         out[fid] = {
             "lane_centerline": [
                 {
                     "id": int(k),
-                    "points": np.round(pts[b, i].numpy().astype(np.float64), 3).tolist(),
-                    "confidence": float(scores[b, i]),
+                    "points": np.round(points[i].astype(np.float64), 3).tolist(),
+                    "confidence": float(score[i]),
                 }
-                for k, i in enumerate(idx)
+                for k, i in enumerate(keep)
             ],
-            "topology_lclc": np.round(topo[b][np.ix_(idx, idx)].numpy().astype(np.float64), 4).tolist(),
+            "topology_lclc": np.round(topology[np.ix_(keep, keep)].astype(np.float64), 4).tolist(),
         }
     return out
+
+
+def frame_arrays(outputs: dict, topology_threshold: float = 0.5, connectors: ConnectorSettings | None = None):
+    """Per frame ``(points [N, P, 3] float32 metres, scores [N], topology [N, N])`` as NumPy, lanes by descending
+    score; with ``connectors``, junction connectors are added (``complete_junctions``) before the sort."""
+    scores, pts, topo = prediction_arrays(outputs, topology_threshold)
+    for b in range(scores.shape[0]):
+        p, s, t = pts[b].numpy(), scores[b].numpy(), topo[b].numpy()
+        if connectors is not None:
+            p, s, t = complete_junctions(p, s, t, connectors)
+        order = np.argsort(-s, kind="stable")
+        yield p[order], s[order], t[np.ix_(order, order)]
