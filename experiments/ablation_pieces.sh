@@ -13,6 +13,9 @@
 #                        100 queries)
 #   both_prop      both  budget + dense_aux + sat_proposals = 48 (64 SD proposals, then 36 traced lanes)
 #   sd             sd    budget (the SD-only model; dense heads and satellite proposals need the image)
+#   sat_conn       sat   sat_prop + sat_connectors (junction connectors between the traced lanes fill the free
+#                        traced slots, with their links) + junction_connectors at prediction
+#   both_conn      both  both_prop + sat_connectors + junction_connectors
 # ROWS="sat_base sat_budget" trains only those rows (two at a time); the summary covers every row trained so far.
 # Then: calibrate on 400 training frames, predict the validation split, evaluate, and print one line per row.
 set -euo pipefail
@@ -31,8 +34,8 @@ fi
 $SMART baseline sd "$OUT/ds" --split val --out "$OUT/pred_sd_baseline.json"
 $SMART eval --gt "$OUT/gt_val.json" --pred "$OUT/pred_sd_baseline.json" --json > "$OUT/eval_sd_baseline.json"
 
-run() {  # NAME MODALITY SCHEDULE STEPS DENSE [SAT_PROPOSALS]
-  local NAME=$1 MOD=$2 SCHEDULE=$3 STEPS=$4 DENSE=$5 SATP=${6:-0}
+run() {  # NAME MODALITY SCHEDULE STEPS DENSE [SAT_PROPOSALS] [CONNECTORS]
+  local NAME=$1 MOD=$2 SCHEDULE=$3 STEPS=$4 DENSE=$5 SATP=${6:-0} CONN=${7:-false}
   rm -f "$OUT/eval_$NAME.json"  # the check after the rows must not see an earlier run's result
   cat > "$OUT/train_$NAME.toml" <<TOML
 [model]
@@ -41,6 +44,8 @@ config = "$MODEL"
 modality = "$MOD"
 dense_aux = $DENSE
 sat_proposals = $SATP
+sat_connectors = $CONN
+junction_connectors = $CONN
 [train]
 batch_size = 4
 lr = 1e-3
@@ -75,6 +80,8 @@ row() {
     sat_prop) run sat_prop sat budget 1000000 true 48 ;;
     both_prop) run both_prop both budget 1000000 true 48 ;;
     sd) run sd sd budget 1000000 false ;;
+    sat_conn) run sat_conn sat budget 1000000 true 48 true ;;
+    both_conn) run both_conn both budget 1000000 true 48 true ;;
   esac
 }
 set -- $ROWS

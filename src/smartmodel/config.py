@@ -54,6 +54,7 @@ class ModelConfig:
     dense_aux: bool = False  # dense heads (lane heatmap, direction, offset) on the finest satellite level or the BEV
     dense_stride: int = 4  # dense fields at stride 4 of the image (layer1), or 2 (stem + layer1 + layer2, upsampled)
     sat_proposals: int = 0  # query slots after the SD ones seeded with lanes traced in the dense fields (dense_aux)
+    sat_connectors: bool = False  # the traced satellite proposals gain junction connectors (needs sat_proposals)
     junction_connectors: bool = False  # predictions gain Bézier connectors between lanes that meet at a junction
     # loss weights
     w_cls: float = 2.0
@@ -70,6 +71,10 @@ class ModelConfig:
             raise ModelConfigError(
                 f"sat_proposals = {self.sat_proposals} needs dense_aux = true and a count ≥ 0: the satellite proposals "
                 "are lanes traced in the dense heads' fields"
+            )
+        if self.sat_connectors and not self.sat_proposals:
+            raise ModelConfigError(
+                "sat_connectors = true needs sat_proposals > 0: the connectors join lanes traced in the dense fields"
             )
         if self.dense_stride not in (2, 4):
             raise ModelConfigError(f"dense_stride must be 2 or 4, got {self.dense_stride}")

@@ -23,6 +23,7 @@ from ..config import ModelConfig
 from .bev_fusion import build_bev_fusion
 from .dense_heads import DenseHeads
 from .heads import LaneHeads
+from .junction_connectors import ConnectorSettings
 from .lane_decoder import build_lane_decoder
 from .lane_tracing import traced_proposals
 from .resnet import ResNet
@@ -113,7 +114,9 @@ class SMART(nn.Module):
             dense = self.dense_heads(dense_in if self.use_sat else bev, self.cfg.dense_hw)
         proposals = {k: batch.get(k) for k in ("proposals", "proposal_mask", "proposal_conf", "proposal_topology")}
         if self.decoder.num_sat:  # lanes traced in the dense fields, after the SD proposals' slots
-            proposals = self._with_sat_proposals(proposals, traced_proposals(dense, self.decoder.num_sat))
+            connectors = ConnectorSettings() if self.cfg.sat_connectors else None
+            traced = traced_proposals(dense, self.decoder.num_sat, connectors=connectors)
+            proposals = self._with_sat_proposals(proposals, traced)
         outs = self.decoder(
             bev,
             self.heads,
