@@ -1,5 +1,7 @@
 """Markdown rows of the ablation from the folders of experiments/ablation_pieces.sh (and eval_real_sample.sh):
-one row per evaluated run, with its steps, training wall time, DET_l, the per-threshold APs and TOP_ll.
+one row per evaluated run, with its steps, training wall time, DET_l, the per-threshold APs and TOP_ll. Rows named
+``<row>_conn`` (experiments/connectors_rows.sh: the same run predicted with junction connectors) show their run's
+steps and wall time.
 
     python experiments/ablation_table.py out/pieces out/seed23 [--real out/real_sample]
 """
@@ -44,7 +46,7 @@ def main() -> None:
     for folder in args.folders:
         for ev in sorted(folder.glob("eval_*.json")):
             name = ev.stem.removeprefix("eval_")
-            print(row(f"{folder.name} / {name}", ev, *run_facts(folder, name)))
+            print(row(f"{folder.name} / {name}", ev, *run_facts(folder, name.removesuffix("_conn"))))
     if args.real:
         for ev in sorted(args.real.glob("eval_*.json")):
             print(row(f"real sample / {ev.stem.removeprefix('eval_')}", ev, "—", "—"))

@@ -140,7 +140,13 @@ def _topology(frame_key: str, what: str, topology, n: int, is_gt: bool) -> np.nd
     elif topology is None or len(topology) == 0:
         topo = np.zeros((n, n))
     else:
-        topo = np.asarray(topology)
+        try:
+            topo = np.asarray(topology, dtype=np.float64) if isinstance(topology, list) else np.asarray(topology)
+        except (TypeError, ValueError):
+            raise EvaluationInputError(
+                f"frame {frame_key}: {what} topology_lclc is not a ({n}, {n}) matrix of numbers (ragged rows or "
+                "non-numeric values)"
+            ) from None
     if topo.shape != (n, n):
         raise EvaluationInputError(
             f"frame {frame_key}: {what} topology_lclc has shape {topo.shape}, need ({n}, {n}) for {n} lanes"

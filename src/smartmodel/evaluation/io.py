@@ -1,7 +1,8 @@
 """Reading ground truth and predictions for the evaluator, by the path's suffix.
 
-* ``.json``: our JSON form (see ``mapping``), parsed with msgspec; the standard library's parser is the fallback for
-  files msgspec rejects (``NaN`` tokens), so that such files get the evaluator's own error message;
+* ``.json``: our JSON form (see ``mapping``): straight into arrays with simdjson (``json_fast``) when the file is
+  regular, else parsed with msgspec, with the standard library's parser as the fallback for files msgspec rejects
+  (``NaN`` tokens), so that such files get the evaluator's own error message;
 * ``.pkl`` / ``.pickle``: the official OpenLane-V2 submission pickle, or OpenLane-V2 ground-truth pickles;
 * ``.npz``: the compact binary form (``lanes_npz``), written by ``write.write_predictions``;
 * a folder: a dataset of our Parquet shards (ground truth from ``lane_points`` / ``lane_succ``).
@@ -20,6 +21,7 @@ from pathlib import Path
 
 from ..errors import EvaluationInputError
 from .frame_data import LaneSet
+from .json_fast import lane_sets_from_json_file
 from .mapping import frame_key, lane_sets_from_mapping
 
 __all__ = ["frame_key", "lane_sets_from_mapping", "load_lane_sets", "read_json"]
@@ -68,6 +70,9 @@ def load_lane_sets(
                 with p.open("rb") as fh:
                     data = pickle.load(fh)
             else:
+                fast = lane_sets_from_json_file(p, is_gt)  # None unless the file is regular: then the general path
+                if fast is not None:
+                    return fast
                 data = read_json(p)
         except (OSError, ValueError, pickle.UnpicklingError, EOFError) as exc:
             raise EvaluationInputError(f"{p}: cannot read ({type(exc).__name__}: {exc})") from None
