@@ -17,6 +17,8 @@
 #                        traced slots, with their links) + junction_connectors at prediction
 #   both_conn      both  both_prop + sat_connectors + junction_connectors
 # ROWS="sat_base sat_budget" trains only those rows (two at a time); the summary covers every row trained so far.
+# TRAIN_SEED=N trains the rows again with [train] seed = N (weights, batch order, augmentation) as <row>_sN: the
+# spread between seeds is the rows' noise.
 # Then: calibrate on 400 training frames, predict the validation split, evaluate, and print one line per row.
 set -euo pipefail
 OUT=${1:-out/pieces}
@@ -35,7 +37,7 @@ $SMART baseline sd "$OUT/ds" --split val --out "$OUT/pred_sd_baseline.json"
 $SMART eval --gt "$OUT/gt_val.json" --pred "$OUT/pred_sd_baseline.json" --json > "$OUT/eval_sd_baseline.json"
 
 run() {  # NAME MODALITY SCHEDULE STEPS DENSE [SAT_PROPOSALS] [CONNECTORS]
-  local NAME=$1 MOD=$2 SCHEDULE=$3 STEPS=$4 DENSE=$5 SATP=${6:-0} CONN=${7:-false}
+  local NAME=$1${TRAIN_SEED:+_s$TRAIN_SEED} MOD=$2 SCHEDULE=$3 STEPS=$4 DENSE=$5 SATP=${6:-0} CONN=${7:-false}
   rm -f "$OUT/eval_$NAME.json"  # the check after the rows must not see an earlier run's result
   cat > "$OUT/train_$NAME.toml" <<TOML
 [model]
@@ -56,6 +58,7 @@ ckpt_every = 500
 split = "train"
 val_split = ""
 rot180_prob = 0.5
+seed = ${TRAIN_SEED:-0}
 max_minutes = $MINUTES
 schedule = "$SCHEDULE"
 num_workers = 0
@@ -91,7 +94,7 @@ while [ $# -gt 0 ]; do
   shift
   wait
 done
-for n in $ROWS; do [ -f "$OUT/eval_$n.json" ] || { echo "row $n failed: see $OUT/train_$n.log" >&2; exit 1; }; done
+for n in $ROWS; do n=$n${TRAIN_SEED:+_s$TRAIN_SEED}; [ -f "$OUT/eval_$n.json" ] || { echo "row $n failed: see $OUT/train_$n.log" >&2; exit 1; }; done
 for f in "$OUT"/eval_*.json; do
   n=$(basename "$f" .json); n=${n#eval_}
   steps=$(python3 -c "import json; r=[json.loads(l) for l in open('$OUT/run_$n/metrics.jsonl')] if '$n' != 'sd_baseline' else []; s=[x['step'] for x in r if 'loss' in x]; print(s[-1] if s else '-')" 2>/dev/null || echo -)

@@ -46,7 +46,8 @@ def main() -> None:
     for folder in args.folders:
         for ev in sorted(folder.glob("eval_*.json")):
             name = ev.stem.removeprefix("eval_")
-            print(row(f"{folder.name} / {name}", ev, *run_facts(folder, name.removesuffix("_conn"))))
+            run = name if (folder / f"run_{name}").is_dir() else name.removesuffix("_conn")
+            print(row(f"{folder.name} / {name}", ev, *run_facts(folder, run)))
     if args.real:
         for ev in sorted(args.real.glob("eval_*.json")):
             print(row(f"real sample / {ev.stem.removeprefix('eval_')}", ev, "—", "—"))
