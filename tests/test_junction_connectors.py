@@ -67,16 +67,10 @@ def test_connectors_lift_topology_on_the_evaluator(world_lanes):
     arms = np.nonzero(~in_junction)[0]
     scores = np.linspace(0.9, 0.5, len(arms))
     without = LaneSet.from_arrays("w", pts[arms], topo[np.ix_(arms, arms)].astype(float), scores)
-    with_conn = LaneSet.from_arrays(
-        "w", *_reorder(complete_junctions(pts[arms], scores, topo[np.ix_(arms, arms)].astype(float), WHOLE_MAP))
-    )
+    c_pts, c_scores, c_topo = complete_junctions(pts[arms], scores, topo[np.ix_(arms, arms)].astype(float), WHOLE_MAP)
+    with_conn = LaneSet.from_arrays("w", c_pts, c_topo, c_scores)
     before, after = evaluate(gt, {"w": without}), evaluate(gt, {"w": with_conn})
     assert after.TOP_ll > before.TOP_ll + 0.2 and after.DET_l > before.DET_l + 0.1
-
-
-def _reorder(arrays):
-    p, s, t = arrays
-    return p, t, s
 
 
 def test_no_connector_for_u_turns_lanes_leaving_or_continuations():

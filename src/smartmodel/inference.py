@@ -8,6 +8,7 @@ from collections.abc import Iterable, Iterator
 import torch
 
 from .device import as_float32, autocast, to_device
+from .model.junction_connectors import ConnectorSettings
 from .point_norm import denormalise_points
 
 
@@ -41,7 +42,9 @@ def target_lane_sets(batch: dict) -> dict:
     }
 
 
-def prediction_lane_sets(outputs: dict, frame_ids: list[str], topology_threshold: float = 0.5, connectors=None) -> dict:
+def prediction_lane_sets(
+    outputs: dict, frame_ids: list[str], topology_threshold: float = 0.5, connectors: ConnectorSettings | None = None
+) -> dict:
     """Model outputs as the evaluator's predictions (``LaneSet`` per frame id), without the JSON form: lanes by
     descending score, topology σ(logit − logit(t)) and optional junction connectors as in ``model.postprocess``."""
     from .evaluation.frame_data import LaneSet

@@ -21,6 +21,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from smartdata.geometry.polyline import resample_by_arc_length
+
 
 @dataclass(frozen=True)
 class ConnectorSettings:
@@ -59,10 +61,11 @@ def complete_junctions(
     ii, jj = np.nonzero(ok)
     if not len(ii):
         return points_m, scores, topology
-    curves = _bezier(end_xy[ii], end_dir[ii], start_xy[jj], start_dir[jj], settings.handle, 8 * p)
-    xy = _resample(curves, p)
-    z = np.linspace(points_m[ends[ii], -1, 2], points_m[ends[jj], 0, 2], p, axis=1)
-    connectors = np.concatenate([xy, z[..., None]], axis=-1).astype(np.float32)
+    samples = 8 * p
+    xy = _bezier(end_xy[ii], end_dir[ii], start_xy[jj], start_dir[jj], settings.handle, samples)
+    z = np.linspace(points_m[ends[ii], -1, 2], points_m[ends[jj], 0, 2], samples, axis=1)  # [M, samples]
+    curves = np.concatenate([xy, z[..., None]], axis=-1)
+    connectors = np.stack([resample_by_arc_length(c, p) for c in curves]).astype(np.float32)
     m = len(ii)
     out_scores = np.concatenate([scores, settings.score_scale * np.minimum(scores[ends[ii]], scores[ends[jj]])])
     out_topology = np.zeros((n + m, n + m), dtype=topology.dtype)
@@ -101,16 +104,3 @@ def _bezier(p0, d0, p1, d1, handle: float, samples: int) -> np.ndarray:
         + 3 * (1 - s) * s**2 * c1[:, None]
         + s**3 * p1[:, None]
     )
-
-
-def _resample(curves: np.ndarray, num_points: int) -> np.ndarray:
-    """``[M, S, 2]`` densely sampled curves → ``[M, num_points, 2]`` equally spaced along their length."""
-    seg = np.linalg.norm(np.diff(curves, axis=1), axis=-1)
-    arc = np.concatenate([np.zeros((len(curves), 1)), np.cumsum(seg, axis=1)], axis=1)  # [M, S]
-    target = arc[:, -1:] * np.linspace(0.0, 1.0, num_points)[None]  # [M, num_points]
-    idx = np.clip(np.array([np.searchsorted(a, t, side="right") for a, t in zip(arc, target)]) - 1, 0, arc.shape[1] - 2)
-    a0 = np.take_along_axis(arc, idx, axis=1)
-    a1 = np.take_along_axis(arc, idx + 1, axis=1)
-    w = np.where(a1 > a0, (target - a0) / np.maximum(a1 - a0, 1e-12), 0.0)[..., None]
-    rows = np.arange(len(curves))[:, None]
-    return curves[rows, idx] * (1 - w) + curves[rows, idx + 1] * w
