@@ -44,6 +44,9 @@ def city_cmd(
     lon0: Optional[float] = typer.Option(None, "--lon0"),
     scenarios: int = typer.Option(100, "--scenarios", help="AV2-format scenarios to write (11 s each)."),
     mbtiles: bool = typer.Option(False, "--mbtiles", help="Write the imagery as tiles.mbtiles instead of a folder."),
+    osm_profile: str = typer.Option(
+        "light", "--osm-profile", help="How the OSM differs from the HD map: light, or real_sample (osm_degradation)."
+    ),
 ) -> None:
     """A procedural city: HD map, AV2 scenarios, OSM extract, aerial tiles, world.json (all simulated)."""
     from ..geo.coordinates import check_lat_lon
@@ -54,6 +57,24 @@ def city_cmd(
     check_lat_lon(lat0, lon0, "--lat0/--lon0")
     if not (size_m > 0 and scenarios >= 0):
         raise ConfigError(f"--size-m must be > 0 and --scenarios ≥ 0 (got {size_m}, {scenarios})")
-    params = WorldParams(seed, size_m, lat0, lon0, scenarios, tiles_format="mbtiles" if mbtiles else "folder")
+    from ..sim.osm_degradation import profile
+
+    profile(osm_profile)  # an unknown name fails before any work
+    params = WorldParams(
+        seed, size_m, lat0, lon0, scenarios, tiles_format="mbtiles" if mbtiles else "folder", osm_profile=osm_profile
+    )
     world = make_world(params, out)
     emit_json({"world": str(out), "counts": world["counts"], "timing_s": world["timing_s"], "label": world["label"]})
+
+
+@app.command("osm")
+def osm_cmd(
+    world_dir: Path = typer.Argument(..., help="A world folder made by `smart sim city`."),
+    osm_profile: str = typer.Option(..., "--osm-profile", help="real_sample (see osm_degradation)."),
+) -> None:
+    """Rewrite a world's OSM extract with another degradation profile; HD map, scenarios and imagery unchanged
+    (rebuild the dataset afterwards: the SD columns change, the satellite and lane columns do not)."""
+    from ..sim.world import rewrite_osm
+
+    world = rewrite_osm(world_dir, osm_profile)
+    emit_json({"world": str(world_dir), "osm_profile": osm_profile, "osm_ways": world["counts"]["osm_ways"]})

@@ -11,9 +11,10 @@
 The city frame is ``SIM``: UTM of the world's zone, origin at (lat0, lon0). Everything is labelled
 simulated. Deterministic for a seed.
 
-OSM degradation (what real OSM looks like next to an HD map): every way is shifted sideways by 1–4 m,
-simplified (Douglas–Peucker, 1.5 m), its nodes jittered by 0.3 m; 20 % of ways lose their ``lanes`` tag
-and 10 % carry a wrong count (±1); one-way streets carry ``oneway=yes``.
+OSM degradation (what real OSM looks like next to an HD map), ``osm_degradation``: by default (``light``)
+every way is shifted sideways by 1–4 m, simplified (Douglas–Peucker, 1.5 m), its nodes jittered by 0.3 m; 20 %
+of ways lose their ``lanes`` tag and 10 % carry a wrong count (±1); one-way streets carry ``oneway=yes``. The
+``real_sample`` profile adds unmapped service ways and the real sample's lane-tag coverage.
 """
 
 from __future__ import annotations
@@ -33,12 +34,14 @@ from shapely.geometry import LineString
 
 from ..atomic import atomic_write_json, atomic_write_text
 from ..av2.hd_map import HDMap
+from ..errors import ConfigError, InputFileError
 from ..geo.cities import CITIES
 from ..geo.georef import CityGeoref, _georef_cached
 from ..geo.sim_world import WORLD_FILE, ensure_sim_city
 from . import SIMULATED_LABEL
 from .aerial_renderer import RenderConfig, render_tiles
 from .imagery import offset_for_seed
+from .osm_degradation import PROFILES, OsmDegradation, insert_vertices, profile, service_spurs
 from .road_network import generate_network
 from .scene import build_scene
 from .trajectories import STEPS, trajectory
@@ -58,13 +61,15 @@ class WorldParams:
     tiles_format: str = "folder"  # or "mbtiles"
     max_offset_m: float = 2.0
     local_map_radius_m: float = 120.0
+    osm_profile: str = "light"  # see osm_degradation: "light" or "real_sample"
 
 
 def _utm_zone(lon: float) -> int:
     return int((lon + 180) // 6) + 1
 
 
-def write_osm(net, georef: CityGeoref, rng, path: Path) -> int:
+def write_osm(net, georef: CityGeoref, rng, path: Path, degradation: OsmDegradation = PROFILES["light"]) -> int:
+    """The roads as OSM ways (``osm_degradation`` says how they differ from the HD map); the number of ways."""
     if path.exists():
         path.unlink()
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -85,6 +90,7 @@ def write_osm(net, georef: CityGeoref, rng, path: Path) -> int:
         locs.append((next_node, p + jitter[k]))
         next_node += 1
     ways = []
+    service_ways: list[tuple[list[int], dict]] = []
     for s in net.streets:
         shift = rng.uniform(1.0, 4.0) * rng.choice([-1, 1])
         line = s.polyline.copy()
@@ -101,23 +107,44 @@ def write_osm(net, georef: CityGeoref, rng, path: Path) -> int:
         simplified = np.asarray(LineString(line).simplify(1.5).coords)
         if len(simplified) < 3:
             simplified = line
+        interior = [p + rng.normal(0, 0.3, 2) for p in simplified[1:-1]]
+        spurs: list = []
+        if degradation.service_per_km > 0:
+            line_m = np.array([net.nodes[s.a] + jitter[s.a], *interior, net.nodes[s.b] + jitter[s.b]])
+            spurs = service_spurs(line_m, degradation, rng)
+            line_m, at = insert_vertices(line_m, spurs)
+            interior = list(line_m[1:-1])
         ids = [node_ids[s.a]]
-        for p in simplified[1:-1]:
-            locs.append((next_node, p + rng.normal(0, 0.3, 2)))
+        for p in interior:
+            locs.append((next_node, p))
             ids.append(next_node)
             next_node += 1
         ids.append(node_ids[s.b])
+        for (_, spur), k in zip(spurs, at if spurs else []):
+            spur_ids = [ids[k]]
+            for p in spur[1:]:
+                locs.append((next_node, p))
+                spur_ids.append(next_node)
+                next_node += 1
+            kind = "parking_aisle" if len(spur) > 2 else "driveway"
+            service_ways.append((spur_ids, {"highway": "service", "service": kind}))
         lanes = s.lanes_fwd + s.lanes_bwd
         hw = "primary" if s.major and lanes >= 6 else "secondary" if s.major else "residential"
         tags = {"highway": hw, "name": s.name, "surface": "asphalt"}
-        u = rng.random()
-        if u >= 0.3:
-            tags["lanes"] = str(lanes)
-        elif u >= 0.2:
-            tags["lanes"] = str(max(1, lanes + int(rng.choice([-1, 1]))))
+        if degradation.name == "light":  # the draws of every world made before the profiles, unchanged
+            u = rng.random()
+            if u >= 0.3:
+                tags["lanes"] = str(lanes)
+            elif u >= 0.2:
+                tags["lanes"] = str(max(1, lanes + int(rng.choice([-1, 1]))))
+        elif rng.random() < degradation.lanes_known.get(hw, 0.0):
+            wrong = rng.random() < degradation.lanes_wrong_share
+            tags["lanes"] = str(max(1, lanes + int(rng.choice([-1, 1])))) if wrong else str(lanes)
         if s.oneway:
             tags["oneway"] = "yes"
         ways.append((1000 + s.id, ids, tags))
+    first_service = 1000 + max((s.id for s in net.streets), default=0) + 1000
+    ways += [(first_service + k, ids, tags) for k, (ids, tags) in enumerate(service_ways)]
     xs = np.array([p[0] for _, p in locs])
     ys = np.array([p[1] for _, p in locs])
     lat, lon = georef.city_to_wgs84(xs, ys)
@@ -171,6 +198,36 @@ def _scenario_table(sid: str, tracks: list[tuple[str, np.ndarray, np.ndarray, np
             rows["focal_track_id"].append(focal)
             rows["city"].append("SIM")
     return pa.table(rows)
+
+
+def _osm_rng(seed: int) -> np.random.Generator:
+    """The OSM draws of a non-light profile: their own stream, so ``rewrite_osm`` on a world gives the OSM that
+    ``make_world`` writes with that profile, and the rest of the world does not depend on the profile."""
+    return np.random.default_rng([seed, 0x05A])
+
+
+def rewrite_osm(world_dir: str | Path, profile_name: str) -> dict:
+    """Replace the OSM extract of an existing world by one with another degradation profile (HD map, scenarios
+    and imagery unchanged, so the satellite inputs and targets stay the same); world.json records the profile."""
+    deg = profile(profile_name)
+    if deg.name == "light":
+        raise ConfigError("the light profile's draws follow the scenarios' in make_world: remake the world instead")
+    world_dir = Path(world_dir)
+    world_file = world_dir / WORLD_FILE
+    if not world_file.is_file():
+        raise InputFileError(world_file, "not a simulated world (make one with `smart sim city`)")
+    world = json.loads(world_file.read_text())
+    params = world["parameters"]
+    CITIES.pop("SIM", None)
+    _georef_cached.cache_clear()
+    ensure_sim_city(world_dir)
+    georef = CityGeoref.for_city("SIM")
+    net = generate_network(int(params["seed"]), float(params["size_m"]))
+    n_ways = write_osm(net, georef, _osm_rng(int(params["seed"])), world_dir / "osm" / "world.osm.pbf", deg)
+    world["parameters"]["osm_profile"] = deg.name
+    world["counts"]["osm_ways"] = n_ways
+    atomic_write_json(world_file, world)
+    return world
 
 
 def make_world(params: WorldParams, out: str | Path) -> dict:
@@ -260,7 +317,9 @@ def make_world(params: WorldParams, out: str | Path) -> dict:
         pq.write_table(
             _scenario_table(sid, tracks, 1_700_000_000_000_000_000 + k * 20_000_000_000), d / f"scenario_{sid}.parquet"
         )
-    n_ways = write_osm(net, georef, rng, out / "osm" / "world.osm.pbf")
+    deg = profile(params.osm_profile)
+    osm_rng = rng if deg.name == "light" else _osm_rng(params.seed)
+    n_ways = write_osm(net, georef, osm_rng, out / "osm" / "world.osm.pbf", deg)
     t_tiles = time.perf_counter()
     scene = build_scene(hd_map, params.seed)
     tiles_path = out / world["imagery"]["path"]
