@@ -344,14 +344,16 @@ def _interrupt_when(argv: list[str], ready, timeout_s: float = 120) -> subproces
     )
     deadline = time.time() + timeout_s
     while time.time() < deadline and proc.poll() is None and not ready():
-        time.sleep(0.05)
+        time.sleep(0.02)
+    assert proc.poll() is None, f"smart {argv[0]} ended before it could be interrupted"
     proc.send_signal(signal.SIGINT)
     out, err = proc.communicate(timeout=120)
     return subprocess.CompletedProcess(argv, proc.returncode, out, err)
 
 
 def test_ctrl_c_during_build_and_predict_exits_130_and_reruns_complete(world, tmp_path, sim_cache):
-    root = copy_scenarios(tmp_path / "in", which=[0, 2, 5, 6])
+    # five one-input tasks: after the first shard, four are left to run when the signal lands
+    root = copy_scenarios(tmp_path / "in", which=[0, 1, 2, 5, 6])
     pipe = write_pipeline(tmp_path / "p.toml", [root], sim_cache, inputs_per_task=1)
     r = smart("dataset", "build", pipe, "--out", tmp_path / "whole", "--workers", "1", "--no-preview")
     assert r.returncode == 0, r.stderr

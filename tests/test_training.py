@@ -313,7 +313,8 @@ def test_ctrl_c_exits_130_and_the_resumed_run_matches(small_ds, tmp_path):
     metrics = tmp_path / "b" / "metrics.jsonl"
     deadline = time.time() + 120
     while time.time() < deadline and not (metrics.is_file() and len(metrics.read_text().splitlines()) >= 7):
-        time.sleep(0.2)
+        time.sleep(0.02)
+    assert proc.poll() is None, "the run ended before it could be interrupted"
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 130 and "interrupted" in err, err[-2000:]

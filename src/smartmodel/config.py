@@ -56,11 +56,14 @@ class ModelConfig:
     sat_proposals: int = 0  # query slots after the SD ones seeded with lanes traced in the dense fields (dense_aux)
     sat_connectors: bool = False  # the traced satellite proposals gain junction connectors (needs sat_proposals)
     junction_connectors: bool = False  # predictions gain Bézier connectors between lanes that meet at a junction
+    o2m_queries: int = 0  # training only: extra free queries matched one-to-many (each GT lane o2m_repeats times)
+    o2m_repeats: int = 3
     # loss weights
     w_cls: float = 2.0
     w_pts: float = 5.0
     w_topo: float = 1.0
     w_dense: float = 1.0
+    w_o2m: float = 1.0  # weight of the one-to-many group's loss
 
     def __post_init__(self) -> None:
         if self.modality not in MODALITIES:
@@ -75,6 +78,11 @@ class ModelConfig:
         if self.sat_connectors and not self.sat_proposals:
             raise ModelConfigError(
                 "sat_connectors = true needs sat_proposals > 0: the connectors join lanes traced in the dense fields"
+            )
+        if self.o2m_queries < 0 or self.o2m_repeats < 1:
+            raise ModelConfigError(
+                f"o2m_queries must be ≥ 0 and o2m_repeats ≥ 1 (got {self.o2m_queries}, {self.o2m_repeats}): the "
+                "one-to-many group has o2m_queries queries, each GT lane matched o2m_repeats times"
             )
         if self.dense_stride not in (2, 4):
             raise ModelConfigError(f"dense_stride must be 2 or 4, got {self.dense_stride}")
