@@ -16,6 +16,9 @@
 #   sat_conn       sat   sat_prop + sat_connectors (junction connectors between the traced lanes fill the free
 #                        traced slots, with their links) + junction_connectors at prediction
 #   both_conn      both  both_prop + sat_connectors + junction_connectors
+#   sat_o2m        sat   sat_prop + one-to-many matching (o2m_queries = 100 extra training-only queries, each GT
+#                        lane matched 3 times)
+#   both_o2m       both  both_prop + one-to-many matching
 # ROWS="sat_base sat_budget" trains only those rows (two at a time); the summary covers every row trained so far.
 # TRAIN_SEED=N trains the rows again with [train] seed = N (weights, batch order, augmentation) as <row>_sN: the
 # spread between seeds is the rows' noise.
@@ -36,8 +39,9 @@ fi
 $SMART baseline sd "$OUT/ds" --split val --out "$OUT/pred_sd_baseline.json"
 $SMART eval --gt "$OUT/gt_val.json" --pred "$OUT/pred_sd_baseline.json" --json > "$OUT/eval_sd_baseline.json"
 
-run() {  # NAME MODALITY SCHEDULE STEPS DENSE [SAT_PROPOSALS] [CONNECTORS]
+run() {  # NAME MODALITY SCHEDULE STEPS DENSE [SAT_PROPOSALS] [CONNECTORS] [O2M_QUERIES]
   local NAME=$1${TRAIN_SEED:+_s$TRAIN_SEED} MOD=$2 SCHEDULE=$3 STEPS=$4 DENSE=$5 SATP=${6:-0} CONN=${7:-false}
+  local O2M=${8:-0}
   rm -f "$OUT/eval_$NAME.json"  # the check after the rows must not see an earlier run's result
   cat > "$OUT/train_$NAME.toml" <<TOML
 [model]
@@ -48,6 +52,7 @@ dense_aux = $DENSE
 sat_proposals = $SATP
 sat_connectors = $CONN
 junction_connectors = $CONN
+o2m_queries = $O2M
 [train]
 batch_size = 4
 lr = 1e-3
@@ -85,6 +90,8 @@ row() {
     sd) run sd sd budget 1000000 false ;;
     sat_conn) run sat_conn sat budget 1000000 true 48 true ;;
     both_conn) run both_conn both budget 1000000 true 48 true ;;
+    sat_o2m) run sat_o2m sat budget 1000000 true 48 false 100 ;;
+    both_o2m) run both_o2m both budget 1000000 true 48 false 100 ;;
   esac
 }
 set -- $ROWS
