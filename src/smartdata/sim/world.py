@@ -108,7 +108,8 @@ def write_osm(net, georef: CityGeoref, rng, path: Path, degradation: OsmDegradat
         if len(simplified) < 3:
             simplified = line
         interior = [p + rng.normal(0, 0.3, 2) for p in simplified[1:-1]]
-        spurs: list = []
+        spurs: list[tuple[int, np.ndarray]] = []
+        at: list[int] = []  # each spur's start vertex in the street's polyline
         if degradation.service_per_km > 0:
             line_m = np.array([net.nodes[s.a] + jitter[s.a], *interior, net.nodes[s.b] + jitter[s.b]])
             spurs = service_spurs(line_m, degradation, rng)
@@ -120,7 +121,7 @@ def write_osm(net, georef: CityGeoref, rng, path: Path, degradation: OsmDegradat
             ids.append(next_node)
             next_node += 1
         ids.append(node_ids[s.b])
-        for (_, spur), k in zip(spurs, at if spurs else []):
+        for (_, spur), k in zip(spurs, at):
             spur_ids = [ids[k]]
             for p in spur[1:]:
                 locs.append((next_node, p))
