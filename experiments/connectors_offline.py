@@ -17,6 +17,7 @@ import numpy as np
 from smartmodel.evaluation.io import load_lane_sets
 from smartmodel.evaluation.write import write_predictions
 from smartmodel.model.junction_connectors import ConnectorSettings, complete_junctions
+from smartmodel.model.postprocess import prediction_frame
 
 
 def main() -> None:
@@ -34,14 +35,7 @@ def main() -> None:
         scores = np.asarray(lanes.confidence, dtype=np.float64)
         topology = np.asarray(lanes.topology_lclc, dtype=np.float64).reshape(len(scores), len(scores))
         p, s, t = complete_junctions(points, scores, topology, settings)
-        order = np.argsort(-s, kind="stable")
-        out[fid] = {
-            "lane_centerline": [
-                {"id": k, "points": np.round(p[i].astype(np.float64), 3).tolist(), "confidence": float(s[i])}
-                for k, i in enumerate(order)
-            ],
-            "topology_lclc": np.round(t[np.ix_(order, order)].astype(np.float64), 4).tolist(),
-        }
+        out[fid] = prediction_frame(p, s, t, np.argsort(-s, kind="stable"))
     n = write_predictions(args.out, out)
     print(f"{n} frames → {args.out} ({settings})")
 

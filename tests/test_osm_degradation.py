@@ -131,3 +131,26 @@ def test_bad_profile_and_bad_world_say_what_to_change(tmp_path):
     r = smart("sim", "city", "--out", tmp_path / "x", "--osm-profile", "heavy")
     assert r.returncode != 0 and "unknown OSM degradation profile" in r.stderr
     assert not (tmp_path / "x").exists()
+
+
+def test_a_rewrite_that_fails_midway_keeps_the_old_osm(light_world, tmp_path, monkeypatch):
+    import smartdata.sim.world as world_module
+
+    copy = tmp_path / "w"
+    shutil.copytree(light_world, copy)
+    before = _digest(copy / "osm" / "world.osm.pbf")
+    real_writer = world_module.osmium.SimpleWriter
+
+    class FailingWriter:
+        def __init__(self, *args, **kw):
+            self._inner = real_writer(*args, **kw)
+            self.add_node = self._inner.add_node
+
+        def add_way(self, way):
+            raise KeyboardInterrupt
+
+    monkeypatch.setattr(world_module.osmium, "SimpleWriter", FailingWriter)
+    with pytest.raises(KeyboardInterrupt):
+        rewrite_osm(copy, "real_sample")
+    assert _digest(copy / "osm" / "world.osm.pbf") == before
+    assert not list((copy / "osm").glob(".tmp-*"))

@@ -39,6 +39,9 @@ class OsmDegradation:
     service_clearance_m: float = 20.0  # no service way closer than this to either end of a street
 
 
+# ``light`` keeps the single uniform draw per way of the worlds made before the profiles (tag if u ≥ 0.2, wrong
+# count if u < 0.3), which is what its lanes_known 0.8 and lanes_wrong_share 0.125 describe; the other profiles draw
+# "tagged" and "wrong" separately.
 PROFILES = {
     "light": OsmDegradation("light", {"primary": 0.8, "secondary": 0.8, "residential": 0.8}),
     "real_sample": OsmDegradation(
@@ -87,7 +90,7 @@ def service_spurs(line_m: np.ndarray, deg: OsmDegradation, rng: np.random.Genera
 def insert_vertices(line_m: np.ndarray, spurs: list[tuple[int, np.ndarray]]) -> tuple[np.ndarray, list[int]]:
     """The street polyline with every spur's start inserted, and each spur's vertex index in the new polyline.
     ``spurs`` are sorted along the street (as ``service_spurs`` returns them)."""
-    points = [p for p in line_m]
+    points = list(line_m)
     at = []
     shift = 0
     for k, spur in spurs:

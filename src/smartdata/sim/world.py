@@ -20,6 +20,7 @@ of ways lose their ``lanes`` tag and 10 % carry a wrong count (±1); one-way str
 from __future__ import annotations
 
 import json
+import os
 import shutil
 import time
 from dataclasses import asdict, dataclass
@@ -32,7 +33,7 @@ import pyarrow.parquet as pq
 from pyproj import Transformer
 from shapely.geometry import LineString
 
-from ..atomic import atomic_write_json, atomic_write_text
+from ..atomic import atomic_write_json, atomic_write_text, default_file_mode, make_temp
 from ..av2.hd_map import HDMap
 from ..errors import ConfigError, InputFileError
 from ..geo.cities import CITIES
@@ -70,9 +71,6 @@ def _utm_zone(lon: float) -> int:
 
 def write_osm(net, georef: CityGeoref, rng, path: Path, degradation: OsmDegradation = PROFILES["light"]) -> int:
     """The roads as OSM ways (``osm_degradation`` says how they differ from the HD map); the number of ways."""
-    if path.exists():
-        path.unlink()
-    path.parent.mkdir(parents=True, exist_ok=True)
     half = max(np.abs(np.array(list(net.nodes.values()))).max(), 1.0) + 300.0
     la, lo = georef.city_to_wgs84(np.array([-half, half]), np.array([-half, half]))
     header = osmium.io.Header()
@@ -80,7 +78,6 @@ def write_osm(net, georef: CityGeoref, rng, path: Path, degradation: OsmDegradat
         osmium.osm.Box(osmium.osm.Location(float(lo[0]), float(la[0])), osmium.osm.Location(float(lo[1]), float(la[1])))
     )
     header.set("generator", "smart sim city (simulated)")
-    writer = osmium.SimpleWriter(str(path), 0, header)
     node_ids: dict[int, int] = {}
     next_node = 1
     jitter = {k: rng.normal(0, 0.3, 2) for k in net.nodes}
@@ -149,11 +146,22 @@ def write_osm(net, georef: CityGeoref, rng, path: Path, degradation: OsmDegradat
     xs = np.array([p[0] for _, p in locs])
     ys = np.array([p[1] for _, p in locs])
     lat, lon = georef.city_to_wgs84(xs, ys)
-    for (nid, _), la, lo in zip(locs, lat, lon):
-        writer.add_node(osmium.osm.mutable.Node(id=nid, location=osmium.osm.Location(float(lo), float(la)), tags={}))
-    for wid, ids, tags in ways:
-        writer.add_way(osmium.osm.mutable.Way(id=wid, nodes=ids, tags=tags))
-    writer.close()
+    fd, tmp = make_temp(path)  # written beside the target and renamed over it: a killed rewrite keeps the old OSM
+    os.close(fd)
+    try:
+        writer = osmium.SimpleWriter(osmium.io.File(tmp, "pbf"), 0, header, overwrite=True)
+        for (nid, _), la, lo in zip(locs, lat, lon):
+            writer.add_node(
+                osmium.osm.mutable.Node(id=nid, location=osmium.osm.Location(float(lo), float(la)), tags={})
+            )
+        for wid, ids, tags in ways:
+            writer.add_way(osmium.osm.mutable.Way(id=wid, nodes=ids, tags=tags))
+        writer.close()
+        os.chmod(tmp, default_file_mode())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
     return len(ways)
 
 
@@ -201,6 +209,15 @@ def _scenario_table(sid: str, tracks: list[tuple[str, np.ndarray, np.ndarray, np
     return pa.table(rows)
 
 
+def _register_sim_city(world_dir: Path) -> CityGeoref:
+    """The SIM frame of the world in ``world_dir`` (whose world.json is written), replacing any earlier world's
+    in this process."""
+    CITIES.pop("SIM", None)
+    _georef_cached.cache_clear()
+    ensure_sim_city(world_dir)
+    return CityGeoref.for_city("SIM")
+
+
 def _osm_rng(seed: int) -> np.random.Generator:
     """The OSM draws of a non-light profile: their own stream, so ``rewrite_osm`` on a world gives the OSM that
     ``make_world`` writes with that profile, and the rest of the world does not depend on the profile."""
@@ -219,10 +236,7 @@ def rewrite_osm(world_dir: str | Path, profile_name: str) -> dict:
         raise InputFileError(world_file, "not a simulated world (make one with `smart sim city`)")
     world = json.loads(world_file.read_text())
     params = world["parameters"]
-    CITIES.pop("SIM", None)
-    _georef_cached.cache_clear()
-    ensure_sim_city(world_dir)
-    georef = CityGeoref.for_city("SIM")
+    georef = _register_sim_city(world_dir)
     net = generate_network(int(params["seed"]), float(params["size_m"]))
     n_ways = write_osm(net, georef, _osm_rng(int(params["seed"])), world_dir / "osm" / "world.osm.pbf", deg)
     world["parameters"]["osm_profile"] = deg.name
@@ -264,10 +278,7 @@ def make_world(params: WorldParams, out: str | Path) -> dict:
         },
     }
     atomic_write_json(out / WORLD_FILE, world)  # first: readers find the SIM frame while the rest is written
-    CITIES.pop("SIM", None)  # a new world in this process replaces any earlier one
-    _georef_cached.cache_clear()
-    ensure_sim_city(out)
-    georef = CityGeoref.for_city("SIM")
+    georef = _register_sim_city(out)
     net = generate_network(params.seed, params.size_m)
     map_dict = build_world_map(net)
     atomic_write_text(out / "map" / "log_map_archive_SIM_world.json", json.dumps(map_dict))

@@ -41,18 +41,19 @@ def to_predictions(
     out = {}
     for fid, (points, score, topology) in zip(frame_ids, frame_arrays(outputs, topology_threshold, connectors)):
         keep = np.nonzero(score >= min_score)[0][:max_lanes]  # frame_arrays sorts by score
-        out[fid] = {
-            "lane_centerline": [
-                {
-                    "id": int(k),
-                    "points": np.round(points[i].astype(np.float64), 3).tolist(),
-                    "confidence": float(score[i]),
-                }
-                for k, i in enumerate(keep)
-            ],
-            "topology_lclc": np.round(topology[np.ix_(keep, keep)].astype(np.float64), 4).tolist(),
-        }
+        out[fid] = prediction_frame(points, score, topology, keep)
     return out
+
+
+def prediction_frame(points: np.ndarray, scores: np.ndarray, topology: np.ndarray, keep: np.ndarray) -> dict:
+    """One frame in the evaluator's JSON form: the lanes ``keep`` (in that order), points to 1 mm, links to 1e-4."""
+    return {
+        "lane_centerline": [
+            {"id": int(k), "points": np.round(points[i].astype(np.float64), 3).tolist(), "confidence": float(scores[i])}
+            for k, i in enumerate(keep)
+        ],
+        "topology_lclc": np.round(topology[np.ix_(keep, keep)].astype(np.float64), 4).tolist(),
+    }
 
 
 def frame_arrays(outputs: dict, topology_threshold: float = 0.5, connectors: ConnectorSettings | None = None):
