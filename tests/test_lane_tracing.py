@@ -11,7 +11,7 @@ from smartmodel.errors import ModelConfigError
 from smartmodel.evaluation.frechet import frechet_pair
 from smartmodel.model.build import build
 from smartmodel.model.junction_connectors import ConnectorSettings
-from smartmodel.model.lane_tracing import trace_lanes, traced_proposals
+from smartmodel.model.lane_tracing import TraceSettings, trace_lanes, traced_proposals
 from smartmodel.point_norm import denormalise_points
 
 
@@ -97,3 +97,38 @@ def test_satellite_proposal_slots_follow_the_sd_ones_within_the_queries():
     assert sd.decoder.num_sat == 0  # no image, no traced lanes
     with pytest.raises(ModelConfigError, match="dense_aux"):
         get_config("smart_tiny", sat_proposals=8)
+
+
+def test_axis_walk_keeps_a_lane_whole_where_the_direction_field_flips_and_orients_it_by_vote():
+    # one 90 m lane running +x; a band of cells across it, a quarter of its length, points backwards (as a trained
+    # field's direction does on one lane cell in ten)
+    lane = _lane(-45, 45, -1.75)
+    heat, ends, direction, offset = _fields([lane])
+    flipped = direction.copy()
+    rows = slice(10, 26)  # rows run along x: 16 of the 62 rows (26 m)
+    flipped[:, rows] = -flipped[:, rows]
+    plain = trace_lanes(heat, ends, flipped, offset)
+    assert min(frechet_pair(lane, p) for p in plain.points_m) > 5.0  # the plain walk breaks the lane at the flip
+    axis = trace_lanes(heat, ends, flipped, offset, settings=TraceSettings(axis_walk=True))
+    assert len(axis) == 1 and frechet_pair(lane, axis.points_m[0]) < 1.0  # whole, and running +x
+    # when most of the cells point backwards, the vote turns the whole lane round
+    mostly_back = -flipped
+    back = trace_lanes(heat, ends, mostly_back, offset, settings=TraceSettings(axis_walk=True))
+    assert len(back) == 1 and frechet_pair(lane[::-1], back.points_m[0]) < 1.0
+
+
+def test_trace_axis_reaches_the_models_tracing(monkeypatch):
+    import smartmodel.model.smart as smart
+
+    from .test_model import MICRO, synthetic_batch
+
+    seen = []
+    real = smart.traced_proposals
+    monkeypatch.setattr(smart, "traced_proposals", lambda *a, **kw: seen.append(kw["settings"]) or real(*a, **kw))
+    for axis in (False, True):
+        cfg = get_config("smart_tiny", **MICRO, modality="sat", dense_aux=True, sat_proposals=4, trace_axis=axis)
+        model = build(cfg)[0].eval()
+        with torch.no_grad():
+            model(synthetic_batch(cfg=cfg))
+    assert [s.axis_walk for s in seen] == [False, True]
+    assert not get_config("smart_small").trace_axis  # off unless a run sets it: saved runs trace as they trained

@@ -55,6 +55,7 @@ class ModelConfig:
     dense_stride: int = 4  # dense fields at stride 4 of the image (layer1), or 2 (stem + layer1 + layer2, upsampled)
     sat_proposals: int = 0  # query slots after the SD ones seeded with lanes traced in the dense fields (dense_aux)
     sat_connectors: bool = False  # the traced satellite proposals gain junction connectors (needs sat_proposals)
+    trace_axis: bool = False  # tracing walks the direction field's axis and orients each lane by its cells' vote
     junction_connectors: bool = False  # predictions gain Bézier connectors between lanes that meet at a junction
     o2m_queries: int = 0  # training only: extra free queries matched one-to-many (each GT lane o2m_repeats times)
     o2m_repeats: int = 3

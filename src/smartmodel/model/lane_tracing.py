@@ -15,6 +15,12 @@ which way it runs (direction), where it is (offset, metres) and how likely a lan
    ``min_length_m`` becomes a lane of ``num_points`` points resampled by arc length; its confidence is the mean
    heat along it; consecutive pieces of one path are linked (predecessor → successor).
 
+With ``axis_walk`` (``[model] trace_axis``) step 2 follows the direction field's axis and ignores its sign, and the
+whole path is then oriented by the vote of its cells (the sum of their directions along the path's tangent). The
+image shows where a lane runs better than which way: on world 11's val frames 10.6 % of the lane cells of a trained
+satellite-only model point backwards, and each such cell used to stop the walk (a break every few cells, or a lane
+traced backwards); the vote gives the whole lane the sign most of its cells agree on.
+
 Pure NumPy on the fields (no gradient): a few milliseconds per frame at ``smart_small``'s 62 × 31 grid.
 """
 
@@ -39,6 +45,7 @@ class TraceSettings:
     consume_m: float = 1.5  # cells whose centreline points lie this close to a traced path are used up
     min_length_m: float = 4.0  # shorter pieces are dropped
     min_turn_cos: float = 0.5  # the walk stops where the direction turns more than 60° in one step
+    axis_walk: bool = False  # walk the field's axis (a flipped sign does not stop it), orient each path by vote
 
 
 @dataclass(frozen=True)
@@ -95,6 +102,8 @@ class _Fields:
             if nxt is None or nxt == cur or nxt in seen or not self.free[nxt]:
                 break
             nd = self.dirs[nxt] * sign
+            if self.s.axis_walk and float(nd @ d) < 0.0:
+                nd = -nd  # the axis, whichever way the field points here: the path is oriented afterwards
             q = self.points[nxt]
             if float(nd @ d) < self.s.min_turn_cos or float((q - p) @ d) <= 0.0:
                 break
@@ -114,6 +123,12 @@ class _Fields:
         window = self.points[r0:r1, c0:c1]  # [h, w, 2]
         d2 = ((window[:, :, None, :] - path_m[None, None]) ** 2).sum(-1).min(axis=-1)
         self.free[r0:r1, c0:c1] &= d2 > r * r
+
+
+def _direction_vote(dirs: np.ndarray, path_m: np.ndarray) -> float:
+    """Σ over the path's cells of their direction along the path's tangent: > 0 when most of the path's length
+    agrees that it runs the way it was walked."""
+    return float((dirs * np.gradient(path_m, axis=0)).sum())
 
 
 def _end_positions(e: np.ndarray, s: np.ndarray, end_min: float) -> list[float]:
@@ -158,6 +173,8 @@ def trace_lanes(
         cells = f.walk(start, -1.0)[::-1] + [start] + f.walk(start, 1.0)
         rows, cols = np.array(cells).T
         path = f.points[rows, cols]
+        if settings.axis_walk and len(path) > 1 and _direction_vote(f.dirs[rows, cols], path) < 0.0:
+            rows, cols, path = rows[::-1], cols[::-1], path[::-1]
         f.consume(path)
         f.free[start] = False
         arc = _arc_length(path)

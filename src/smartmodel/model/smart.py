@@ -25,7 +25,7 @@ from .dense_heads import DenseHeads
 from .heads import LaneHeads
 from .junction_connectors import ConnectorSettings
 from .lane_decoder import build_lane_decoder
-from .lane_tracing import traced_proposals
+from .lane_tracing import TraceSettings, traced_proposals
 from .resnet import ResNet
 from .sd_encoder import SDEncoder
 from .sd_field import SDField
@@ -115,7 +115,8 @@ class SMART(nn.Module):
         proposals = {k: batch.get(k) for k in ("proposals", "proposal_mask", "proposal_conf", "proposal_topology")}
         if self.decoder.num_sat:  # lanes traced in the dense fields, after the SD proposals' slots
             connectors = ConnectorSettings() if self.cfg.sat_connectors else None
-            traced = traced_proposals(dense, self.decoder.num_sat, connectors=connectors)
+            settings = TraceSettings(axis_walk=self.cfg.trace_axis)
+            traced = traced_proposals(dense, self.decoder.num_sat, settings=settings, connectors=connectors)
             proposals = self._with_sat_proposals(proposals, traced)
         outs = self.decoder(
             bev,
