@@ -57,6 +57,7 @@ class ModelConfig:
     sat_connectors: bool = False  # the traced satellite proposals gain junction connectors (needs sat_proposals)
     trace_axis: bool = False  # tracing walks the direction field's axis and orients each lane by its cells' vote
     junction_connectors: bool = False  # predictions gain Bézier connectors between lanes that meet at a junction
+    border_snap_m: float = 0.0  # predictions: lane ends this close to the crop's border, heading out, reach it (0: off)
     o2m_queries: int = 0  # training only: extra free queries matched one-to-many (each GT lane o2m_repeats times)
     o2m_repeats: int = 3
     # loss weights
@@ -85,6 +86,8 @@ class ModelConfig:
                 f"o2m_queries must be ≥ 0 and o2m_repeats ≥ 1 (got {self.o2m_queries}, {self.o2m_repeats}): the "
                 "one-to-many group has o2m_queries queries, each GT lane matched o2m_repeats times"
             )
+        if self.border_snap_m < 0:
+            raise ModelConfigError(f"border_snap_m must be ≥ 0 metres (0: off), got {self.border_snap_m}")
         if self.dense_stride not in (2, 4):
             raise ModelConfigError(f"dense_stride must be 2 or 4, got {self.dense_stride}")
         if self.backbone not in ("resnet18", "resnet34", "resnet50"):

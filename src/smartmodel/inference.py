@@ -43,12 +43,17 @@ def target_lane_sets(batch: dict) -> dict:
 
 
 def prediction_lane_sets(
-    outputs: dict, frame_ids: list[str], topology_threshold: float = 0.5, connectors: ConnectorSettings | None = None
+    outputs: dict,
+    frame_ids: list[str],
+    topology_threshold: float = 0.5,
+    connectors: ConnectorSettings | None = None,
+    border_snap_m: float = 0.0,
 ) -> dict:
     """Model outputs as the evaluator's predictions (``LaneSet`` per frame id), without the JSON form: lanes by
-    descending score, topology σ(logit − logit(t)) and optional junction connectors as in ``model.postprocess``."""
+    descending score, topology σ(logit − logit(t)), optional junction connectors and border snap as in
+    ``model.postprocess``."""
     from .evaluation.frame_data import LaneSet
     from .model.postprocess import frame_arrays
 
-    arrays = frame_arrays(outputs, topology_threshold, connectors)
+    arrays = frame_arrays(outputs, topology_threshold, connectors, border_snap_m)
     return {fid: LaneSet.from_arrays(fid, p, t, s) for fid, (p, s, t) in zip(frame_ids, arrays)}

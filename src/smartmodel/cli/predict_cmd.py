@@ -36,6 +36,13 @@ def predict_cmd(
         help="Append Bézier connectors between lanes that meet at a junction (default: the model's "
         "[model] junction_connectors).",
     ),
+    border_snap_m: Optional[float] = typer.Option(
+        None,
+        "--border-snap-m",
+        min=0.0,
+        help="Lane ends within this many metres of the crop's border, heading out, are moved onto it (0: off; "
+        "default: the model's [model] border_snap_m).",
+    ),
     device: Optional[str] = DEVICE,
     precision: Optional[str] = PRECISION,
     workers: Optional[int] = WORKERS,
@@ -57,19 +64,20 @@ def predict_cmd(
     threshold = topology_threshold if topology_threshold is not None else read_threshold(ckpt)
     use_connectors = mcfg.junction_connectors if junction_connectors is None else junction_connectors
     connectors = ConnectorSettings() if use_connectors else None
+    snap_m = mcfg.border_snap_m if border_snap_m is None else border_snap_m
     loader, n = inference_loader(data, split, splits, mcfg, batch_size, workers, pin_memory=dev.type == "cuda")
     t0 = time.perf_counter()
     with LaneSetWriter(out) as writer, _bar(n, progress) as bar:
         for batch, outputs in batched_outputs(model, loader, dev, precision):
             for fid, frame in post(
-                outputs, batch["frame_ids"], topology_threshold=threshold, connectors=connectors
+                outputs, batch["frame_ids"], topology_threshold=threshold, connectors=connectors, border_snap_m=snap_m
             ).items():
                 writer.write(fid, frame)
             bar.advance(len(batch["frame_ids"]))
     rate = writer.count / max(time.perf_counter() - t0, 1e-9)
     typer.echo(
         f"{writer.count} frames → {out} ({rate:.1f} frames/s, topology threshold {threshold:g}"
-        f"{', junction connectors' if connectors else ''})",
+        f"{', junction connectors' if connectors else ''}{f', border snap {snap_m:g} m' if snap_m else ''})",
         err=True,
     )
 

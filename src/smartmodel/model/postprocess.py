@@ -1,5 +1,6 @@
 """From model outputs to the evaluator's JSON form: scores σ(logit), metric points, topology σ(logit − logit(t)),
-and, with ``connectors`` settings, junction connectors appended per frame (``junction_connectors``).
+and, with ``connectors`` settings, junction connectors appended per frame (``junction_connectors``); with
+``border_snap_m`` > 0, lane ends that stop that close to the crop's border are carried onto it (``border_snap``).
 
 The topology decision threshold t (default 0.5) is mapped to 0.5, the cut the OpenLane-V2 TOP_ll metric
 applies; a run's calibrated t lives in ``<run>/topology_calibration.json`` (see ``topology_calibration``).
@@ -13,6 +14,7 @@ import numpy as np
 import torch
 
 from ..point_norm import denormalise_points
+from .border_snap import snap_ends_to_border
 from .junction_connectors import ConnectorSettings, complete_junctions
 
 
@@ -37,9 +39,11 @@ def to_predictions(
     min_score: float = 0.0,
     topology_threshold: float = 0.5,
     connectors: ConnectorSettings | None = None,
+    border_snap_m: float = 0.0,
 ) -> dict:
     out = {}
-    for fid, (points, score, topology) in zip(frame_ids, frame_arrays(outputs, topology_threshold, connectors)):
+    arrays = frame_arrays(outputs, topology_threshold, connectors, border_snap_m)
+    for fid, (points, score, topology) in zip(frame_ids, arrays):
         keep = np.nonzero(score >= min_score)[0][:max_lanes]  # frame_arrays sorts by score
         out[fid] = prediction_frame(points, score, topology, keep)
     return out
@@ -56,13 +60,21 @@ def prediction_frame(points: np.ndarray, scores: np.ndarray, topology: np.ndarra
     }
 
 
-def frame_arrays(outputs: dict, topology_threshold: float = 0.5, connectors: ConnectorSettings | None = None):
+def frame_arrays(
+    outputs: dict,
+    topology_threshold: float = 0.5,
+    connectors: ConnectorSettings | None = None,
+    border_snap_m: float = 0.0,
+):
     """Per frame ``(points [N, P, 3] float32 metres, scores [N], topology [N, N])`` as NumPy, lanes by descending
-    score; with ``connectors``, junction connectors are added (``complete_junctions``) before the sort."""
+    score; with ``connectors``, junction connectors are added (``complete_junctions``) before the sort, then with
+    ``border_snap_m`` > 0 every lane's ends within that reach of the border are moved onto it."""
     scores, pts, topo = prediction_arrays(outputs, topology_threshold)
     for b in range(scores.shape[0]):
         p, s, t = pts[b].numpy(), scores[b].numpy(), topo[b].numpy()
         if connectors is not None:
             p, s, t = complete_junctions(p, s, t, connectors)
+        if border_snap_m > 0:
+            p = snap_ends_to_border(p, border_snap_m)
         order = np.argsort(-s, kind="stable")
         yield p[order], s[order], t[np.ix_(order, order)]
