@@ -368,6 +368,18 @@ def test_train_predict_eval_priors_cli(small_ds, tmp_path):
     )
     assert r2.returncode == 0, r2.stderr
     assert (tmp_path / "pred.json").read_bytes() == (tmp_path / "pred2.json").read_bytes()
+    snap = tmp_path / "pred_snap.json"
+    r3 = smart("predict", tmp_path / "run", "--data", small_ds, "--split", "val", "--out", snap, "--workers", "0",
+               "--border-snap-m", "1.5", "--trace-axis")  # fmt: skip
+    assert r3.returncode == 0, r3.stderr
+    assert "border snap 1.5 m" in r3.stderr and "axis tracing" in r3.stderr
+    from smartmodel.model.border_snap import snap_ends_to_border
+
+    plain, snapped = (json.loads(f.read_text()) for f in (tmp_path / "pred.json", snap))
+    for fid, frame in plain.items():  # the CLI applies the same rule as the module (up to the file's 1 mm rounding)
+        lanes = np.array([lane["points"] for lane in frame["lane_centerline"]])
+        got = np.array([lane["points"] for lane in snapped[fid]["lane_centerline"]])
+        np.testing.assert_allclose(got, snap_ends_to_border(lanes, 1.5), atol=5e-3)
     r = smart("eval", "--gt", small_ds, "--split", "val", "--pred", tmp_path / "pred.json", "--json")
     assert r.returncode == 0, r.stderr
     assert 0 <= json.loads(r.stdout)["DET_l"] <= 1

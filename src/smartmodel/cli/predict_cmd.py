@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from pathlib import Path
 from typing import Optional
@@ -36,6 +37,12 @@ def predict_cmd(
         help="Append Bézier connectors between lanes that meet at a junction (default: the model's "
         "[model] junction_connectors).",
     ),
+    trace_axis: Optional[bool] = typer.Option(
+        None,
+        "--trace-axis/--no-trace-axis",
+        help="Trace the satellite proposals along the direction field's axis, each lane oriented by its cells' vote "
+        "(default: the model's [model] trace_axis; only for runs with sat_proposals).",
+    ),
     border_snap_m: Optional[float] = typer.Option(
         None,
         "--border-snap-m",
@@ -61,6 +68,8 @@ def predict_cmd(
     dev = resolve_device(device or "auto")
     precision = check_precision(precision or "fp32")
     model, mcfg, post = load_model(ckpt, dev)
+    if trace_axis is not None:
+        model.cfg = dataclasses.replace(model.cfg, trace_axis=trace_axis)
     threshold = topology_threshold if topology_threshold is not None else read_threshold(ckpt)
     use_connectors = mcfg.junction_connectors if junction_connectors is None else junction_connectors
     connectors = ConnectorSettings() if use_connectors else None
@@ -77,7 +86,8 @@ def predict_cmd(
     rate = writer.count / max(time.perf_counter() - t0, 1e-9)
     typer.echo(
         f"{writer.count} frames → {out} ({rate:.1f} frames/s, topology threshold {threshold:g}"
-        f"{', junction connectors' if connectors else ''}{f', border snap {snap_m:g} m' if snap_m else ''})",
+        f"{', junction connectors' if connectors else ''}{f', border snap {snap_m:g} m' if snap_m else ''}"
+        f"{', axis tracing' if model.cfg.trace_axis else ''})",
         err=True,
     )
 
