@@ -26,7 +26,11 @@ ROWS = [  # (label, row name, trace_axis)
 
 
 def scores(path: Path) -> dict | None:
-    return json.loads(path.read_text()) if path.is_file() else None
+    """An evaluation's JSON, or None when it is missing or still being written."""
+    try:
+        return json.loads(path.read_text())
+    except (FileNotFoundError, json.JSONDecodeError):
+        return None
 
 
 def main() -> None:
