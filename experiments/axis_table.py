@@ -48,13 +48,11 @@ def main() -> None:
             for label, name, axis in ROWS:
                 if name == "sd_baseline" and seed:
                     continue
-                row = name if not seed or name == "sd_baseline" else name.replace("_paxis", "") + "_s1"
-                if seed and name.endswith("_paxis"):
-                    row = name.replace("_paxis", "_s1_paxis")
+                run = name.removesuffix("_paxis") + ("_s1" if seed else "")  # the training run behind the row
+                row = run + name.removeprefix(name.removesuffix("_paxis"))
                 base = scores(folder / f"eval_{row}.json")
                 if base is None:
                     continue
-                run = row.removesuffix("_paxis")
                 where = sat_runs if run.startswith("sat_prop") else folder
                 steps, wall = run_facts(where, run) if name != "sd_baseline" else ("—", "—")
                 t = base["DET_l_per_threshold"]

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from smartdata.geometry.polyline import resample_by_arc_length
 from smartdata.geometry.region import DEFAULT_REGION, EgoRegion
 
 OVERSHOOT_M = 0.3  # an end this far outside the region is pulled back onto the border
@@ -30,15 +31,6 @@ def _distance_to_border_m(end: np.ndarray, heading: np.ndarray, region: EgoRegio
         t = (limits[:, None, :] - end[None]) / heading[None]  # [2 borders per axis, N, 2 axes]
     t = np.where(np.isfinite(t) & (t >= -OVERSHOOT_M), t, np.inf)
     return t.min(axis=(0, 2))
-
-
-def _resample(lane: np.ndarray) -> np.ndarray:
-    seg = np.linalg.norm(np.diff(lane[:, :2], axis=0), axis=1)
-    s = np.concatenate([[0.0], np.cumsum(seg)])
-    if s[-1] <= 1e-9:
-        return lane
-    t = np.linspace(0.0, s[-1], len(lane))
-    return np.stack([np.interp(t, s, lane[:, k]) for k in range(lane.shape[1])], axis=1)
 
 
 def snap_ends_to_border(points_m: np.ndarray, reach_m: float, region: EgoRegion = DEFAULT_REGION) -> np.ndarray:
@@ -58,5 +50,5 @@ def snap_ends_to_border(points_m: np.ndarray, reach_m: float, region: EgoRegion 
         out[move, end, :2] = tip[move] + t[move, None] * heading[move]
         changed |= move
     for i in np.nonzero(changed)[0]:
-        out[i] = _resample(out[i].astype(np.float64))
+        out[i] = resample_by_arc_length(out[i], out.shape[1])
     return out
