@@ -22,6 +22,9 @@
 #   sat_axis       sat   sat_prop + trace_axis (the tracing walks the direction field's axis and orients each lane by
 #                        the vote of its cells, so a cell whose direction points backwards no longer breaks the lane)
 #   both_axis      both  both_prop + trace_axis
+#   sat_reg        sat   sat_axis + register_imagery (each city's imagery offset to the HD map, estimated on the
+#                        training split, corrects every crop before the model sees it: imagery_registration.py)
+#   both_reg       both  both_axis + register_imagery
 # ROWS="sat_base sat_budget" trains only those rows (two at a time); the summary covers every row trained so far.
 # TRAIN_SEED=N trains the rows again with [train] seed = N (weights, batch order, augmentation) as <row>_sN: the
 # spread between seeds is the rows' noise.
@@ -42,9 +45,9 @@ fi
 $SMART baseline sd "$OUT/ds" --split val --out "$OUT/pred_sd_baseline.json"
 $SMART eval --gt "$OUT/gt_val.json" --pred "$OUT/pred_sd_baseline.json" --json > "$OUT/eval_sd_baseline.json"
 
-run() {  # NAME MODALITY SCHEDULE STEPS DENSE [SAT_PROPOSALS] [CONNECTORS] [O2M_QUERIES] [TRACE_AXIS]
+run() {  # NAME MODALITY SCHEDULE STEPS DENSE [SAT_PROPOSALS] [CONNECTORS] [O2M_QUERIES] [TRACE_AXIS] [REGISTER]
   local NAME=$1${TRAIN_SEED:+_s$TRAIN_SEED} MOD=$2 SCHEDULE=$3 STEPS=$4 DENSE=$5 SATP=${6:-0} CONN=${7:-false}
-  local O2M=${8:-0} AXIS=${9:-false}
+  local O2M=${8:-0} AXIS=${9:-false} REG=${10:-false}
   rm -f "$OUT/eval_$NAME.json"  # the check after the rows must not see an earlier run's result
   cat > "$OUT/train_$NAME.toml" <<TOML
 [model]
@@ -57,6 +60,7 @@ sat_connectors = $CONN
 junction_connectors = $CONN
 o2m_queries = $O2M
 trace_axis = $AXIS
+register_imagery = $REG
 [train]
 batch_size = 4
 lr = 1e-3
@@ -98,6 +102,8 @@ row() {
     both_o2m) run both_o2m both budget 1000000 true 48 false 100 ;;
     sat_axis) run sat_axis sat budget 1000000 true 48 false 0 true ;;
     both_axis) run both_axis both budget 1000000 true 48 false 0 true ;;
+    sat_reg) run sat_reg sat budget 1000000 true 48 false 0 true true ;;
+    both_reg) run both_reg both budget 1000000 true 48 false 0 true true ;;
   esac
 }
 set -- $ROWS

@@ -20,6 +20,7 @@ import torch
 from torch.utils.data import DataLoader, IterableDataset, get_worker_info
 
 from .errors import DataError
+from .imagery_registration import offsets_by_city
 from .samples import COLUMNS, collate, encode_row, rotate_180
 from .shard_index import RowGroupIndex
 
@@ -30,10 +31,13 @@ class EncodeSettings:
     max_polylines: int
     num_points: int = 11
     dense_hw: tuple[int, int] | None = None  # grid of the dense lane targets (None: the model has no dense heads)
+    image_offsets_m: tuple = ()  # ((city, east m, north m), …): crops registered to the HD map first
 
     @classmethod
     def for_model(cls, mcfg) -> "EncodeSettings":
-        return cls((mcfg.image_h, mcfg.image_w), mcfg.sd_max_polylines, mcfg.num_points, mcfg.dense_hw)
+        return cls(
+            (mcfg.image_h, mcfg.image_w), mcfg.sd_max_polylines, mcfg.num_points, mcfg.dense_hw, mcfg.imagery_offsets_m
+        )
 
 
 class BatchStream(IterableDataset):
@@ -91,7 +95,14 @@ class BatchStream(IterableDataset):
                 continue
             enc = self.encode
             try:
-                sample = encode_row(rows[ref], enc.image_hw, enc.max_polylines, enc.num_points, enc.dense_hw)
+                sample = encode_row(
+                    rows[ref],
+                    enc.image_hw,
+                    enc.max_polylines,
+                    enc.num_points,
+                    enc.dense_hw,
+                    offsets_by_city(enc.image_offsets_m),
+                )
             except DataError as exc:
                 raise DataError(f"{self.index.groups[ref.group].shard}: {exc}") from None
             samples.append(sample)

@@ -58,6 +58,10 @@ class ModelConfig:
     trace_axis: bool = False  # tracing walks the direction field's axis and orients each lane by its cells' vote
     junction_connectors: bool = False  # predictions gain Bézier connectors between lanes that meet at a junction
     border_snap_m: float = 0.0  # predictions: lane ends this close to the crop's border, heading out, reach it (0: off)
+    field_refine: bool = False  # predictions: lanes moved onto the dense fields' centrelines and lane ends
+    field_rescore: float = 0.0  # predictions: score = σ(logit)^(1−W) · (dense fields' lane quality)^W (0: off)
+    register_imagery: bool = False  # training estimates each city's imagery offset to the HD map (train split)
+    imagery_offsets_m: tuple = ()  # ((city, east m, north m), …): crops are registered by these first
     o2m_queries: int = 0  # training only: extra free queries matched one-to-many (each GT lane o2m_repeats times)
     o2m_repeats: int = 3
     # loss weights
@@ -88,6 +92,22 @@ class ModelConfig:
             )
         if self.border_snap_m < 0:
             raise ModelConfigError(f"border_snap_m must be ≥ 0 metres (0: off), got {self.border_snap_m}")
+        if not 0.0 <= self.field_rescore <= 1.0 or (self.field_rescore and not self.dense_aux):
+            raise ModelConfigError(
+                f"field_rescore = {self.field_rescore} must lie in [0, 1] (0: off) and needs dense_aux = true: the "
+                "scores are checked against the dense heads' fields"
+            )
+        if self.field_refine and not self.dense_aux:
+            raise ModelConfigError(
+                "field_refine = true needs dense_aux = true: the lanes are moved onto the dense heads' fields"
+            )
+        for entry in self.imagery_offsets_m:
+            if not (
+                len(entry) == 3 and isinstance(entry[0], str) and all(isinstance(v, (int, float)) for v in entry[1:])
+            ):
+                raise ModelConfigError(
+                    f"imagery_offsets_m entries are (city, east metres, north metres), got {entry!r}"
+                )
         if self.dense_stride not in (2, 4):
             raise ModelConfigError(f"dense_stride must be 2 or 4, got {self.dense_stride}")
         if self.backbone not in ("resnet18", "resnet34", "resnet50"):
@@ -163,6 +183,8 @@ def get_config(name: str, **overrides) -> ModelConfig:
         kind = kinds[key]
         if kind is float and isinstance(value, int) and not isinstance(value, bool):
             value = float(value)
+        if kind is tuple and isinstance(value, list):  # TOML and JSON arrays
+            value = tuple(tuple(v) if isinstance(v, list) else v for v in value)
         if type(value) is not kind:
             raise ModelConfigError(f"model setting {key} must be {kind.__name__}, got {value!r}")
         checked[key] = value

@@ -18,6 +18,7 @@ from smartdata.sd.encoding import attribute_vector, encode_sd
 from .contracts import BATCH_TENSOR_KEYS, Batch, Sample
 from .dense_targets import rasterise_lanes, rotate_dense_180
 from .errors import DataError
+from .imagery_registration import register_crop
 from .point_norm import HALF_EXTENT_M, normalise_points
 from .proposal_slots import proposal_slots
 
@@ -36,16 +37,21 @@ COLUMNS = [
     "sd_oneway",
     "lane_points",
     "lane_succ",
+    "city_heading_rad",  # imagery registration (``imagery_registration``)
+    "sat_res_m_per_px",
 ]
 
 
-def decode_image(row: dict, image_hw: tuple[int, int]) -> torch.Tensor:
-    """``sat_jpeg`` → [3, H, W] float32 RGB in [0, 1] at the model's input size."""
+def decode_image(row: dict, image_hw: tuple[int, int], image_offsets: dict | None = None) -> torch.Tensor:
+    """``sat_jpeg`` → [3, H, W] float32 RGB in [0, 1] at the model's input size; with ``image_offsets``
+    ({city: (east m, north m)}) the crop is first registered to the HD map (``imagery_registration``)."""
     img = None
     if row.get("sat_jpeg"):
         img = cv2.imdecode(np.frombuffer(row["sat_jpeg"], np.uint8), cv2.IMREAD_COLOR)
     if img is None:
         raise DataError(f"frame {row['frame_id']}: sat_jpeg is empty or does not decode as a JPEG")
+    if image_offsets:
+        img = register_crop(img, row, image_offsets)
     img = cv2.resize(img, (image_hw[1], image_hw[0]), interpolation=cv2.INTER_AREA)
     img = cv2.cvtColor(img, cv2.COLOR_BGR2RGB)
     return torch.from_numpy(img).permute(2, 0, 1).float() / 255.0
@@ -62,8 +68,10 @@ def encode_row(
     max_polylines: int,
     num_points: int = 11,
     dense_hw: tuple[int, int] | None = None,
+    image_offsets: dict | None = None,
 ) -> Sample:
-    """``dense_hw``: also rasterise the dense lane targets (``dense_targets``) on an H × W ego grid."""
+    """``dense_hw``: also rasterise the dense lane targets (``dense_targets``) on an H × W ego grid;
+    ``image_offsets``: register the crop first (``decode_image``)."""
     polys = [np.asarray(p, np.float32) for p in row["sd_points"]]
     attrs = [
         attribute_vector(road_class_index(h), n, o)
@@ -83,7 +91,7 @@ def encode_row(
     return {
         "frame_id": row["frame_id"],
         "city": row.get("city", ""),
-        "image": decode_image(row, image_hw),
+        "image": decode_image(row, image_hw, image_offsets),
         "sd_points": torch.from_numpy(enc.points / HALF_EXTENT_M),
         "sd_attrs": torch.from_numpy(enc.attributes),
         "sd_mask": torch.from_numpy(enc.mask),

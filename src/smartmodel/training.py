@@ -10,6 +10,7 @@ the checkpoint's step, so a run stopped at any step and resumed leaves the same 
 from __future__ import annotations
 
 import json
+import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -22,6 +23,7 @@ from .batch_plans import ShuffledPlan
 from .batch_stream import BatchStream, EncodeSettings, default_workers, inference_loader, make_loader
 from .checkpoint import LAST, load_checkpoint, save_checkpoint
 from .config import get_config
+from .imagery_registration import registered_config
 from .device import check_precision, grad_scaler, resolve_device
 from .distributed import DistContext, any_rank, barrier, init_distributed
 from .engine import evaluate, train_one_step
@@ -169,6 +171,14 @@ def train(
     out = Path(out)
     prepare_run_folder(out, resume, overwrite, ctx)
     run = build_run(tcfg, device, ctx, out, resume)
+    run.mcfg, found = registered_config(run.mcfg, data_dir, tcfg.split, splits_file, frame_ids)
+    for o in found.values():
+        if ctx.is_main:
+            print(
+                f"imagery registration: {o.city} imagery sits {o.east_m:+.2f} m east, {o.north_m:+.2f} m north of the "
+                f"HD map ({o.n_frames} {tcfg.split} frames); crops are corrected",
+                file=sys.stderr,
+            )
     enc = EncodeSettings.for_model(run.mcfg)
     index = RowGroupIndex.build(data_dir, tcfg.split, splits_file, frame_ids)
     if index.num_rows == 0:

@@ -50,6 +50,20 @@ def predict_cmd(
         help="Lane ends within this many metres of the crop's border, heading out, are moved onto it (0: off; "
         "default: the model's [model] border_snap_m).",
     ),
+    field_refine: Optional[bool] = typer.Option(
+        None,
+        "--field-refine/--no-field-refine",
+        help="Move every lane onto the dense fields' centreline and lane ends (default: the model's [model] "
+        "field_refine; only for runs with dense_aux).",
+    ),
+    field_rescore: Optional[float] = typer.Option(
+        None,
+        "--field-rescore",
+        min=0.0,
+        max=1.0,
+        help="Weight W of the dense fields' check of every lane: score = σ(logit)^(1−W) · quality^W (0: off; "
+        "default: the model's [model] field_rescore; only for runs with dense_aux).",
+    ),
     device: Optional[str] = DEVICE,
     precision: Optional[str] = PRECISION,
     workers: Optional[int] = WORKERS,
@@ -70,6 +84,10 @@ def predict_cmd(
     model, mcfg, post = load_model(ckpt, dev)
     if trace_axis is not None:
         model.cfg = dataclasses.replace(model.cfg, trace_axis=trace_axis)
+    if field_refine is not None:
+        model.cfg = dataclasses.replace(model.cfg, field_refine=field_refine)
+    if field_rescore is not None:
+        model.cfg = dataclasses.replace(model.cfg, field_rescore=field_rescore)
     threshold = topology_threshold if topology_threshold is not None else read_threshold(ckpt)
     use_connectors = mcfg.junction_connectors if junction_connectors is None else junction_connectors
     connectors = ConnectorSettings() if use_connectors else None
@@ -87,7 +105,9 @@ def predict_cmd(
     typer.echo(
         f"{writer.count} frames → {out} ({rate:.1f} frames/s, topology threshold {threshold:g}"
         f"{', junction connectors' if connectors else ''}{f', border snap {snap_m:g} m' if snap_m else ''}"
-        f"{', axis tracing' if model.cfg.trace_axis else ''})",
+        f"{', axis tracing' if model.cfg.trace_axis else ''}"
+        f"{', field refine' if model.cfg.field_refine else ''}"
+        f"{f', field rescore {model.cfg.field_rescore:g}' if model.cfg.field_rescore else ''})",
         err=True,
     )
 

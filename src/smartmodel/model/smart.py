@@ -22,6 +22,8 @@ from smartdata.sd.encoding import NUM_ATTRIBUTES
 from ..config import ModelConfig
 from .bev_fusion import build_bev_fusion
 from .dense_heads import DenseHeads
+from .field_refine import refine_lanes
+from .field_rescore import field_quality, rescored_logits
 from .heads import LaneHeads
 from .junction_connectors import ConnectorSettings
 from .lane_decoder import build_lane_decoder
@@ -110,7 +112,7 @@ class SMART(nn.Module):
     def forward(self, batch: dict) -> dict:
         bev, fine, dense_in = self._encode(batch)
         dense = None
-        if self.cfg.dense_aux and (self.training or self.decoder.num_sat):
+        if self.cfg.dense_aux and (self.training or self.decoder.num_sat or self.predicts_from_fields):
             dense = self.dense_heads(dense_in if self.use_sat else bev, self.cfg.dense_hw)
         proposals = {k: batch.get(k) for k in ("proposals", "proposal_mask", "proposal_conf", "proposal_topology")}
         if self.decoder.num_sat:  # lanes traced in the dense fields, after the SD proposals' slots
@@ -129,11 +131,21 @@ class SMART(nn.Module):
             fine,
         )
         out = outs[-1]
+        if self.cfg.field_refine and not self.training:  # predictions only: the loss sees the decoder's own lanes
+            out["pred_points"] = refine_lanes(out["pred_points"], dense)
+        if self.cfg.field_rescore and not self.training:
+            quality = field_quality(out["pred_points"], dense)
+            out["pred_logits"] = rescored_logits(out["pred_logits"], quality, self.cfg.field_rescore)
         out["aux"] = outs[:-1]  # earlier layers' predictions, for the auxiliary losses
         out["bev"] = bev
         if dense is not None and self.training:  # training signal only: not part of the prediction
             out["dense"] = dense
         return out
+
+    @property
+    def predicts_from_fields(self) -> bool:
+        """Whether the prediction reads the dense fields (``field_refine``, ``field_rescore``)."""
+        return self.cfg.field_refine or bool(self.cfg.field_rescore)
 
     def _with_sat_proposals(self, sd: dict, sat: dict) -> dict:
         """The decoder's proposal slots: the first ``num_sd`` SD proposals (when the SD modality is on), then the
