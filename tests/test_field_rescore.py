@@ -9,8 +9,8 @@ import torch
 from smartmodel.config import get_config
 from smartmodel.dense_targets import rasterise_lanes
 from smartmodel.errors import ModelConfigError
-from smartmodel.model.smart import SMART
 from smartmodel.model.field_rescore import field_quality, rescored_logits
+from smartmodel.model.smart import SMART
 from smartmodel.point_norm import normalise_points
 
 H, W = 62, 31  # smart_small's stride-4 grid

@@ -373,6 +373,9 @@ def test_train_predict_eval_priors_cli(small_ds, tmp_path):
                "--border-snap-m", "1.5", "--trace-axis")  # fmt: skip
     assert r3.returncode == 0, r3.stderr
     assert "border snap 1.5 m" in r3.stderr and "axis tracing" in r3.stderr
+    r4 = smart("predict", tmp_path / "run", "--data", small_ds, "--split", "val", "--out", tmp_path / "p4.json",
+               "--field-rescore", "0.5")  # fmt: skip
+    assert r4.returncode != 0 and "dense_aux" in r4.stderr and not (tmp_path / "p4.json").exists()
     from smartmodel.model.border_snap import snap_ends_to_border
 
     plain, snapped = (json.loads(f.read_text()) for f in (tmp_path / "pred.json", snap))

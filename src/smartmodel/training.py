@@ -23,11 +23,11 @@ from .batch_plans import ShuffledPlan
 from .batch_stream import BatchStream, EncodeSettings, default_workers, inference_loader, make_loader
 from .checkpoint import LAST, load_checkpoint, save_checkpoint
 from .config import get_config
-from .imagery_registration import registered_config
 from .device import check_precision, grad_scaler, resolve_device
 from .distributed import DistContext, any_rank, barrier, init_distributed
 from .engine import evaluate, train_one_step
 from .errors import DataError
+from .imagery_registration import registered_config
 from .schedule import BudgetClock, make_optimizer
 from .shard_index import RowGroupIndex
 from .train_config import TrainConfig, load_train_config  # noqa: F401  (re-exported for callers)

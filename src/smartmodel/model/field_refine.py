@@ -16,7 +16,8 @@ For every predicted lane (metres, ``dense_targets`` grid convention):
    it peaks above ``END_MIN`` (the peak refined between cells by a parabola) the lane is extended or trimmed to it;
 3. the lane is resampled evenly by arc length between its new ends (``num_points`` points, as the evaluator's).
 
-Ends that would leave a lane shorter than ``MIN_LENGTH_M`` stay. Batched in torch on the fields the model
+Ends within ``END_REACH_M`` of the crop's border, and ends that would leave a lane shorter than ``MIN_LENGTH_M``,
+stay. Batched in torch on the fields the model
 computed anyway (``dense_aux``); a lane away from every field (no heat, no peak) is unchanged.
 """
 
@@ -84,7 +85,11 @@ def _end_shift_m(end: torch.Tensor, tangent: torch.Tensor, dense: dict, region: 
     curv = f[..., 0] - 2 * f[..., 1] + f[..., 2]
     vertex = torch.where(curv < -1e-6, 0.5 * (f[..., 0] - f[..., 2]) / curv.clamp(max=-1e-6), torch.zeros_like(curv))
     s_peak = s_best + vertex.clamp(-0.5, 0.5) * cell_m
-    return torch.where(best >= END_MIN, s_peak.clamp(-END_REACH_M, END_REACH_M), torch.zeros_like(best))
+    x, y = end[..., 0], end[..., 1]
+    to_border_m = torch.stack([region.x_max_m - x, x - region.x_min_m, region.y_max_m - y, y - region.y_min_m]).amin(0)
+    move = (best >= END_MIN) & (to_border_m > END_REACH_M)  # ends at the border: GT lanes are clipped there, the
+    # ends field peaks on the last cell's centre half a cell inside (``border_snap`` carries such ends out instead)
+    return torch.where(move, s_peak.clamp(-END_REACH_M, END_REACH_M), torch.zeros_like(best))
 
 
 def _resample(pts: torch.Tensor, s_start: torch.Tensor, s_end: torch.Tensor, num_points: int) -> torch.Tensor:
