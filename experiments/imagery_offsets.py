@@ -61,8 +61,8 @@ def main() -> None:
         for city, o in found.items():
             err = float(np.hypot(o.east_m - truth[0], o.north_m - truth[1]))
             print(
-                f"{folder}: truth ({truth[0]:+.3f}, {truth[1]:+.3f}) m; markings ({o.east_m:+.2f}, {o.north_m:+.2f}) m, "
-                f"error {err:.2f} m, {o.n_frames} frames, {took:.1f} s; darkness ({dark[0]:+.2f}, {dark[1]:+.2f}) m"
+                f"{folder}: truth ({truth[0]:+.3f}, {truth[1]:+.3f}) m; "
+                f"markings ({o.east_m:+.2f}, {o.north_m:+.2f}) m, error {err:.2f} m, {o.n_frames} frames, {took:.1f} s; darkness ({dark[0]:+.2f}, {dark[1]:+.2f}) m"
             )
 
 

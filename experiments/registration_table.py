@@ -67,7 +67,8 @@ def main() -> None:
                         if snap
                         else "—"
                     )
-                    lead = f"| {world} | {label} | {'—' if name == 'sd_baseline' else seed} | {reg} | {facts[0]} | {facts[1]} |"
+                    shown_seed = "—" if name == "sd_baseline" else seed
+                    lead = f"| {world} | {label} | {shown_seed} | {reg} | {facts[0]} | {facts[1]} |"
                     mid = f" {what} |" if args.fields else ""
                     print(f"{lead}{mid} {cells(base)} | {s} |")
 
