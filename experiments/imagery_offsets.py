@@ -62,7 +62,8 @@ def main() -> None:
             err = float(np.hypot(o.east_m - truth[0], o.north_m - truth[1]))
             print(
                 f"{folder}: truth ({truth[0]:+.3f}, {truth[1]:+.3f}) m; "
-                f"markings ({o.east_m:+.2f}, {o.north_m:+.2f}) m, error {err:.2f} m, {o.n_frames} frames, {took:.1f} s; "
+                f"markings ({o.east_m:+.2f}, {o.north_m:+.2f}) m, error {err:.2f} m, {o.n_frames} frames, "
+                f"{took:.1f} s; "
                 f"darkness ({dark[0]:+.2f}, {dark[1]:+.2f}) m"
             )
 
