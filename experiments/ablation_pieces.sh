@@ -25,6 +25,8 @@
 #   sat_reg        sat   sat_axis + register_imagery (each city's imagery offset to the HD map, estimated on the
 #                        training split, corrects every crop before the model sees it: imagery_registration.py)
 #   both_reg       both  both_axis + register_imagery
+#   both_reg48     both  both_reg with num_proposals = 52 (52 SD proposals, then 48 traced lanes: the traced slots of
+#                        satellite only)
 # ROWS="sat_base sat_budget" trains only those rows (two at a time); the summary covers every row trained so far.
 # TRAIN_SEED=N trains the rows again with [train] seed = N (weights, batch order, augmentation) as <row>_sN: the
 # spread between seeds is the rows' noise.
@@ -45,9 +47,9 @@ fi
 $SMART baseline sd "$OUT/ds" --split val --out "$OUT/pred_sd_baseline.json"
 $SMART eval --gt "$OUT/gt_val.json" --pred "$OUT/pred_sd_baseline.json" --json > "$OUT/eval_sd_baseline.json"
 
-run() {  # NAME MODALITY SCHEDULE STEPS DENSE [SAT_PROPOSALS] [CONNECTORS] [O2M_QUERIES] [TRACE_AXIS] [REGISTER]
+run() {  # NAME MODALITY SCHEDULE STEPS DENSE [SAT_PROPOSALS] [CONNECTORS] [O2M_QUERIES] [TRACE_AXIS] [REGISTER] [SD_PROPOSALS]
   local NAME=$1${TRAIN_SEED:+_s$TRAIN_SEED} MOD=$2 SCHEDULE=$3 STEPS=$4 DENSE=$5 SATP=${6:-0} CONN=${7:-false}
-  local O2M=${8:-0} AXIS=${9:-false} REG=${10:-false}
+  local O2M=${8:-0} AXIS=${9:-false} REG=${10:-false} SDP=${11:-64}
   rm -f "$OUT/eval_$NAME.json"  # the check after the rows must not see an earlier run's result
   cat > "$OUT/train_$NAME.toml" <<TOML
 [model]
@@ -61,6 +63,7 @@ junction_connectors = $CONN
 o2m_queries = $O2M
 trace_axis = $AXIS
 register_imagery = $REG
+num_proposals = $SDP
 [train]
 batch_size = 4
 lr = 1e-3
@@ -104,6 +107,7 @@ row() {
     both_axis) run both_axis both budget 1000000 true 48 false 0 true ;;
     sat_reg) run sat_reg sat budget 1000000 true 48 false 0 true true ;;
     both_reg) run both_reg both budget 1000000 true 48 false 0 true true ;;
+    both_reg48) run both_reg48 both budget 1000000 true 48 false 0 true true 52 ;;
   esac
 }
 set -- $ROWS
