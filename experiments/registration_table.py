@@ -21,6 +21,7 @@ ROWS = [  # (label, run name, registration)
     ("SMART, satellite only", "sat_reg", "on"),
     ("SMART, SD + satellite", "both_axis", "off"),
     ("SMART, SD + satellite", "both_reg", "on"),
+    ("SMART, SD + satellite, 48 traced slots", "both_reg48", "on"),
 ]
 FIELD_VARIANTS = [("", "—"), ("_frefine", "refine"), ("_frescore", "rescore 0.5")]
 
