@@ -17,7 +17,7 @@ from smartdata.geometry.region import DEFAULT_REGION as R
 from smartmodel.batch_stream import inference_loader
 from smartmodel.checkpoint import checkpoint_path, load_model
 from smartmodel.inference import target_lane_sets
-from smartmodel.model.field_rescore import sample_fields
+from smartmodel.model.field_sampling import sample_fields
 
 run, data = Path(sys.argv[1]), Path(sys.argv[2])
 model, mcfg, _ = load_model(checkpoint_path(run), torch.device("cpu"))

@@ -15,7 +15,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from smartmodel.imagery_registration import ego_shift_m, estimate_offsets, split_rows
+from smartmodel.imagery_registration import estimate_offsets, read_at_city_offsets, split_rows
 
 
 def darkness_estimate(rows, max_shift_m: float = 3.0, step_m: float = 0.05, max_offset_m: float = 2.5):
@@ -34,15 +34,7 @@ def darkness_estimate(rows, max_shift_m: float = 3.0, step_m: float = 0.05, max_
             continue
         s = int(np.ceil(max_shift_m / res))
         corr = cv2.matchTemplate(cv2.copyMakeBorder(gray, s, s, s, s, cv2.BORDER_REPLICATE), mask, cv2.TM_CCORR)
-        corr = (corr - corr.mean()) / (corr.std() + 1e-9)
-        dx, dy = ego_shift_m(east, north, float(row["city_heading_rad"]))
-        total += cv2.remap(
-            corr.astype(np.float32),
-            (-dy / res + s).astype(np.float32),
-            (-dx / res + s).astype(np.float32),
-            cv2.INTER_LINEAR,
-            borderMode=cv2.BORDER_REPLICATE,
-        )
+        total += read_at_city_offsets((corr - corr.mean()) / (corr.std() + 1e-9), row, east, north)
     i, j = np.unravel_index(int(np.argmin(total)), total.shape)
     return float(grid[i]), float(grid[j])
 

@@ -55,6 +55,7 @@ class BatchStream(IterableDataset):
     ) -> None:
         super().__init__()
         self.index, self.plan, self.steps, self.encode = index, plan, steps, encode
+        self.image_offsets = offsets_by_city(encode.image_offsets_m)  # {city: (east m, north m)}
         self.rot180_prob, self.seed, self.rank, self.cache_groups = rot180_prob, seed, rank, cache_groups
         self.cache_samples = cache_samples  # encoded samples kept per worker (runs that cycle over a few frames)
 
@@ -101,7 +102,7 @@ class BatchStream(IterableDataset):
                     enc.max_polylines,
                     enc.num_points,
                     enc.dense_hw,
-                    offsets_by_city(enc.image_offsets_m),
+                    self.image_offsets,
                 )
             except DataError as exc:
                 raise DataError(f"{self.index.groups[ref.group].shard}: {exc}") from None

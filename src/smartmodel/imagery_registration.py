@@ -13,7 +13,7 @@ lane markings should be, ``half_width_m`` either side of every centreline. The c
 each frame's correlation map (standardised) is read at the ego shift R(−yaw)·o of every city offset o on a
 ``grid_step_m`` grid and summed over the frames; the maximum is the estimate. Shadows (cast one way over a whole
 city) bias a darkness-based estimate; thin markings do not. On the worlds of the README: world 11 (1.314, −1.154)
-m → estimated (1.40, −1.25); world 23 (0.777, 0.050) → (0.80, 0.00), from 300 frames in about a second.
+m → estimated (1.40, −1.25); world 23 (0.777, 0.050) → (0.80, 0.00), from 400 frames in about two seconds.
 
 **Correction** (``register_crop``): a crop whose city has an offset is resampled so that the pixel at ego point p
 shows what the imagery shows at p + R(−yaw)·o (edges replicated over the ≤ 2 m strip that has no pixels).
@@ -32,11 +32,13 @@ import numpy as np
 
 from smartdata.geometry.region import DEFAULT_REGION, EgoRegion
 
+from .crop_jpeg import decode_jpeg
 from .errors import DataError
 
 TOPHAT_M = 1.4  # structures thinner than this and brighter than around them: lane markings
 MIN_TEMPLATE_PX = 50  # frames with fewer marking-template pixels (no lanes outside intersections) are skipped
 MIN_FRAMES = 20  # a city needs this many usable frames for an estimate
+REGISTRATION_FRAMES = 400  # training frames read per run for the estimate (file order)
 COLUMNS = [
     "frame_id",
     "city",
@@ -89,19 +91,12 @@ def marking_template(
     return out
 
 
-def _gray(jpeg: bytes, frame_id: str) -> np.ndarray:
-    img = cv2.imdecode(np.frombuffer(jpeg or b"", np.uint8), cv2.IMREAD_GRAYSCALE) if jpeg else None
-    if img is None:
-        raise DataError(f"frame {frame_id}: sat_jpeg is empty or does not decode as a JPEG")
-    return img.astype(np.float32) / 255.0
-
-
 def frame_correlation(row: dict, max_shift_m: float, half_width_m: float) -> np.ndarray | None:
     """[2S + 1, 2S + 1] standardised correlation of the crop's markings with the template, shifted by (i − S, j − S)
     pixels (rows, columns), S = ⌈max_shift_m / res⌉; None when the frame has too few template pixels."""
-    gray = _gray(row["sat_jpeg"], row["frame_id"])
+    gray = decode_jpeg(row, cv2.IMREAD_GRAYSCALE).astype(np.float32) / 255.0
     res = float(row["sat_res_m_per_px"])
-    lanes = np.asarray(row["lane_points"], np.float32).reshape(-1, 11, 3) if len(row["lane_points"]) else []
+    lanes = [np.asarray(lane, np.float32) for lane in row["lane_points"]]
     inter = row.get("lane_is_intersection") or [False] * len(lanes)
     template = marking_template(lanes, inter, gray.shape, res, half_width_m)
     if template.sum() < MIN_TEMPLATE_PX:
@@ -112,6 +107,16 @@ def frame_correlation(row: dict, max_shift_m: float, half_width_m: float) -> np.
     padded = cv2.copyMakeBorder(marks, s, s, s, s, cv2.BORDER_REPLICATE)
     corr = cv2.matchTemplate(padded, template, cv2.TM_CCORR) / template.sum()
     return (corr - corr.mean()) / (corr.std() + 1e-9)
+
+
+def read_at_city_offsets(corr: np.ndarray, row: dict, east_m: np.ndarray, north_m: np.ndarray) -> np.ndarray:
+    """A frame's pixel-shift map ``corr`` [2S + 1, 2S + 1] (``frame_correlation``) read (bilinearly) at the ego shift
+    R(−yaw)·o of every city offset o = (``east_m``, ``north_m``) (arrays of one shape, metres) → that shape."""
+    res, s = float(row["sat_res_m_per_px"]), (corr.shape[0] - 1) // 2
+    dx, dy = ego_shift_m(east_m, north_m, float(row["city_heading_rad"]))
+    rows_px = (-dx / res + s).astype(np.float32)  # a shift of dx metres forward is −dx / res rows
+    cols_px = (-dy / res + s).astype(np.float32)
+    return cv2.remap(corr.astype(np.float32), cols_px, rows_px, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
 
 
 def estimate_offsets(
@@ -131,13 +136,8 @@ def estimate_offsets(
         corr = frame_correlation(row, max_shift_m, half_width_m)
         if corr is None:
             continue
-        res, s = float(row["sat_res_m_per_px"]), (corr.shape[0] - 1) // 2
-        dx, dy = ego_shift_m(east, north, float(row["city_heading_rad"]))
-        rows_px = (-dx / res + s).astype(np.float32)  # a shift of dx metres forward is −dx / res rows
-        cols_px = (-dy / res + s).astype(np.float32)
-        read = cv2.remap(corr.astype(np.float32), cols_px, rows_px, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
         city = row["city"]
-        sums[city] = sums.get(city, 0.0) + read
+        sums[city] = sums.get(city, 0.0) + read_at_city_offsets(corr, row, east, north)
         counts[city] = counts.get(city, 0) + 1
     out = {}
     for city, total in sums.items():
@@ -169,7 +169,9 @@ def offsets_by_city(setting) -> dict[str, tuple[float, float]]:
     return {str(c): (float(e), float(n)) for c, e, n in setting}
 
 
-def split_rows(data_dir, split: str, splits_file=None, limit: int = 400, frame_ids: set[str] | None = None):
+def split_rows(
+    data_dir, split: str, splits_file=None, limit: int = REGISTRATION_FRAMES, frame_ids: set[str] | None = None
+):
     """The first ``limit`` rows of ``split`` in file order, with ``COLUMNS`` (one row group read at a time)."""
     import pyarrow.parquet as pq
 
@@ -190,7 +192,7 @@ def split_rows(data_dir, split: str, splits_file=None, limit: int = 400, frame_i
             n += 1
 
 
-def registered_config(mcfg, data_dir, split: str, splits_file=None, frame_ids=None, limit: int = 400):
+def registered_config(mcfg, data_dir, split: str, splits_file=None, frame_ids=None, limit: int = REGISTRATION_FRAMES):
     """``mcfg`` with ``imagery_offsets_m`` estimated on ``split`` when ``register_imagery`` asks for it and no
     offsets are set yet; else ``mcfg`` itself. Returns (config, {city: ImageryOffset} estimated)."""
     from dataclasses import replace

@@ -16,8 +16,8 @@ from smartdata.sd.baseline import sd_baseline_lanes
 from smartdata.sd.encoding import attribute_vector, encode_sd
 
 from .contracts import BATCH_TENSOR_KEYS, Batch, Sample
+from .crop_jpeg import decode_jpeg
 from .dense_targets import rasterise_lanes, rotate_dense_180
-from .errors import DataError
 from .imagery_registration import register_crop
 from .point_norm import HALF_EXTENT_M, normalise_points
 from .proposal_slots import proposal_slots
@@ -45,11 +45,7 @@ COLUMNS = [
 def decode_image(row: dict, image_hw: tuple[int, int], image_offsets: dict | None = None) -> torch.Tensor:
     """``sat_jpeg`` → [3, H, W] float32 RGB in [0, 1] at the model's input size; with ``image_offsets``
     ({city: (east m, north m)}) the crop is first registered to the HD map (``imagery_registration``)."""
-    img = None
-    if row.get("sat_jpeg"):
-        img = cv2.imdecode(np.frombuffer(row["sat_jpeg"], np.uint8), cv2.IMREAD_COLOR)
-    if img is None:
-        raise DataError(f"frame {row['frame_id']}: sat_jpeg is empty or does not decode as a JPEG")
+    img = decode_jpeg(row)
     if image_offsets:
         img = register_crop(img, row, image_offsets)
     img = cv2.resize(img, (image_hw[1], image_hw[0]), interpolation=cv2.INTER_AREA)

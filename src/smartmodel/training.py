@@ -172,13 +172,12 @@ def train(
     prepare_run_folder(out, resume, overwrite, ctx)
     run = build_run(tcfg, device, ctx, out, resume)
     run.mcfg, found = registered_config(run.mcfg, data_dir, tcfg.split, splits_file, frame_ids)
-    for o in found.values():
-        if ctx.is_main:
-            print(
-                f"imagery registration: {o.city} imagery sits {o.east_m:+.2f} m east, {o.north_m:+.2f} m north of the "
-                f"HD map ({o.n_frames} {tcfg.split} frames); crops are corrected",
-                file=sys.stderr,
-            )
+    for o in found.values() if ctx.is_main else ():
+        print(
+            f"imagery registration: {o.city} imagery sits {o.east_m:+.2f} m east, {o.north_m:+.2f} m north of the "
+            f"HD map ({o.n_frames} {tcfg.split} frames); crops are corrected",
+            file=sys.stderr,
+        )
     enc = EncodeSettings.for_model(run.mcfg)
     index = RowGroupIndex.build(data_dir, tcfg.split, splits_file, frame_ids)
     if index.num_rows == 0:

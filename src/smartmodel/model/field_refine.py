@@ -30,7 +30,7 @@ from smartdata.geometry.region import DEFAULT_REGION, EgoRegion
 
 from ..dense_targets import DenseTargetConfig
 from ..point_norm import denormalise_points, normalise_points
-from .field_rescore import sample_fields
+from .field_sampling import sample_fields
 
 LATERAL_REACH_M = 1.5
 MIN_AXIS_COS = 0.8
