@@ -27,6 +27,8 @@
 #   both_reg       both  both_axis + register_imagery
 #   both_reg48     both  both_reg with num_proposals = 52 (52 SD proposals, then 48 traced lanes: the traced slots of
 #                        satellite only)
+#   both_reg0      both  both_reg with num_proposals = 0: no SD proposal slots; the SD map enters through the BEV
+#                        fusion only (as in the paper), the queries are satellite only's (48 traced + 52 free)
 # ROWS="sat_base sat_budget" trains only those rows (two at a time); the summary covers every row trained so far.
 # TRAIN_SEED=N trains the rows again with [train] seed = N (weights, batch order, augmentation) as <row>_sN: the
 # spread between seeds is the rows' noise.
@@ -108,6 +110,7 @@ row() {
     sat_reg) run sat_reg sat budget 1000000 true 48 false 0 true true ;;
     both_reg) run both_reg both budget 1000000 true 48 false 0 true true ;;
     both_reg48) run both_reg48 both budget 1000000 true 48 false 0 true true 52 ;;
+    both_reg0) run both_reg0 both budget 1000000 true 48 false 0 true true 0 ;;
   esac
 }
 set -- $ROWS
