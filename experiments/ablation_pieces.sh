@@ -29,6 +29,8 @@
 #                        satellite only)
 #   both_reg0      both  both_reg with num_proposals = 0: no SD proposal slots; the SD map enters through the BEV
 #                        fusion only (as in the paper), the queries are satellite only's (48 traced + 52 free)
+#   both_gap       both  both_reg48 + sd_gap_fill_m = 1.5: an SD proposal lying within 1.5 m (mean) of a traced lane
+#                        frees its slot, so OSM seeds only the lanes the tracing missed (model/sd_gap_fill.py)
 # ROWS="sat_base sat_budget" trains only those rows (two at a time); the summary covers every row trained so far.
 # TRAIN_SEED=N trains the rows again with [train] seed = N (weights, batch order, augmentation) as <row>_sN: the
 # spread between seeds is the rows' noise.
@@ -50,8 +52,9 @@ $SMART baseline sd "$OUT/ds" --split val --out "$OUT/pred_sd_baseline.json"
 $SMART eval --gt "$OUT/gt_val.json" --pred "$OUT/pred_sd_baseline.json" --json > "$OUT/eval_sd_baseline.json"
 
 run() {  # NAME MODALITY SCHEDULE STEPS DENSE [SAT_PROPOSALS] [CONNECTORS] [O2M_QUERIES] [TRACE_AXIS] [REGISTER] [SD_PROPOSALS]
+  #        [SD_GAP_FILL_M]
   local NAME=$1${TRAIN_SEED:+_s$TRAIN_SEED} MOD=$2 SCHEDULE=$3 STEPS=$4 DENSE=$5 SATP=${6:-0} CONN=${7:-false}
-  local O2M=${8:-0} AXIS=${9:-false} REG=${10:-false} SDP=${11:-64}
+  local O2M=${8:-0} AXIS=${9:-false} REG=${10:-false} SDP=${11:-64} GAP=${12:-0.0}
   rm -f "$OUT/eval_$NAME.json"  # the check after the rows must not see an earlier run's result
   cat > "$OUT/train_$NAME.toml" <<TOML
 [model]
@@ -66,6 +69,7 @@ o2m_queries = $O2M
 trace_axis = $AXIS
 register_imagery = $REG
 num_proposals = $SDP
+sd_gap_fill_m = $GAP
 [train]
 batch_size = 4
 lr = 1e-3
@@ -111,6 +115,7 @@ row() {
     both_reg) run both_reg both budget 1000000 true 48 false 0 true true ;;
     both_reg48) run both_reg48 both budget 1000000 true 48 false 0 true true 52 ;;
     both_reg0) run both_reg0 both budget 1000000 true 48 false 0 true true 0 ;;
+    both_gap) run both_gap both budget 1000000 true 48 false 0 true true 52 1.5 ;;
   esac
 }
 set -- $ROWS

@@ -55,6 +55,7 @@ class ModelConfig:
     dense_stride: int = 4  # dense fields at stride 4 of the image (layer1), or 2 (stem + layer1 + layer2, upsampled)
     sat_proposals: int = 0  # query slots after the SD ones seeded with lanes traced in the dense fields (dense_aux)
     sat_connectors: bool = False  # the traced satellite proposals gain junction connectors (needs sat_proposals)
+    sd_gap_fill_m: float = 0.0  # SD proposals within this mean distance of a traced lane free their slot (0: off)
     trace_axis: bool = False  # tracing walks the direction field's axis and orients each lane by its cells' vote
     junction_connectors: bool = False  # predictions gain Bézier connectors between lanes that meet at a junction
     border_snap_m: float = 0.0  # predictions: lane ends this close to the crop's border, heading out, reach it (0: off)
@@ -84,6 +85,13 @@ class ModelConfig:
         if self.sat_connectors and not self.sat_proposals:
             raise ModelConfigError(
                 "sat_connectors = true needs sat_proposals > 0: the connectors join lanes traced in the dense fields"
+            )
+        if self.sd_gap_fill_m < 0 or (
+            self.sd_gap_fill_m and not (self.modality == "both" and self.num_proposals and self.sat_proposals)
+        ):
+            raise ModelConfigError(
+                f"sd_gap_fill_m = {self.sd_gap_fill_m} must be ≥ 0 metres (0: off) and needs modality = \"both\" with "
+                "num_proposals > 0 and sat_proposals > 0: SD proposals are dropped where a traced lane already lies"
             )
         if self.o2m_queries < 0 or self.o2m_repeats < 1:
             raise ModelConfigError(

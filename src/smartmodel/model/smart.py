@@ -31,6 +31,7 @@ from .lane_tracing import TraceSettings, traced_proposals
 from .resnet import ResNet
 from .sd_encoder import SDEncoder
 from .sd_field import SDField
+from .sd_gap_fill import covered_m, gap_fill_mask
 
 IMAGENET_MEAN = (0.485, 0.456, 0.406)
 IMAGENET_STD = (0.229, 0.224, 0.225)
@@ -154,12 +155,16 @@ class SMART(nn.Module):
         if not n or sd["proposals"] is None:
             return sat
         b, k = sat["proposal_mask"].shape
+        sd_mask = sd["proposal_mask"][:, :n]
+        if self.cfg.sd_gap_fill_m:  # the image's lanes first; OSM proposals only where nothing was traced
+            covered = covered_m(sd["proposals"][:, :n], sat["proposals"], sat["proposal_mask"])
+            sd_mask = gap_fill_mask(sd_mask, covered, self.cfg.sd_gap_fill_m)
         topo = sat["proposal_topology"].new_zeros(b, n + k, n + k)
         topo[:, :n, :n] = sd["proposal_topology"][:, :n, :n]
         topo[:, n:, n:] = sat["proposal_topology"]
         return {
             "proposals": torch.cat([sd["proposals"][:, :n], sat["proposals"]], dim=1),
-            "proposal_mask": torch.cat([sd["proposal_mask"][:, :n], sat["proposal_mask"]], dim=1),
+            "proposal_mask": torch.cat([sd_mask, sat["proposal_mask"]], dim=1),
             "proposal_conf": torch.cat([sd["proposal_conf"][:, :n], sat["proposal_conf"]], dim=1),
             "proposal_topology": topo,
         }
