@@ -90,7 +90,7 @@ class ModelConfig:
             self.sd_gap_fill_m and not (self.modality == "both" and self.num_proposals and self.sat_proposals)
         ):
             raise ModelConfigError(
-                f"sd_gap_fill_m = {self.sd_gap_fill_m} must be ≥ 0 metres (0: off) and needs modality = \"both\" with "
+                f'sd_gap_fill_m = {self.sd_gap_fill_m} must be ≥ 0 metres (0: off) and needs modality = "both" with '
                 "num_proposals > 0 and sat_proposals > 0: SD proposals are dropped where a traced lane already lies"
             )
         if self.o2m_queries < 0 or self.o2m_repeats < 1:
