@@ -31,6 +31,8 @@
 #                        fusion only (as in the paper), the queries are satellite only's (48 traced + 52 free)
 #   both_gap       both  both_reg48 + sd_gap_fill_m = 1.5: an SD proposal lying within 1.5 m (mean) of a traced lane
 #                        frees its slot, so OSM seeds only the lanes the tracing missed (model/sd_gap_fill.py)
+#   both_regf      both  both_reg trained after the SD field was computed over the valid polylines only (the same
+#                        model and field, about 10 % more steps in the budget: benchmarks/bench_sd_field.py)
 # ROWS="sat_base sat_budget" trains only those rows (two at a time); the summary covers every row trained so far.
 # TRAIN_SEED=N trains the rows again with [train] seed = N (weights, batch order, augmentation) as <row>_sN: the
 # spread between seeds is the rows' noise.
@@ -115,6 +117,7 @@ row() {
     both_reg) run both_reg both budget 1000000 true 48 false 0 true true ;;
     both_reg48) run both_reg48 both budget 1000000 true 48 false 0 true true 52 ;;
     both_reg0) run both_reg0 both budget 1000000 true 48 false 0 true true 0 ;;
+    both_regf) run both_regf both budget 1000000 true 48 false 0 true true ;;
     both_gap) run both_gap both budget 1000000 true 48 false 0 true true 52 1.5 ;;
   esac
 }

@@ -22,6 +22,9 @@ ROWS = [  # (label, run name, registration)
     ("SMART, SD + satellite", "both_axis", "off"),
     ("SMART, SD + satellite", "both_reg", "on"),
     ("SMART, SD + satellite, 48 traced slots", "both_reg48", "on"),
+    ("SMART, SD + satellite, compact SD field", "both_regf", "on"),
+    ("SMART, SD + satellite, no SD proposal slots", "both_reg0", "on"),
+    ("SMART, SD + satellite, SD proposals fill the gaps (1.5 m)", "both_gap", "on"),
 ]
 FIELD_VARIANTS = [("", "—"), ("_frefine", "refine"), ("_frescore", "rescore 0.5")]
 

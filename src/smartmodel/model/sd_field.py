@@ -9,7 +9,9 @@ on small budgets. For every BEV cell centre c and the K nearest valid polylines 
 with d the distance to the polyline, s the signed lateral offset (positive left of its direction of
 digitisation, which for one-way roads is the travel direction), t its unit tangent there, and α its
 13-d attribute vector (class, lanes, oneway). An MLP maps the K·18 values to D, added to the BEV queries.
-Inputs are data, so the geometry is computed without gradients, in chunks of cells to bound memory.
+Inputs are data, so the geometry is computed without gradients, in chunks of cells to bound memory, and over
+the batch's valid polylines only (``compact``: a frame has about 5 of its 64 slots filled; the empty ones cannot be
+among the K nearest, so the field is the same, 15× faster for ``smart_small``: benchmarks/bench_sd_field.py).
 ``points [B, M, P, 2]`` (normalised by the half-extents 50 m, 25 m), ``attrs [B, M, A]``, ``mask [B, M]``,
 cell centres ``[N, 2]`` (BEV convention, [0, 1]²) → ``[B, N, D]``.
 """
@@ -32,9 +34,17 @@ CHUNK_CELLS = 2048
 
 @torch.no_grad()
 def sd_geometry(
-    points_norm: torch.Tensor, attrs: torch.Tensor, mask: torch.Tensor, cells01: torch.Tensor, k: int = K_NEAREST
+    points_norm: torch.Tensor,
+    attrs: torch.Tensor,
+    mask: torch.Tensor,
+    cells01: torch.Tensor,
+    k: int = K_NEAREST,
+    compact: bool = True,
 ) -> torch.Tensor:
-    """The raw field ``[B, N, k · (5 + A)]`` (see the module docstring)."""
+    """The raw field ``[B, N, k · (5 + A)]`` (see the module docstring); ``compact = False`` computes every slot
+    (the reference for tests and benchmarks/sd_field.py)."""
+    if compact:
+        points_norm, attrs, mask = valid_polylines_first(points_norm, attrs, mask, k)
     b, m, _, _ = points_norm.shape
     a_dim = attrs.shape[-1]
     pts = points_norm * points_norm.new_tensor(HALF_EXTENT_M)  # ego metres
@@ -54,7 +64,8 @@ def sd_geometry(
         d2 = ((c[None, None, None] - near) ** 2).sum(-1)  # [B, M, S, n]
         d2_poly, s_idx = d2.min(dim=2)  # [B, M, n]
         d2_poly = d2_poly.masked_fill(~mask[:, :, None], float("inf"))
-        d2_k, m_idx = d2_poly.topk(k, dim=1, largest=False)  # [B, k, n]
+        d2_k, m_idx = d2_poly.sort(dim=1, stable=True)  # ties (a road drawn twice): the lower slot first
+        d2_k, m_idx = d2_k[:, :k], m_idx[:, :k]  # [B, k, n]
         s_k = s_idx.gather(1, m_idx)  # [B, k, n]
         tang = seg / seg_len2.sqrt()[..., None]  # [B, M, S, 2]
         flat = m_idx * seg.shape[2] + s_k  # index into M·S
@@ -71,6 +82,20 @@ def sd_geometry(
         att = attrs.gather(1, m_idx.reshape(b, -1, 1).expand(-1, -1, a_dim)).view(b, k, -1, a_dim) * valid[..., None]
         out.append(torch.cat([geo, att], dim=-1).permute(0, 2, 1, 3).reshape(b, len(c), -1))  # [B, n, k·(5+A)]
     return torch.cat(out, dim=1)
+
+
+def valid_polylines_first(
+    points_norm: torch.Tensor, attrs: torch.Tensor, mask: torch.Tensor, k: int
+) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """The slots cut to the most valid polylines of any frame in the batch (at least ``k``), each frame's valid ones
+    first in their own order."""
+    keep = max(int(mask.sum(1).max()), k) if mask.numel() else k
+    if keep >= mask.shape[1]:
+        return points_norm, attrs, mask
+    order = torch.argsort((~mask).to(torch.int8), dim=1, stable=True)[:, :keep]  # [B, keep]
+    pts = points_norm.gather(1, order[:, :, None, None].expand(-1, -1, *points_norm.shape[2:]))
+    att = attrs.gather(1, order[:, :, None].expand(-1, -1, attrs.shape[-1]))
+    return pts, att, mask.gather(1, order)
 
 
 class SDField(nn.Module):
