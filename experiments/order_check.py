@@ -1,0 +1,54 @@
+"""Issue 13's done-when, checked per (world, seed): is the paper's order SD + satellite > satellite only > SD only >
+SD-only heuristic held on DET_l and on TOP_ll, and do both satellite models reach AP@1 m above 1/11? Scores with
+junction connectors + border snap (`experiments/axis_snap_rows.sh post`; ``--plain``: the models' own predictions),
+the heuristic as it is.
+
+    python experiments/order_check.py out/osm11 out/osm23 [--sat sat_reg] [--both both_regf] [--sd sd] [--plain]
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from axis_table import scores
+
+ONE_ELEVENTH = 1 / 11
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("folders", nargs="+", type=Path, help="folders of experiments/ablation_pieces.sh, one per world")
+    ap.add_argument("--sd", default="sd")
+    ap.add_argument("--sat", default="sat_reg")
+    ap.add_argument("--both", default="both_regf")
+    ap.add_argument("--plain", action="store_true", help="without connectors and border snap")
+    args = ap.parse_args()
+    print(
+        "| world | seed | heuristic | SD only | satellite only | SD + satellite | order on DET_l | order on TOP_ll "
+        "| AP@1 m sat / both > 1/11 |"
+    )
+    print("| --- " * 9 + "|")
+    post = "" if args.plain else "_conn_snap"
+    for folder in args.folders:
+        world = folder.name.removeprefix("osm")
+        for seed in (0, 1):
+            suffix = "_s1" if seed else ""
+            runs = [scores(folder / "eval_sd_baseline.json")] + [
+                scores(folder / f"eval_{r}{suffix}{post}.json") for r in (args.sd, args.sat, args.both)
+            ]
+            if any(r is None for r in runs):
+                print(f"| {world} | {seed} | (a run is missing) |")
+                continue
+            det = [r["DET_l"] for r in runs]
+            top = [r["TOP_ll"] for r in runs]
+            ap1 = [runs[i]["DET_l_per_threshold"]["1.0"] for i in (2, 3)]
+            cells = " | ".join(f"{d:.4f} / {t:.4f}" for d, t in zip(det, top))
+            held = [all(v[i] < v[i + 1] for i in range(3)) for v in (det, top)]
+            ok = ["yes" if h else "no" for h in held]
+            a = "yes" if min(ap1) > ONE_ELEVENTH else "no"
+            print(f"| {world} | {seed} | {cells} | {ok[0]} | {ok[1]} | {a} ({ap1[0]:.3f} / {ap1[1]:.3f}) |")
+
+
+if __name__ == "__main__":
+    main()
