@@ -55,3 +55,12 @@ def smart(*args, **kw):
     return subprocess.run(
         [sys.executable, "-m", "smartmodel.cli", *map(str, args)], capture_output=True, text=True, **kw
     )
+
+
+def sigint_as_on_a_terminal() -> None:
+    """``preexec_fn`` of a child the test will interrupt: a suite started in the background (``make test &``)
+    inherits SIGINT ignored, and Python then installs no KeyboardInterrupt handler, so the child would never see
+    the test's Ctrl-C."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_DFL)  # kept across exec, unlike a handler

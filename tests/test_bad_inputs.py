@@ -14,7 +14,7 @@ from pathlib import Path
 import pytest
 
 from .conftest import CASES, FORECAST_DIR, OSM
-from .dataset_fixtures import copy_scenarios, smart, write_pipeline
+from .dataset_fixtures import copy_scenarios, sigint_as_on_a_terminal, smart, write_pipeline
 
 HDMAP = Path(__file__).resolve().parents[1] / "data" / "samples" / "hdmaps" / "lanelet2"
 TRAIN = """[model]
@@ -341,6 +341,7 @@ def _interrupt_when(argv: list[str], ready, timeout_s: float = 120) -> subproces
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
+        preexec_fn=sigint_as_on_a_terminal,
     )
     deadline = time.time() + timeout_s
     while time.time() < deadline and proc.poll() is None and not ready():

@@ -24,7 +24,7 @@ from smartmodel.engine import evaluate
 from smartmodel.shard_index import RowGroupIndex
 from smartmodel.training import TrainConfig, train
 
-from .dataset_fixtures import copy_scenarios, smart, write_pipeline
+from .dataset_fixtures import copy_scenarios, sigint_as_on_a_terminal, smart, write_pipeline
 
 OVERFIT = dict(d_model=64, bev_h=50, bev_w=25, num_queries=32, image_h=100, image_w=50, w_pts=10.0)
 MICRO = dict(
@@ -309,6 +309,7 @@ def test_ctrl_c_exits_130_and_the_resumed_run_matches(small_ds, tmp_path):
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
+        preexec_fn=sigint_as_on_a_terminal,
     )
     metrics = tmp_path / "b" / "metrics.jsonl"
     deadline = time.time() + 120

@@ -11,7 +11,7 @@ digitisation, which for one-way roads is the travel direction), t its unit tange
 13-d attribute vector (class, lanes, oneway). An MLP maps the K·18 values to D, added to the BEV queries.
 Inputs are data, so the geometry is computed without gradients, in chunks of cells to bound memory, and over
 the batch's valid polylines only (``compact``: a frame has about 5 of its 64 slots filled; the empty ones cannot be
-among the K nearest, so the field is the same, 15× faster for ``smart_small``: benchmarks/bench_sd_field.py).
+among the K nearest, so the field is the same, 18× faster for ``smart_small``: benchmarks/bench_sd_field.py).
 ``points [B, M, P, 2]`` (normalised by the half-extents 50 m, 25 m), ``attrs [B, M, A]``, ``mask [B, M]``,
 cell centres ``[N, 2]`` (BEV convention, [0, 1]²) → ``[B, N, D]``.
 """
