@@ -33,6 +33,7 @@
 #                        frees its slot, so OSM seeds only the lanes the tracing missed (model/sd_gap_fill.py)
 #   both_regf      both  both_reg trained after the SD field was computed over the valid polylines only (the same
 #                        model and field, about 10 % more steps in the budget: benchmarks/bench_sd_field.py)
+#   sdf            sd    sd trained after the SD field was made compact (the same model, more steps in the budget)
 # ROWS="sat_base sat_budget" trains only those rows (two at a time); the summary covers every row trained so far.
 # TRAIN_SEED=N trains the rows again with [train] seed = N (weights, batch order, augmentation) as <row>_sN: the
 # spread between seeds is the rows' noise.
@@ -107,6 +108,7 @@ row() {
     sat_prop) run sat_prop sat budget 1000000 true 48 ;;
     both_prop) run both_prop both budget 1000000 true 48 ;;
     sd) run sd sd budget 1000000 false ;;
+    sdf) run sdf sd budget 1000000 false ;;
     sat_conn) run sat_conn sat budget 1000000 true 48 true ;;
     both_conn) run both_conn both budget 1000000 true 48 true ;;
     sat_o2m) run sat_o2m sat budget 1000000 true 48 false 100 ;;

@@ -17,6 +17,7 @@ from axis_table import scores
 ROWS = [  # (label, run name, registration)
     ("SD-only heuristic baseline", "sd_baseline", "—"),
     ("SMART, SD only", "sd", "—"),
+    ("SMART, SD only, compact SD field", "sdf", "—"),
     ("SMART, satellite only", "sat_axis", "off"),
     ("SMART, satellite only", "sat_reg", "on"),
     ("SMART, SD + satellite", "both_axis", "off"),
