@@ -42,7 +42,7 @@ def sd_geometry(
     compact: bool = True,
 ) -> torch.Tensor:
     """The raw field ``[B, N, k · (5 + A)]`` (see the module docstring); ``compact = False`` computes every slot
-    (the reference for tests and benchmarks/sd_field.py)."""
+    (the reference for tests and benchmarks/bench_sd_field.py)."""
     if compact:
         points_norm, attrs, mask = valid_polylines_first(points_norm, attrs, mask, k)
     b, m, _, _ = points_norm.shape
@@ -51,6 +51,8 @@ def sd_geometry(
     seg_a, seg_b = pts[:, :, :-1], pts[:, :, 1:]  # [B, M, S, 2]
     seg = seg_b - seg_a
     seg_len2 = (seg**2).sum(-1).clamp_min(1e-6)
+    tang_flat = (seg / seg_len2.sqrt()[..., None]).reshape(b, -1, 2)  # unit tangents [B, M·S, 2]
+    start_flat = seg_a.reshape(b, -1, 2)  # segment starts [B, M·S, 2]
     cells = torch.stack([X_MAX_M - LENGTH_M * cells01[:, 1], Y_MAX_M - WIDTH_M * cells01[:, 0]], dim=-1).to(
         pts
     )  # [N, 2] m
@@ -67,10 +69,9 @@ def sd_geometry(
         d2_k, m_idx = d2_poly.sort(dim=1, stable=True)  # ties (a road drawn twice): the lower slot first
         d2_k, m_idx = d2_k[:, :k], m_idx[:, :k]  # [B, k, n]
         s_k = s_idx.gather(1, m_idx)  # [B, k, n]
-        tang = seg / seg_len2.sqrt()[..., None]  # [B, M, S, 2]
-        flat = m_idx * seg.shape[2] + s_k  # index into M·S
-        tan_k = tang.reshape(b, -1, 2).gather(1, flat.reshape(b, -1, 1).expand(-1, -1, 2)).view(b, k, -1, 2)
-        a_k = seg_a.reshape(b, -1, 2).gather(1, flat.reshape(b, -1, 1).expand(-1, -1, 2)).view(b, k, -1, 2)
+        flat = (m_idx * seg.shape[2] + s_k).reshape(b, -1, 1).expand(-1, -1, 2)  # index into M·S
+        tan_k = tang_flat.gather(1, flat).view(b, k, -1, 2)
+        a_k = start_flat.gather(1, flat).view(b, k, -1, 2)
         rel_k = c[None, None] - a_k
         lateral = tan_k[..., 0] * rel_k[..., 1] - tan_k[..., 1] * rel_k[..., 0]  # cross(t, c − a): + left
         valid = torch.isfinite(d2_k)
