@@ -50,7 +50,8 @@ class ModelConfig:
     num_proposals: int = 0  # query slots seeded with SD-baseline lane proposals (SD modality only); beyond the paper
     refine_reference: bool = True  # decoder layers sample around the previous layer's lane (Deformable DETR refinement)
     aux_loss: bool = True  # losses on every decoder layer's prediction, not only the last
-    quality_cls: bool = True  # lane scores trained to the match quality exp(−d / 2 m) (quality focal loss), not 0/1
+    quality_cls: bool = True  # lane scores trained to the match quality exp(−d / quality_scale_m) (quality focal loss)
+    quality_scale_m: float = 2.0  # the quality's length scale: 1 m ranks lanes within DET_l's 1 m threshold higher
     dense_aux: bool = False  # dense heads (lane heatmap, direction, offset) on the finest satellite level or the BEV
     dense_stride: int = 4  # dense fields at stride 4 of the image (layer1), or 2 (stem + layer1 + layer2, upsampled)
     sat_proposals: int = 0  # query slots after the SD ones seeded with lanes traced in the dense fields (dense_aux)
@@ -92,6 +93,11 @@ class ModelConfig:
             raise ModelConfigError(
                 f'sd_gap_fill_m = {self.sd_gap_fill_m} must be ≥ 0 metres (0: off) and needs modality = "both" with '
                 "num_proposals > 0 and sat_proposals > 0: SD proposals are dropped where a traced lane already lies"
+            )
+        if not self.quality_scale_m > 0:
+            raise ModelConfigError(
+                f"quality_scale_m = {self.quality_scale_m} must be > 0 metres: a matched lane's score target is "
+                "exp(−d / quality_scale_m), d its largest point distance to the GT lane"
             )
         if self.o2m_queries < 0 or self.o2m_repeats < 1:
             raise ModelConfigError(

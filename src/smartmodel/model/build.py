@@ -10,6 +10,14 @@ from .smart import SMART
 
 def build(cfg: ModelConfig):
     criterion = SetCriterion(
-        cfg.w_cls, cfg.w_pts, cfg.w_topo, cfg.aux_loss, cfg.quality_cls, cfg.w_dense, cfg.w_o2m, cfg.o2m_repeats
+        cfg.w_cls,
+        cfg.w_pts,
+        cfg.w_topo,
+        cfg.aux_loss,
+        cfg.quality_cls,
+        cfg.w_dense,
+        cfg.w_o2m,
+        cfg.o2m_repeats,
+        quality_scale_m=cfg.quality_scale_m,
     )
     return SMART(cfg), criterion, to_predictions

@@ -1,12 +1,12 @@
 """Training losses after matching: quality focal loss for lane scores, L1 for points, focal loss for topology.
 
 L = w_cls · QFL(logits, y) / N + w_pts · Σ_matched mean|P − G|₁ / N + w_topo · FL(T, A*) / N
-where y is the *quality* of each matched query's lane, y = exp(−d / 2 m) with d the largest point-to-point
-distance (metres) to its GT lane, and 0 for unmatched queries; QFL(x, y) = |y − σ(x)|² · BCE(x, y) (Li et al.,
-Generalized Focal Loss). DET_l is an AP over Fréchet thresholds of 1–3 m ranked by confidence, so the score
-must say how *close* a lane is, not only that a GT lane was assigned to it (``quality_cls=False`` falls
-back to the binary focal loss of DETR-style models). A*_{ik} = A[m(i), m(k)] for matched pairs (0 elsewhere)
-and N = max(1, #GT).
+where y is the *quality* of each matched query's lane, y = exp(−d / s) with d the largest point-to-point
+distance (metres) to its GT lane and s = ``quality_scale_m`` (2 m; at 1 m a lane 1.5 m off targets 0.22, not
+0.47), and 0 for unmatched queries; QFL(x, y) = |y − σ(x)|² · BCE(x, y) (Li et al., Generalized Focal Loss).
+DET_l is an AP over Fréchet thresholds of 1–3 m ranked by confidence, so the score must say how *close* a lane
+is, not only that a GT lane was assigned to it (``quality_cls=False`` falls back to the binary focal loss of
+DETR-style models). A*_{ik} = A[m(i), m(k)] for matched pairs (0 elsewhere) and N = max(1, #GT).
 With ``aux_loss`` the same loss, matched anew, is added for every earlier decoder layer's prediction
 (``outputs["aux"]``, scores and points only), as in DETR; the reported components are those of the last layer.
 With one-to-many matching (``outputs["o2m"]``: the extra queries' per-layer predictions, training only; H-DETR's
@@ -58,8 +58,10 @@ class SetCriterion(nn.Module):
         w_dense: float = 1.0,
         w_o2m: float = 1.0,
         o2m_repeats: int = 3,
+        quality_scale_m: float = 2.0,
     ) -> None:
         super().__init__()
+        self.quality_scale_m = quality_scale_m
         self.w_dense, self.w_o2m, self.o2m_repeats = w_dense, w_o2m, o2m_repeats
         self.w_cls, self.w_pts, self.w_topo, self.aux_loss, self.quality_cls = (
             w_cls,
@@ -97,7 +99,7 @@ class SetCriterion(nn.Module):
         for b, (qi, gj) in enumerate(matches):
             if len(qi) == 0:
                 continue
-            cls_t[b, qi] = match_quality(points[b, qi], gts[b][gj]) if self.quality_cls else 1.0
+            cls_t[b, qi] = match_quality(points[b, qi], gts[b][gj], self.quality_scale_m) if self.quality_cls else 1.0
             l_pts = l_pts + (points[b, qi] - gts[b][gj]).abs().mean(dim=(1, 2)).sum()
             if topo is not None:
                 adj = targets[b]["topology"].to(topo)
