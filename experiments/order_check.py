@@ -1,9 +1,10 @@
 """Issue 13's done-when, checked per (world, seed): is the paper's order SD + satellite > satellite only > SD only >
 SD-only heuristic held on DET_l and on TOP_ll, and do both satellite models reach AP@1 m above 1/11? Scores with
 junction connectors + border snap (`experiments/axis_snap_rows.sh post`; ``--plain``: the models' own predictions),
-the heuristic as it is.
+the heuristic as it is. After each world's seeds, a row "mean" checks the order on the mean over those seeds.
 
     python experiments/order_check.py out/osm11 out/osm23 [--sat sat_reg] [--both both_regf] [--sd sd] [--plain]
+        [--seeds 0 1 2]
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ def main() -> None:
     ap.add_argument("--sat", default="sat_reg")
     ap.add_argument("--both", default="both_regf")
     ap.add_argument("--plain", action="store_true", help="without connectors and border snap")
+    ap.add_argument("--seeds", nargs="+", type=int, default=[0, 1], help="training seeds (runs <row>_sN, N > 0)")
     args = ap.parse_args()
     print(
         "| world | seed | heuristic | SD only | satellite only | SD + satellite | order on DET_l | order on TOP_ll "
@@ -32,8 +34,9 @@ def main() -> None:
     post = "" if args.plain else "_conn_snap"
     for folder in args.folders:
         world = folder.name.removeprefix("osm")
-        for seed in (0, 1):
-            suffix = "_s1" if seed else ""
+        seen = []
+        for seed in args.seeds:
+            suffix = f"_s{seed}" if seed else ""
             runs = [scores(folder / "eval_sd_baseline.json")] + [
                 scores(folder / f"eval_{r}{suffix}{post}.json") for r in (args.sd, args.sat, args.both)
             ]
@@ -43,11 +46,19 @@ def main() -> None:
             det = [r["DET_l"] for r in runs]
             top = [r["TOP_ll"] for r in runs]
             ap1 = [runs[i]["DET_l_per_threshold"]["1.0"] for i in (2, 3)]
-            cells = " | ".join(f"{d:.4f} / {t:.4f}" for d, t in zip(det, top))
-            held = [all(v[i] < v[i + 1] for i in range(3)) for v in (det, top)]
-            ok = ["yes" if h else "no" for h in held]
-            a = "yes" if min(ap1) > ONE_ELEVENTH else "no"
-            print(f"| {world} | {seed} | {cells} | {ok[0]} | {ok[1]} | {a} ({ap1[0]:.3f} / {ap1[1]:.3f}) |")
+            seen.append((det, top, ap1))
+            print(row(world, str(seed), det, top, ap1))
+        if len(seen) > 1:
+            mean = [[sum(x[k][i] for x in seen) / len(seen) for i in range(len(seen[0][k]))] for k in range(3)]
+            print(row(world, f"mean of {len(seen)}", *mean))
+
+
+def row(world: str, seed: str, det: list[float], top: list[float], ap1: list[float]) -> str:
+    cells = " | ".join(f"{d:.4f} / {t:.4f}" for d, t in zip(det, top))
+    held = [all(v[i] < v[i + 1] for i in range(3)) for v in (det, top)]
+    ok = ["yes" if h else "no" for h in held]
+    a = "yes" if min(ap1) > ONE_ELEVENTH else "no"
+    return f"| {world} | {seed} | {cells} | {ok[0]} | {ok[1]} | {a} ({ap1[0]:.3f} / {ap1[1]:.3f}) |"
 
 
 if __name__ == "__main__":

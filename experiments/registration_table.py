@@ -1,7 +1,8 @@
 """The README's rows for imagery registration (issue 13): for worlds 11 and 23 (their `real_sample` OSM folders) and
-both training seeds, the heuristic, SD only, and the satellite models with axis tracing without (`*_axis`) and with
-(`*_reg`) registration, plain and with junction connectors + border snap (experiments/axis_snap_rows.sh post); with
-``--fields``, the same runs predicted with field refine / field rescore (experiments/field_rows.sh).
+the training seeds 0–2 that were trained, the heuristic, SD only, and the satellite models with axis tracing without
+(`*_axis`) and with (`*_reg`) registration, plain and with junction connectors + border snap
+(experiments/axis_snap_rows.sh post); with ``--fields``, the same runs predicted with field refine / field rescore
+(experiments/field_rows.sh).
 
     python experiments/registration_table.py out/osm11 out/osm23 [--fields]
 """
@@ -20,10 +21,12 @@ ROWS = [  # (label, run name, registration)
     ("SMART, SD only, compact SD field", "sdf", "—"),
     ("SMART, satellite only", "sat_axis", "off"),
     ("SMART, satellite only", "sat_reg", "on"),
+    ("SMART, satellite only, quality scale 1 m", "sat_q1", "on"),
     ("SMART, SD + satellite", "both_axis", "off"),
     ("SMART, SD + satellite", "both_reg", "on"),
     ("SMART, SD + satellite, 48 traced slots", "both_reg48", "on"),
     ("SMART, SD + satellite, compact SD field", "both_regf", "on"),
+    ("SMART, SD + satellite, compact SD field, quality scale 1 m", "both_q1", "on"),
     ("SMART, SD + satellite, no SD proposal slots", "both_reg0", "on"),
     ("SMART, SD + satellite, SD proposals fill the gaps (1.5 m)", "both_gap", "on"),
 ]
@@ -53,11 +56,11 @@ def main() -> None:
         print(head + " DET_l | AP@1 / 2 / 3 m | TOP_ll | conn + snap: DET_l / AP@1 m / TOP_ll |")
         print("| --- " * 10 + "|")
     for world, folder in zip((11, 23), args.folders):
-        for seed in (0, 1):
+        for seed in (0, 1, 2):
             for label, name, reg in ROWS:
                 if name == "sd_baseline" and seed:
                     continue
-                run = name + ("_s1" if seed else "") if name != "sd_baseline" else name
+                run = name + (f"_s{seed}" if seed else "") if name != "sd_baseline" else name
                 facts = run_facts(folder, run) if name != "sd_baseline" else ("—", "—")
                 variants = FIELD_VARIANTS if args.fields and name.startswith(("sat", "both")) else [("", "—")]
                 if args.fields and not name.startswith(("sat", "both")):
