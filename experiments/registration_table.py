@@ -1,5 +1,5 @@
 """The README's rows for imagery registration (issue 13): for worlds 11 and 23 (their `real_sample` OSM folders) and
-the training seeds 0–2 that were trained, the heuristic, SD only, and the satellite models with axis tracing without
+the training seeds 0–3 that were trained, the heuristic, SD only, and the satellite models with axis tracing without
 (`*_axis`) and with (`*_reg`) registration, plain and with junction connectors + border snap
 (experiments/axis_snap_rows.sh post); with ``--fields``, the same runs predicted with field refine / field rescore
 (experiments/field_rows.sh).
@@ -56,7 +56,7 @@ def main() -> None:
         print(head + " DET_l | AP@1 / 2 / 3 m | TOP_ll | conn + snap: DET_l / AP@1 m / TOP_ll |")
         print("| --- " * 10 + "|")
     for world, folder in zip((11, 23), args.folders):
-        for seed in (0, 1, 2):
+        for seed in (0, 1, 2, 3):
             for label, name, reg in ROWS:
                 if name == "sd_baseline" and seed:
                     continue
