@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from smartmodel.evaluation.evaluate import _evaluate_pairs
+from smartmodel.evaluation.evaluate import evaluate
 from smartmodel.evaluation.io import load_lane_sets
 
 BANDS = [(0, 500), (500, 1000), (1000, 2000), (2000, 4000), (4000, 8000), (8000, 16000)]
@@ -40,7 +40,7 @@ def main() -> None:
     pred = load_lane_sets(args.pred, is_gt=False)
     sd = load_lane_sets(args.sd_baseline, is_gt=False)
     keys = list(gt)
-    result = _evaluate_pairs([(gt[k], pred[k]) for k in keys], (1.0, 3.0))
+    result = evaluate(gt, pred, thresholds_m=(1.0, 3.0))  # matches in the order of gt's frames
     conf = np.concatenate([pred[k].confidence for k in keys])
     lanes = [np.asarray(pred[k].points, np.float32).reshape(-1, 11, 3)[..., :2] for k in keys]
     sd_lanes = [np.asarray(sd[k].points, np.float32).reshape(-1, 11, 3)[..., :2] for k in keys]

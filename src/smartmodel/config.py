@@ -51,7 +51,7 @@ class ModelConfig:
     refine_reference: bool = True  # decoder layers sample around the previous layer's lane (Deformable DETR refinement)
     aux_loss: bool = True  # losses on every decoder layer's prediction, not only the last
     quality_cls: bool = True  # lane scores trained to the match quality exp(−d / quality_scale_m) (quality focal loss)
-    quality_scale_m: float = 2.0  # the quality's length scale: 1 m ranks lanes within DET_l's 1 m threshold higher
+    quality_scale_m: float = 2.0  # the quality's length scale (metres); 1 m measured worse in a 20-minute budget
     dense_aux: bool = False  # dense heads (lane heatmap, direction, offset) on the finest satellite level or the BEV
     dense_stride: int = 4  # dense fields at stride 4 of the image (layer1), or 2 (stem + layer1 + layer2, upsampled)
     sat_proposals: int = 0  # query slots after the SD ones seeded with lanes traced in the dense fields (dense_aux)
