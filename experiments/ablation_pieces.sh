@@ -37,6 +37,10 @@
 #   sat_q1         sat   sat_reg with quality_scale_m = 1: the score target of a matched lane is exp(−d / 1 m), not
 #                        exp(−d / 2 m), so lanes within DET_l's 1 m threshold outrank lanes 1–2 m off
 #   both_q1        both  both_regf with quality_scale_m = 1
+#   sat_cls4       sat   sat_reg with score_loss_gain = 4: the lane-score loss × 4 (the matching cost unchanged); the
+#                        collapsed SD + satellite run's scores barely ranked its lanes better than the traced
+#                        proposals' own confidence did
+#   both_cls4      both  both_regf with score_loss_gain = 4
 # ROWS="sat_base sat_budget" trains only those rows (two at a time); the summary covers every row trained so far.
 # TRAIN_SEED=N trains the rows again with [train] seed = N (weights, batch order, augmentation) as <row>_sN: the
 # spread between seeds is the rows' noise.
@@ -58,9 +62,9 @@ $SMART baseline sd "$OUT/ds" --split val --out "$OUT/pred_sd_baseline.json"
 $SMART eval --gt "$OUT/gt_val.json" --pred "$OUT/pred_sd_baseline.json" --json > "$OUT/eval_sd_baseline.json"
 
 run() {  # NAME MODALITY SCHEDULE STEPS DENSE [SAT_PROPOSALS] [CONNECTORS] [O2M_QUERIES] [TRACE_AXIS] [REGISTER] [SD_PROPOSALS]
-  #        [SD_GAP_FILL_M] [QUALITY_SCALE_M]
+  #        [SD_GAP_FILL_M] [QUALITY_SCALE_M] [SCORE_LOSS_GAIN]
   local NAME=$1${TRAIN_SEED:+_s$TRAIN_SEED} MOD=$2 SCHEDULE=$3 STEPS=$4 DENSE=$5 SATP=${6:-0} CONN=${7:-false}
-  local O2M=${8:-0} AXIS=${9:-false} REG=${10:-false} SDP=${11:-64} GAP=${12:-0.0} QSCALE=${13:-2.0}
+  local O2M=${8:-0} AXIS=${9:-false} REG=${10:-false} SDP=${11:-64} GAP=${12:-0.0} QSCALE=${13:-2.0} GAIN=${14:-1.0}
   rm -f "$OUT/eval_$NAME.json"  # the check after the rows must not see an earlier run's result
   cat > "$OUT/train_$NAME.toml" <<TOML
 [model]
@@ -77,6 +81,7 @@ register_imagery = $REG
 num_proposals = $SDP
 sd_gap_fill_m = $GAP
 quality_scale_m = $QSCALE
+score_loss_gain = $GAIN
 [train]
 batch_size = 4
 lr = 1e-3
@@ -127,6 +132,8 @@ row() {
     both_gap) run both_gap both budget 1000000 true 48 false 0 true true 52 1.5 ;;
     sat_q1) run sat_q1 sat budget 1000000 true 48 false 0 true true 64 0.0 1.0 ;;
     both_q1) run both_q1 both budget 1000000 true 48 false 0 true true 64 0.0 1.0 ;;
+    sat_cls4) run sat_cls4 sat budget 1000000 true 48 false 0 true true 64 0.0 2.0 4.0 ;;
+    both_cls4) run both_cls4 both budget 1000000 true 48 false 0 true true 64 0.0 2.0 4.0 ;;
   esac
 }
 set -- $ROWS

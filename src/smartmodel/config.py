@@ -67,7 +67,8 @@ class ModelConfig:
     o2m_queries: int = 0  # training only: extra free queries matched one-to-many (each GT lane o2m_repeats times)
     o2m_repeats: int = 3
     # loss weights
-    w_cls: float = 2.0
+    w_cls: float = 2.0  # the score's weight in the loss and in the Hungarian matching cost
+    score_loss_gain: float = 1.0  # the score loss only × this (the matching cost keeps w_cls)
     w_pts: float = 5.0
     w_topo: float = 1.0
     w_dense: float = 1.0
@@ -98,6 +99,11 @@ class ModelConfig:
             raise ModelConfigError(
                 f"quality_scale_m = {self.quality_scale_m} must be > 0 metres: a matched lane's score target is "
                 "exp(−d / quality_scale_m), d its largest point distance to the GT lane"
+            )
+        if not self.score_loss_gain > 0:
+            raise ModelConfigError(
+                f"score_loss_gain = {self.score_loss_gain} must be > 0: it multiplies the lane-score loss "
+                "(w_cls · quality focal loss); 1 leaves it as it is"
             )
         if self.o2m_queries < 0 or self.o2m_repeats < 1:
             raise ModelConfigError(

@@ -19,5 +19,6 @@ def build(cfg: ModelConfig):
         cfg.w_o2m,
         cfg.o2m_repeats,
         quality_scale_m=cfg.quality_scale_m,
+        score_loss_gain=cfg.score_loss_gain,
     )
     return SMART(cfg), criterion, to_predictions

@@ -1,12 +1,13 @@
 """Training losses after matching: quality focal loss for lane scores, L1 for points, focal loss for topology.
 
-L = w_cls · QFL(logits, y) / N + w_pts · Σ_matched mean|P − G|₁ / N + w_topo · FL(T, A*) / N
+L = g · w_cls · QFL(logits, y) / N + w_pts · Σ_matched mean|P − G|₁ / N + w_topo · FL(T, A*) / N
 where y is the *quality* of each matched query's lane, y = exp(−d / s) with d the largest point-to-point
 distance (metres) to its GT lane and s = ``quality_scale_m`` (2 m; at 1 m a lane 1.5 m off targets 0.22, not
 0.47), and 0 for unmatched queries; QFL(x, y) = |y − σ(x)|² · BCE(x, y) (Li et al., Generalized Focal Loss).
 DET_l is an AP over Fréchet thresholds of 1–3 m ranked by confidence, so the score must say how *close* a lane
 is, not only that a GT lane was assigned to it (``quality_cls=False`` falls back to the binary focal loss of
-DETR-style models). A*_{ik} = A[m(i), m(k)] for matched pairs (0 elsewhere) and N = max(1, #GT).
+DETR-style models). g = ``score_loss_gain`` (1) raises the score loss alone: the Hungarian cost keeps w_cls, so
+the matching does not lean further on the scores. A*_{ik} = A[m(i), m(k)] for matched pairs (0 elsewhere) and N = max(1, #GT).
 With ``aux_loss`` the same loss, matched anew, is added for every earlier decoder layer's prediction
 (``outputs["aux"]``, scores and points only), as in DETR; the reported components are those of the last layer.
 With one-to-many matching (``outputs["o2m"]``: the extra queries' per-layer predictions, training only; H-DETR's
@@ -59,9 +60,10 @@ class SetCriterion(nn.Module):
         w_o2m: float = 1.0,
         o2m_repeats: int = 3,
         quality_scale_m: float = 2.0,
+        score_loss_gain: float = 1.0,
     ) -> None:
         super().__init__()
-        self.quality_scale_m = quality_scale_m
+        self.quality_scale_m, self.score_loss_gain = quality_scale_m, score_loss_gain
         self.w_dense, self.w_o2m, self.o2m_repeats = w_dense, w_o2m, o2m_repeats
         self.w_cls, self.w_pts, self.w_topo, self.aux_loss, self.quality_cls = (
             w_cls,
@@ -106,7 +108,7 @@ class SetCriterion(nn.Module):
                 topo_t[b][qi[:, None], qi[None, :]] = adj[gj[:, None], gj[None, :]]
         l_cls = (quality_focal(logits, cls_t) if self.quality_cls else sigmoid_focal(logits, cls_t)) / n_gt
         l_topo = sigmoid_focal(topo, topo_t) / n_gt if topo is not None else logits.new_zeros(())
-        loss = self.w_cls * l_cls + self.w_pts * l_pts / n_gt + self.w_topo * l_topo
+        loss = self.score_loss_gain * self.w_cls * l_cls + self.w_pts * l_pts / n_gt + self.w_topo * l_topo
         return {
             "loss": loss,
             "loss_cls": l_cls.detach(),

@@ -8,7 +8,7 @@ Inputs: ``image [B, 3, H, W]`` (RGB in [0, 1], BEV convention), ``sd_points [B, 
 [−1, 1] by the region half-extents), ``sd_attrs [B, M, 13]``, ``sd_mask [B, M]``; with ``num_proposals``
 also the SD-baseline lanes ``proposals [B, K, 11, 3]`` (normalised), ``proposal_mask [B, K]``, ``proposal_conf [B, K]``.
 Outputs: ``pred_logits [B, Q]``, ``pred_points [B, Q, 11, 3]`` (normalised), ``pred_topology [B, Q, Q]``
-(logits), ``bev [B, D, H_bev, W_bev]`` (the prior features), ``aux`` (the same keys for each earlier decoder layer).
+(logits), ``query_source [B, Q]`` (``QUERY_SOURCES``), ``bev [B, D, H_bev, W_bev]`` (the prior features), ``aux`` (the same keys for each earlier decoder layer).
 """
 
 from __future__ import annotations
@@ -32,6 +32,9 @@ from .resnet import ResNet
 from .sd_encoder import SDEncoder
 from .sd_field import SDField
 from .sd_gap_fill import covered_m, gap_fill_mask
+
+QUERY_FREE, QUERY_SD, QUERY_TRACED = 0, 1, 2
+QUERY_SOURCES = ("free", "sd", "traced")  # out["query_source"] indexes this
 
 IMAGENET_MEAN = (0.485, 0.456, 0.406)
 IMAGENET_STD = (0.229, 0.224, 0.225)
@@ -132,6 +135,7 @@ class SMART(nn.Module):
             fine,
         )
         out = outs[-1]
+        out["query_source"] = self._query_source(proposals.get("proposal_mask"), out["pred_logits"].shape)
         if self.cfg.field_refine and not self.training:  # predictions only: the loss sees the decoder's own lanes
             out["pred_points"] = refine_lanes(out["pred_points"], dense)
         if self.cfg.field_rescore and not self.training:
@@ -142,6 +146,22 @@ class SMART(nn.Module):
         if dense is not None and self.training:  # training signal only: not part of the prediction
             out["dense"] = dense
         return out
+
+    def _query_source(self, proposal_mask: torch.Tensor | None, shape: torch.Size) -> torch.Tensor:
+        """``[B, Q]`` int64: where each query started (``QUERY_SOURCES``): a free query, an SD proposal's slot, or
+        a lane traced in the dense fields. An empty proposal slot is a free query."""
+        source = torch.full(shape, QUERY_FREE, dtype=torch.long, device=self.heads_device)
+        n_sd, n = self.decoder.num_sd, self.decoder.num_proposals
+        if proposal_mask is not None and n:
+            filled = proposal_mask[:, :n].to(source.device)
+            kind = torch.full((n,), QUERY_TRACED, dtype=torch.long, device=source.device)
+            kind[:n_sd] = QUERY_SD
+            source[:, :n] = torch.where(filled, kind.expand_as(filled), source[:, :n])
+        return source
+
+    @property
+    def heads_device(self) -> torch.device:
+        return self.decoder.query.weight.device
 
     @property
     def predicts_from_fields(self) -> bool:
