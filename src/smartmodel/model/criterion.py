@@ -7,7 +7,8 @@ distance (metres) to its GT lane and s = ``quality_scale_m`` (2 m; at 1 m a lane
 DET_l is an AP over Fréchet thresholds of 1–3 m ranked by confidence, so the score must say how *close* a lane
 is, not only that a GT lane was assigned to it (``quality_cls=False`` falls back to the binary focal loss of
 DETR-style models). g = ``score_loss_gain`` (1) raises the score loss alone: the Hungarian cost keeps w_cls, so
-the matching does not lean further on the scores. A*_{ik} = A[m(i), m(k)] for matched pairs (0 elsewhere) and N = max(1, #GT).
+the matching does not lean further on the scores.
+A*_{ik} = A[m(i), m(k)] for matched pairs (0 elsewhere) and N = max(1, #GT).
 With ``aux_loss`` the same loss, matched anew, is added for every earlier decoder layer's prediction
 (``outputs["aux"]``, scores and points only), as in DETR; the reported components are those of the last layer.
 With one-to-many matching (``outputs["o2m"]``: the extra queries' per-layer predictions, training only; H-DETR's

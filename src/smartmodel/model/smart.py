@@ -8,7 +8,8 @@ Inputs: ``image [B, 3, H, W]`` (RGB in [0, 1], BEV convention), ``sd_points [B, 
 [−1, 1] by the region half-extents), ``sd_attrs [B, M, 13]``, ``sd_mask [B, M]``; with ``num_proposals``
 also the SD-baseline lanes ``proposals [B, K, 11, 3]`` (normalised), ``proposal_mask [B, K]``, ``proposal_conf [B, K]``.
 Outputs: ``pred_logits [B, Q]``, ``pred_points [B, Q, 11, 3]`` (normalised), ``pred_topology [B, Q, Q]``
-(logits), ``query_source [B, Q]`` (``QUERY_SOURCES``), ``bev [B, D, H_bev, W_bev]`` (the prior features), ``aux`` (the same keys for each earlier decoder layer).
+(logits), ``query_source [B, Q]`` (``QUERY_SOURCES``), ``bev [B, D, H_bev, W_bev]`` (the prior features), ``aux``
+(the same keys for each earlier decoder layer).
 """
 
 from __future__ import annotations
