@@ -41,6 +41,7 @@
 #                        collapsed SD + satellite run's scores barely ranked its lanes better than the traced
 #                        proposals' own confidence did
 #   both_cls4      both  both_regf with score_loss_gain = 4
+#   sdf_cls4       sd    sdf with score_loss_gain = 4
 # ROWS="sat_base sat_budget" trains only those rows (two at a time); the summary covers every row trained so far.
 # TRAIN_SEED=N trains the rows again with [train] seed = N (weights, batch order, augmentation) as <row>_sN: the
 # spread between seeds is the rows' noise.
@@ -134,6 +135,7 @@ row() {
     both_q1) run both_q1 both budget 1000000 true 48 false 0 true true 64 0.0 1.0 ;;
     sat_cls4) run sat_cls4 sat budget 1000000 true 48 false 0 true true 64 0.0 2.0 4.0 ;;
     both_cls4) run both_cls4 both budget 1000000 true 48 false 0 true true 64 0.0 2.0 4.0 ;;
+    sdf_cls4) run sdf_cls4 sd budget 1000000 false 0 false 0 false false 64 0.0 2.0 4.0 ;;
   esac
 }
 set -- $ROWS
