@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import re
 from pathlib import Path
 
 LABELS = {"sat": "satellite only", "both": "SD + satellite", "sd": "SD only", "sdf": "SD only"}
@@ -29,9 +30,7 @@ def main() -> None:
     print(line("SD-only heuristic baseline", "—", "—", json.loads((args.out / "eval_sd_baseline.json").read_text())))
     for run in args.runs:
         folder, name = run.split("/")
-        row, _, seed = name.removeprefix("run_").partition("_s")
-        row = row if seed.isdigit() or not seed else f"{row}_s{seed}"
-        seed = seed if seed.isdigit() else "0"
+        row, seed = re.fullmatch(r"run_(.+?)(?:_s(\d+))?", name).groups(default="0")
         label = LABELS.get(row.split("_")[0], row) + (", score loss × 4" if "cls4" in row else "")
         path = args.out / f"eval_{folder}_{name}.json"
         if not path.is_file():

@@ -136,7 +136,7 @@ class SMART(nn.Module):
             fine,
         )
         out = outs[-1]
-        out["query_source"] = self._query_source(proposals.get("proposal_mask"), out["pred_logits"].shape)
+        out["query_source"] = self._query_source(proposals.get("proposal_mask"), out["pred_logits"])
         if self.cfg.field_refine and not self.training:  # predictions only: the loss sees the decoder's own lanes
             out["pred_points"] = refine_lanes(out["pred_points"], dense)
         if self.cfg.field_rescore and not self.training:
@@ -148,10 +148,10 @@ class SMART(nn.Module):
             out["dense"] = dense
         return out
 
-    def _query_source(self, proposal_mask: torch.Tensor | None, shape: torch.Size) -> torch.Tensor:
+    def _query_source(self, proposal_mask: torch.Tensor | None, logits: torch.Tensor) -> torch.Tensor:
         """``[B, Q]`` int64: where each query started (``QUERY_SOURCES``): a free query, an SD proposal's slot, or
         a lane traced in the dense fields. An empty proposal slot is a free query."""
-        source = torch.full(shape, QUERY_FREE, dtype=torch.long, device=self.heads_device)
+        source = torch.full(logits.shape, QUERY_FREE, dtype=torch.long, device=logits.device)
         n_sd, n = self.decoder.num_sd, self.decoder.num_proposals
         if proposal_mask is not None and n:
             filled = proposal_mask[:, :n].to(source.device)
@@ -159,10 +159,6 @@ class SMART(nn.Module):
             kind[:n_sd] = QUERY_SD
             source[:, :n] = torch.where(filled, kind.expand_as(filled), source[:, :n])
         return source
-
-    @property
-    def heads_device(self) -> torch.device:
-        return self.decoder.query.weight.device
 
     @property
     def predicts_from_fields(self) -> bool:
