@@ -8,7 +8,10 @@ Export: ``PRIORS/part-XXXXX.npz`` (float16 BEV features ``[D, H, W]`` keyed by f
 * ``bev_queries(batch) -> [B, H·W, D]``: replaces an online model's BEV queries (as for TopoNet);
 * ``memory(batch) -> (tokens [B, H·W, D], pos [B, H·W, D])``: keys/values for cross-attention from an
   online model's queries (as for TopoMLP);
-* ``from_export(path, frame_ids) -> [B, D, H, W]``: the exported features, without running the model.
+* ``from_export(path, frame_ids) -> [B, D, H, W]``: the exported features, without running the model;
+* ``from_route(path).at(lat, lon, heading_enu_rad) -> RoutePrior``: the prior precomputed along a route
+  (``smart priors route``) at the nearest pose, warped into the current ego frame (``route_lookup``; NumPy, no
+  torch needed there: a vehicle may import ``smartmodel.route_lookup.RoutePriors`` directly).
 """
 
 from __future__ import annotations
@@ -67,6 +70,13 @@ class SmartPrior(nn.Module):
                 cache[part] = np.load(root / part)
             out.append(torch.from_numpy(cache[part][fid].astype(np.float32)))
         return torch.stack(out)
+
+    @staticmethod
+    def from_route(path: str | Path, max_distance_m: float | None = None):
+        """A route-prior file opened for lookups by pose (``route_lookup.RoutePriors``)."""
+        from .route_lookup import DEFAULT_MAX_DISTANCE_M, RoutePriors
+
+        return RoutePriors.open(path, DEFAULT_MAX_DISTANCE_M if max_distance_m is None else max_distance_m)
 
 
 def export_priors(
