@@ -1,6 +1,7 @@
 """Training throughput: the data loader (frames/s with 0, 1, 2 workers) beside the model's own training rate.
 
-    python benchmarks/bench_train.py [--data out/sample] [--configs smart_tiny smart_small] [--device auto]
+    python benchmarks/bench_train.py [--data out/sample] [--configs smart_tiny smart_small smart_paper]
+        [--modality both] [--device auto]
 
 For each model configuration:
 * loader: frames/s of ``BatchStream`` batches (row-group reads, JPEG decode, SD encoding, SD proposals) through a
@@ -51,7 +52,7 @@ def stream_for(data: Path, cfg, batch: int, steps: int) -> BatchStream:
         index,
         ShuffledPlan(index, batch, 0, mix_groups=4),
         range(steps),
-        EncodeSettings((cfg.image_h, cfg.image_w), cfg.sd_max_polylines),
+        EncodeSettings.for_model(cfg),  # the recipe's inputs: dense targets for sat / both, SD proposals
         rot180_prob=0.5,
     )
 
@@ -109,7 +110,8 @@ def hours(frames_per_s: float) -> float:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--data", type=Path, default=Path("out/sample"))
-    ap.add_argument("--configs", nargs="+", default=["smart_tiny", "smart_small"])
+    ap.add_argument("--configs", nargs="+", default=["smart_tiny", "smart_small", "smart_paper"])
+    ap.add_argument("--modality", default="both", help="the recipe of this modality (config.MODALITY_RECIPE)")
     ap.add_argument("--device", default="auto")
     ap.add_argument("--precision", default="fp32")
     ap.add_argument("--batch", type=int, default=4)
@@ -125,7 +127,7 @@ def main() -> None:
         f"batch {args.batch}; {args.precision}"
     )
     for cname in args.configs:
-        cfg = get_config(cname)
+        cfg = get_config(cname, modality=args.modality)
         steps = args.steps if cname != "smart_paper" or device.type == "cuda" else max(2, args.steps // 5)
         loader = {w: loader_rate(stream_for(args.data, cfg, args.batch, steps * 2 + 1), w) for w in (0, 1, 2)}
         mem = list(make_loader(stream_for(args.data, cfg, args.batch, 3), 0))
@@ -134,7 +136,8 @@ def main() -> None:
             w: end_to_end_rate(cfg, stream_for(args.data, cfg, args.batch, steps + 1), w, device, args.precision)
             for w in (0, 1, 2)
         }
-        print(f"\n{cname} ({sum(p.numel() for p in build(cfg)[0].parameters()) / 1e6:.1f} M parameters)")
+        n_params = sum(p.numel() for p in build(cfg)[0].parameters()) / 1e6
+        print(f"\n{cname}, {args.modality} ({n_params:.1f} M parameters)")
         print("| workers | loader frames/s | per worker | vs 0 workers | end-to-end training frames/s | bottleneck |")
         print("| --- | --- | --- | --- | --- | --- |")
         for w in (0, 1, 2):

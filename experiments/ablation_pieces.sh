@@ -13,12 +13,6 @@
 #                        100 queries)
 #   both_prop      both  budget + dense_aux + sat_proposals = 48 (64 SD proposals, then 36 traced lanes)
 #   sd             sd    budget (the SD-only model; dense heads and satellite proposals need the image)
-#   sat_conn       sat   sat_prop + sat_connectors (junction connectors between the traced lanes fill the free
-#                        traced slots, with their links) + junction_connectors at prediction
-#   both_conn      both  both_prop + sat_connectors + junction_connectors
-#   sat_o2m        sat   sat_prop + one-to-many matching (o2m_queries = 100 extra training-only queries, each GT
-#                        lane matched 3 times)
-#   both_o2m       both  both_prop + one-to-many matching
 #   sat_axis       sat   sat_prop + trace_axis (the tracing walks the direction field's axis and orients each lane by
 #                        the vote of its cells, so a cell whose direction points backwards no longer breaks the lane)
 #   both_axis      both  both_prop + trace_axis
@@ -29,8 +23,6 @@
 #                        satellite only)
 #   both_reg0      both  both_reg with num_proposals = 0: no SD proposal slots; the SD map enters through the BEV
 #                        fusion only (as in the paper), the queries are satellite only's (48 traced + 52 free)
-#   both_gap       both  both_reg48 + sd_gap_fill_m = 1.5: an SD proposal lying within 1.5 m (mean) of a traced lane
-#                        frees its slot, so OSM seeds only the lanes the tracing missed (model/sd_gap_fill.py)
 #   both_regf      both  both_reg trained after the SD field was computed over the valid polylines only (the same
 #                        model and field, about 10 % more steps in the budget: benchmarks/bench_sd_field.py)
 #   sdf            sd    sd trained after the SD field was made compact (the same model, more steps in the budget)
@@ -42,6 +34,8 @@
 #                        proposals' own confidence did
 #   both_cls4      both  both_regf with score_loss_gain = 4
 #   sdf_cls4       sd    sdf with score_loss_gain = 4
+# Rows sat_conn / both_conn (sat_connectors), sat_o2m / both_o2m (one-to-many matching) and both_gap
+# (sd_gap_fill_m) were removed with their switches; docs/experiments.md names the commits that run them.
 # ROWS="sat_base sat_budget" trains only those rows (two at a time); the summary covers every row trained so far.
 # TRAIN_SEED=N trains the rows again with [train] seed = N (weights, batch order, augmentation) as <row>_sN: the
 # spread between seeds is the rows' noise.
@@ -64,8 +58,11 @@ $SMART eval --gt "$OUT/gt_val.json" --pred "$OUT/pred_sd_baseline.json" --json >
 
 run() {  # NAME MODALITY SCHEDULE STEPS DENSE [SAT_PROPOSALS] [CONNECTORS] [O2M_QUERIES] [TRACE_AXIS] [REGISTER] [SD_PROPOSALS]
   #        [SD_GAP_FILL_M] [QUALITY_SCALE_M] [SCORE_LOSS_GAIN]
+  # CONNECTORS, O2M_QUERIES and SD_GAP_FILL_M must stay at false / 0 / 0.0: those switches were removed after they
+  # were measured not to help (docs/experiments.md names the commits that still have them).
   local NAME=$1${TRAIN_SEED:+_s$TRAIN_SEED} MOD=$2 SCHEDULE=$3 STEPS=$4 DENSE=$5 SATP=${6:-0} CONN=${7:-false}
   local O2M=${8:-0} AXIS=${9:-false} REG=${10:-false} SDP=${11:-64} GAP=${12:-0.0} QSCALE=${13:-2.0} GAIN=${14:-1.0}
+  if [ "$CONN" != false ] || [ "$O2M" != 0 ] || [ "$GAP" != 0.0 ]; then echo "row $NAME: removed switch" >&2; return 1; fi
   rm -f "$OUT/eval_$NAME.json"  # the check after the rows must not see an earlier run's result
   cat > "$OUT/train_$NAME.toml" <<TOML
 [model]
@@ -74,13 +71,9 @@ config = "$MODEL"
 modality = "$MOD"
 dense_aux = $DENSE
 sat_proposals = $SATP
-sat_connectors = $CONN
-junction_connectors = $CONN
-o2m_queries = $O2M
 trace_axis = $AXIS
 register_imagery = $REG
 num_proposals = $SDP
-sd_gap_fill_m = $GAP
 quality_scale_m = $QSCALE
 score_loss_gain = $GAIN
 [train]
@@ -97,6 +90,9 @@ seed = ${TRAIN_SEED:-0}
 max_minutes = $MINUTES
 schedule = "$SCHEDULE"
 num_workers = 0
+[predict]  # plain predictions, as the published rows were made (connectors and snap applied afterwards)
+junction_connectors = false
+border_snap_m = 0.0
 TOML
   OMP_NUM_THREADS=1 /usr/bin/time -f "%e s wall, %M KB peak" $SMART train "$OUT/train_$NAME.toml" --data "$OUT/ds" \
     --out "$OUT/run_$NAME" --overwrite > "$OUT/train_$NAME.log" 2>&1
@@ -119,10 +115,6 @@ row() {
     both_prop) run both_prop both budget 1000000 true 48 ;;
     sd) run sd sd budget 1000000 false ;;
     sdf) run sdf sd budget 1000000 false ;;
-    sat_conn) run sat_conn sat budget 1000000 true 48 true ;;
-    both_conn) run both_conn both budget 1000000 true 48 true ;;
-    sat_o2m) run sat_o2m sat budget 1000000 true 48 false 100 ;;
-    both_o2m) run both_o2m both budget 1000000 true 48 false 100 ;;
     sat_axis) run sat_axis sat budget 1000000 true 48 false 0 true ;;
     both_axis) run both_axis both budget 1000000 true 48 false 0 true ;;
     sat_reg) run sat_reg sat budget 1000000 true 48 false 0 true true ;;
@@ -130,7 +122,6 @@ row() {
     both_reg48) run both_reg48 both budget 1000000 true 48 false 0 true true 52 ;;
     both_reg0) run both_reg0 both budget 1000000 true 48 false 0 true true 0 ;;
     both_regf) run both_regf both budget 1000000 true 48 false 0 true true ;;
-    both_gap) run both_gap both budget 1000000 true 48 false 0 true true 52 1.5 ;;
     sat_q1) run sat_q1 sat budget 1000000 true 48 false 0 true true 64 0.0 1.0 ;;
     both_q1) run both_q1 both budget 1000000 true 48 false 0 true true 64 0.0 1.0 ;;
     sat_cls4) run sat_cls4 sat budget 1000000 true 48 false 0 true true 64 0.0 2.0 4.0 ;;

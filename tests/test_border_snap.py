@@ -12,6 +12,7 @@ from smartmodel.evaluation.frechet import frechet_pair
 from smartmodel.model.border_snap import snap_ends_to_border
 from smartmodel.model.postprocess import to_predictions
 from smartmodel.point_norm import normalise_points
+from smartmodel.predict_config import PredictConfig
 
 X_MAX, Y_MAX = DEFAULT_REGION.x_max_m, DEFAULT_REGION.y_max_m  # 50 m, 25 m
 
@@ -64,6 +65,8 @@ def test_predictions_snap_only_when_asked_and_the_setting_is_checked():
     plain = to_predictions(outputs, ["f"])["f"]["lane_centerline"][0]["points"]
     snapped = to_predictions(outputs, ["f"], border_snap_m=1.5)["f"]["lane_centerline"][0]["points"]
     assert plain[-1][0] == pytest.approx(X_MAX - 0.8, abs=1e-3) and snapped[-1][0] == pytest.approx(X_MAX, abs=1e-3)
-    assert get_config("smart_small").border_snap_m == 0.0  # off unless a run or `smart predict` sets it
+    assert PredictConfig().border_snap_m == 1.5  # on by default: [predict] in the run
     with pytest.raises(ModelConfigError, match="border_snap_m"):
-        get_config("smart_tiny", border_snap_m=-1.0)
+        PredictConfig(border_snap_m=-1.0)
+    with pytest.raises(ModelConfigError, match="moved to \\[predict\\]"):
+        get_config("smart_tiny", border_snap_m=1.5)

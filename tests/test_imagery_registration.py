@@ -113,7 +113,7 @@ def test_the_setting_is_checked_carried_and_applied_to_its_city_only():
     assert registered_config(off, "/nonexistent", "train") == (off, {})  # SD only: nothing to register
 
 
-def test_training_estimates_the_offsets_once_and_says_what_to_change_when_it_cannot(monkeypatch):
+def test_training_estimates_the_offsets_once_and_says_what_to_change_when_it_cannot(monkeypatch, capsys):
     import smartmodel.imagery_registration as reg
 
     yaws = np.random.default_rng(2).uniform(-np.pi, np.pi, 30)
@@ -126,5 +126,5 @@ def test_training_estimates_the_offsets_once_and_says_what_to_change_when_it_can
     assert registered_config(got, "ds", "train") == (got, {})  # a run that has its offsets keeps them
     bare = [{**_row(0.0, i), "lane_points": [], "lane_is_intersection": []} for i in range(30)]
     monkeypatch.setattr(reg, "split_rows", lambda *a, **k: iter(bare))
-    with pytest.raises(DataError, match="register_imagery = false"):
-        registered_config(cfg, "ds", "train")
+    assert registered_config(cfg, "ds", "train") == (cfg, {})  # too few frames: trains on, uncorrected
+    assert "crops are not corrected" in capsys.readouterr().err

@@ -10,7 +10,6 @@ from smartmodel.dense_targets import rasterise_lanes
 from smartmodel.errors import ModelConfigError
 from smartmodel.evaluation.frechet import frechet_pair
 from smartmodel.model.build import build
-from smartmodel.model.junction_connectors import ConnectorSettings
 from smartmodel.model.lane_tracing import TraceSettings, trace_lanes, traced_proposals
 from smartmodel.point_norm import denormalise_points
 
@@ -66,28 +65,6 @@ def test_traced_proposals_batch_the_lanes_for_the_decoder():
     assert (p["proposals"][1] == 0.5).all() and p["proposal_conf"][1].sum() == 0
 
 
-def test_traced_proposals_gain_the_junction_connector_between_two_traced_lanes():
-    eps = 1e-4
-    before, after = _lane(-45, -10, -1.75), _lane(10, 45, -1.75)  # a 20 m junction without a lane in the field
-    f = _fields([before, after])
-    dense = {
-        "heat": torch.logit(torch.tensor(f[0][None]).clamp(eps, 1 - eps))[:, None],
-        "ends": torch.logit(torch.tensor(f[1][None]).clamp(eps, 1 - eps))[:, None],
-        "direction": torch.tensor(f[2][None]),
-        "offset": torch.tensor(f[3][None]),
-    }
-    plain = traced_proposals(dense, k=8)
-    joined = traced_proposals(dense, k=8, connectors=ConnectorSettings())
-    assert plain["proposal_mask"].sum() == 2 and joined["proposal_mask"].sum() == 3
-    lanes = denormalise_points(joined["proposals"][0, :3]).numpy()
-    conn = int(np.argmin([frechet_pair(_lane(-10, 10, -1.75), lane) for lane in lanes]))
-    assert frechet_pair(_lane(-10, 10, -1.75), lanes[conn]) < 1.5 and conn == 2  # ranked after the traced lanes
-    topo = joined["proposal_topology"][0]
-    assert topo[:, conn].sum() == 1 and topo[conn].sum() == 1  # traced lane → connector → traced lane
-    with pytest.raises(ModelConfigError, match="sat_proposals"):
-        get_config("smart_tiny", modality="sat", dense_aux=True, sat_connectors=True)
-
-
 def test_satellite_proposal_slots_follow_the_sd_ones_within_the_queries():
     sat = build(get_config("smart_tiny", modality="sat", dense_aux=True, sat_proposals=20))[0]
     both = build(get_config("smart_tiny", modality="both", dense_aux=True, sat_proposals=20))[0]
@@ -96,7 +73,7 @@ def test_satellite_proposal_slots_follow_the_sd_ones_within_the_queries():
     assert (both.decoder.num_sd, both.decoder.num_sat) == (32, 16)  # 48 queries: 32 SD proposals, 16 traced lanes
     assert sd.decoder.num_sat == 0  # no image, no traced lanes
     with pytest.raises(ModelConfigError, match="dense_aux"):
-        get_config("smart_tiny", sat_proposals=8)
+        get_config("smart_tiny", dense_aux=False, sat_proposals=8)
 
 
 def test_axis_walk_keeps_a_lane_whole_where_the_direction_field_flips_and_orients_it_by_vote():
@@ -131,4 +108,6 @@ def test_trace_axis_reaches_the_models_tracing(monkeypatch):
         with torch.no_grad():
             model(synthetic_batch(cfg=cfg))
     assert [s.axis_walk for s in seen] == [False, True]
-    assert not get_config("smart_small").trace_axis  # off unless a run sets it: saved runs trace as they trained
+    assert get_config("smart_small", modality="sat").trace_axis  # the recipe traces along the axis
+    assert not get_config("smart_small", modality="sd").trace_axis  # no image, no tracing
+    assert not get_config("smart_paper_plain", modality="sat").trace_axis  # the paper's model as published

@@ -16,6 +16,9 @@ from smartmodel.model.resnet import ResNet
 MICRO = dict(
     d_model=32, n_heads=4, bev_h=20, bev_w=10, num_queries=12, image_h=64, image_w=32, ffn_dim=64, backbone_width=8
 )
+# Lanes traced in the dense fields are a discrete step: float noise between batch sizes can flip a cell, so tests
+# that compare two batchings of one model switch the tracing off.
+NO_TRACING = dict(dense_aux=False, sat_proposals=0)
 
 
 def synthetic_batch(b=2, lanes=3, seed=0, cfg=None):
@@ -117,7 +120,7 @@ def _ddp_worker(rank, world, port, queue):
     torch.distributed.init_process_group("gloo", rank=rank, world_size=world)
     torch.set_num_threads(1)
     torch.manual_seed(0)
-    cfg = get_config("smart_tiny", **MICRO)
+    cfg = get_config("smart_tiny", **MICRO, **NO_TRACING)
     model, crit, _ = build(cfg)
     model.eval()  # batch-norm statistics fixed, so the per-rank batches see the same normalisation
     ddp = torch.nn.parallel.DistributedDataParallel(model)
@@ -144,7 +147,7 @@ def test_ddp_two_gloo_processes_match_single_process_gradients():
     for p in procs:
         p.join(60)
     torch.manual_seed(0)
-    cfg = get_config("smart_tiny", **MICRO)
+    cfg = get_config("smart_tiny", **MICRO, **NO_TRACING)
     model, crit, _ = build(cfg)
     model.eval()
     batch = synthetic_batch(4, lanes=3, seed=7, cfg=cfg)

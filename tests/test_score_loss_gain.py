@@ -28,8 +28,10 @@ def _outputs_and_targets(seed: int = 0):
 @pytest.mark.parametrize("gain", [0.5, 4.0])
 def test_the_gain_multiplies_the_score_loss_and_nothing_else(gain):
     outputs, targets = _outputs_and_targets()
-    plain = SetCriterion(2.0, 5.0, 1.0, aux_loss=False).layer_loss(outputs, targets)
-    gained = SetCriterion(2.0, 5.0, 1.0, aux_loss=False, score_loss_gain=gain).layer_loss(outputs, targets)
+    plain = SetCriterion(w_cls=2.0, w_pts=5.0, w_topo=1.0, aux_loss=False).layer_loss(outputs, targets)
+    gained = SetCriterion(w_cls=2.0, w_pts=5.0, w_topo=1.0, aux_loss=False, score_loss_gain=gain).layer_loss(
+        outputs, targets
+    )
     for part in ("loss_cls", "loss_pts", "loss_topo"):  # the same matching, so the same components
         assert gained[part].item() == pytest.approx(plain[part].item(), rel=1e-6)
     extra = (gain - 1.0) * 2.0 * plain["loss_cls"].item()
@@ -38,8 +40,9 @@ def test_the_gain_multiplies_the_score_loss_and_nothing_else(gain):
 
 
 def test_the_config_field_reaches_the_criterion_and_bad_values_are_refused():
-    assert build(get_config("smart_tiny", score_loss_gain=4.0))[1].score_loss_gain == 4.0
-    assert build(get_config("smart_tiny"))[1].score_loss_gain == 1.0
+    assert build(get_config("smart_tiny", score_loss_gain=2.0))[1].score_loss_gain == 2.0
+    assert build(get_config("smart_tiny", modality="sat"))[1].score_loss_gain == 4.0  # the satellite recipe
+    assert build(get_config("smart_tiny", modality="sd"))[1].score_loss_gain == 1.0  # measured no help for SD only
     for bad in (0.0, -2.0):
         with pytest.raises(ModelConfigError, match="score_loss_gain"):
             get_config("smart_tiny", score_loss_gain=bad)

@@ -26,7 +26,18 @@ from smartmodel.training import TrainConfig, train
 
 from .dataset_fixtures import copy_scenarios, sigint_as_on_a_terminal, smart, write_pipeline
 
-OVERFIT = dict(d_model=64, bev_h=50, bev_w=25, num_queries=32, image_h=100, image_w=50, w_pts=10.0)
+PAPER_STEPS = 12  # smart_paper at batch 2 on 2 CPU threads: a few seconds a step
+OVERFIT = dict(
+    d_model=64,
+    bev_h=50,
+    bev_w=25,
+    num_queries=32,
+    image_h=100,
+    image_w=50,
+    w_pts=10.0,
+    dense_aux=False,
+    sat_proposals=0,
+)  # the training machinery (the recipe overfits in test_smart_paper_with_its_recipe_…)
 MICRO = dict(
     d_model=32,
     n_heads=4,
@@ -369,17 +380,21 @@ def test_train_predict_eval_priors_cli(small_ds, tmp_path):
     )
     assert r2.returncode == 0, r2.stderr
     assert (tmp_path / "pred.json").read_bytes() == (tmp_path / "pred2.json").read_bytes()
-    snap = tmp_path / "pred_snap.json"
+    assert "junction connectors, border snap 1.5 m" in r2.stderr  # the run's [predict] defaults
+    snap, bare = tmp_path / "pred_snap.json", tmp_path / "pred_plain.json"
     r3 = smart("predict", tmp_path / "run", "--data", small_ds, "--split", "val", "--out", snap, "--workers", "0",
-               "--border-snap-m", "1.5", "--trace-axis")  # fmt: skip
+               "--no-junction-connectors")  # fmt: skip
     assert r3.returncode == 0, r3.stderr
-    assert "border snap 1.5 m" in r3.stderr and "axis tracing" in r3.stderr
+    assert "border snap 1.5 m" in r3.stderr and "junction connectors" not in r3.stderr
+    r3 = smart("predict", tmp_path / "run", "--data", small_ds, "--split", "val", "--out", bare, "--workers", "0",
+               "--no-junction-connectors", "--border-snap-m", "0")  # fmt: skip
+    assert r3.returncode == 0 and "border snap" not in r3.stderr, r3.stderr
     r4 = smart("predict", tmp_path / "run", "--data", small_ds, "--split", "val", "--out", tmp_path / "p4.json",
                "--field-rescore", "0.5")  # fmt: skip
-    assert r4.returncode != 0 and "dense_aux" in r4.stderr and not (tmp_path / "p4.json").exists()
+    assert r4.returncode == 2 and "--field-rescore" in r4.stderr and not (tmp_path / "p4.json").exists()
     from smartmodel.model.border_snap import snap_ends_to_border
 
-    plain, snapped = (json.loads(f.read_text()) for f in (tmp_path / "pred.json", snap))
+    plain, snapped = (json.loads(f.read_text()) for f in (bare, snap))
     for fid, frame in plain.items():  # the CLI applies the same rule as the module (up to the file's 1 mm rounding)
         lanes = np.array([lane["points"] for lane in frame["lane_centerline"]])
         got = np.array([lane["points"] for lane in snapped[fid]["lane_centerline"]])
@@ -546,3 +561,32 @@ def test_dense_heads_alone_drive_their_loss_down_on_real_frames(small_ds, tmp_pa
     assert mc.dense_hw == (32, 16) and "dense" not in model(
         next(iter(inference_loader(small_ds, None, None, mc, 1, 0)[0]))
     )  # eval mode: the dense heads are a training signal only
+
+
+def test_smart_paper_with_its_recipe_learns_on_cpu_before_a_gpu_sees_it(small_ds, tmp_path):
+    """The paper-size configuration (ResNet-50, BEV 200 × 100, 200 queries, 6 layers, the recipe's dense heads and
+    traced proposals) runs forward and backward on a batch of 2 and overfits 4 real frames: the loss at least
+    halves within a fixed number of steps."""
+    torch.set_num_threads(2)
+    keep = set(sorted(json.loads((small_ds / "splits.json").read_text())["train"])[:4])
+    assert get_config("smart_paper").dense_aux and get_config("smart_paper").sat_proposals == 48
+    cfg = TrainConfig(
+        model="smart_paper",
+        overrides={"modality": "both", "dropout": 0.0},
+        max_steps=PAPER_STEPS,
+        split=None,
+        val_split=None,
+        batch_size=2,
+        lr=1e-3,
+        warmup_steps=2,
+        log_every=1,
+        ckpt_every=10_000,
+        num_workers=0,
+        cache_samples=4,
+        device="cpu",
+        tensorboard=False,
+    )
+    train(cfg, small_ds, tmp_path / "run", frame_ids=keep, progress=False)
+    losses = [loss for _, loss in _losses(tmp_path / "run")]
+    assert len(losses) == PAPER_STEPS and all(np.isfinite(losses))
+    assert min(losses[-3:]) <= 0.5 * losses[0], losses

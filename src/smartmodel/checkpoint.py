@@ -9,7 +9,8 @@ from __future__ import annotations
 
 import os
 import pickle
-from dataclasses import asdict
+from collections.abc import Callable
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import torch
@@ -17,8 +18,9 @@ import torch
 from smartdata.atomic import default_file_mode, make_temp
 from smartdata.shards.writer import file_sha256
 
-from .config import get_config
+from .config import ModelConfig, config_from_checkpoint
 from .errors import DataError
+from .predict_config import PredictConfig, predict_config_of
 
 FORMAT = 1
 LAST = "last.pt"
@@ -74,17 +76,32 @@ def file_digest(ckpt: str | Path) -> str:
     return file_sha256(checkpoint_path(ckpt))
 
 
-def load_model(ckpt: str | Path, device: torch.device | None = None):
-    """(model in eval mode, model config, postprocess) from a checkpoint or run folder."""
+@dataclass(frozen=True)
+class LoadedModel:
+    """A checkpoint ready to predict: the model in eval mode, its configuration, its postprocess function and the
+    prediction settings it was trained with (``[predict]``)."""
+
+    model: torch.nn.Module
+    config: ModelConfig
+    postprocess: Callable
+    predict: PredictConfig
+
+
+def load_run(ckpt: str | Path, device: torch.device | None = None) -> LoadedModel:
+    """A checkpoint or run folder → ``LoadedModel``."""
     from .model.build import build
 
     state = load_checkpoint(ckpt)
-    cfg_d = dict(state["model_config"])
-    name = cfg_d.pop("name")
-    mcfg = get_config(name, **cfg_d)
+    mcfg = config_from_checkpoint(state["model_config"])
     model, _, postprocess = build(mcfg)
     model.load_state_dict(state["model"])
     model.eval()
     if device is not None:
         model.to(device)
-    return model, mcfg, postprocess
+    return LoadedModel(model, mcfg, postprocess, predict_config_of(state))
+
+
+def load_model(ckpt: str | Path, device: torch.device | None = None):
+    """(model in eval mode, model config, postprocess) from a checkpoint or run folder."""
+    run = load_run(ckpt, device)
+    return run.model, run.config, run.postprocess

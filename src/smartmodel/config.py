@@ -1,15 +1,25 @@
-"""Named model configurations (a small registry) and overrides; TOML files only name one and override fields.
+"""Named model configurations (a small registry), the measured recipe per modality, and overrides; TOML files only
+name a configuration, its modality and (rarely) overrides.
 
-| name | backbone | D | BEV grid | queries (SD proposals) | SD layers | decoder layers | SD field | use |
-| --- | --- | --- | --- | --- | --- | --- | --- | --- |
-| smart_paper | ResNet-50 | 256 | 200 × 100 | 200 (0) | 3 | 6 | no | the paper's sizes |
-| smart_small | ResNet-18 (half width) | 128 | 50 × 25 | 100 (64) | 2 | 3 | yes | CPU experiments (≈ 5 frames/s/core) |
-| smart_tiny | ResNet-18 (quarter width) | 64 | 50 × 25 | 48 (32) | 1 | 2 | yes | tests; trains on 2 cores in minutes |
+| name | backbone | D | BEV grid | queries | SD layers | decoder layers | use |
+| --- | --- | --- | --- | --- | --- | --- | --- |
+| smart_paper | ResNet-50 | 256 | 200 × 100 | 200 | 3 | 6 | the paper's sizes with the recipe (GPU) |
+| smart_paper_plain | ResNet-50 | 256 | 200 × 100 | 200 | 3 | 6 | the paper's architecture as published (comparison) |
+| smart_small | ResNet-18 (half width) | 128 | 50 × 25 | 100 | 2 | 3 | CPU experiments (≈ 5 frames/s/core) |
+| smart_tiny | ResNet-18 (quarter width) | 64 | 50 × 25 | 48 | 1 | 2 | tests and `make demo` (2 cores, minutes) |
 
-All use the decoder's iterative reference refinement and auxiliary per-layer losses (``refine_reference``,
-``aux_loss``). Two additions beyond the paper are on for the CPU sizes and can be switched on for
-``smart_paper`` by overrides: ``sd_field`` (the explicit SD geometry of each BEV cell) and ``num_proposals``
-(decoder queries seeded with the SD baseline's lane guesses, refined by the model).
+The recipe (every configuration but ``smart_paper_plain``): the SD branch gets the explicit SD geometry of
+each BEV cell (``sd_field``), 64 decoder slots seeded with the SD baseline's lane guesses (``num_proposals``) and a
+direct look of the decoder at the two finest satellite levels (``decoder_sat_levels``); then ``MODALITY_RECIPE``
+adds what was measured best for each modality (docs/experiments.md: the on/off rows and their commits):
+
+| modality | dense heads | traced satellite proposals | axis tracing | imagery registration | score loss gain |
+| --- | --- | --- | --- | --- | --- |
+| sat, both | yes | 48 | yes | yes | 4 |
+| sd | no | 0 | no | no | 1 |
+
+Overrides apply after the recipe, so an ablation row switches one piece off by naming it. Prediction-time
+settings (junction connectors, border snap, the topology threshold) live in ``predict_config.PredictConfig``.
 """
 
 from __future__ import annotations
@@ -43,36 +53,24 @@ class ModelConfig:
     modality: str = "both"  # both | sd | sat  (the paper's ablation)
     ffn_dim: int = 512
     dropout: float = 0.1
-    sd_field: bool = (
-        False  # add the explicit SD geometry of each BEV cell (SDField) to the BEV queries; beyond the paper
-    )
+    sd_field: bool = False  # add the explicit SD geometry of each BEV cell (SDField) to the BEV queries
     decoder_sat_levels: int = 0  # decoder layers also sample this many finest satellite levels directly (0: BEV only)
-    num_proposals: int = 0  # query slots seeded with SD-baseline lane proposals (SD modality only); beyond the paper
+    num_proposals: int = 0  # query slots seeded with SD-baseline lane proposals (SD modalities only)
     refine_reference: bool = True  # decoder layers sample around the previous layer's lane (Deformable DETR refinement)
     aux_loss: bool = True  # losses on every decoder layer's prediction, not only the last
     quality_cls: bool = True  # lane scores trained to the match quality exp(−d / quality_scale_m) (quality focal loss)
     quality_scale_m: float = 2.0  # the quality's length scale (metres); 1 m measured worse in a 20-minute budget
-    dense_aux: bool = False  # dense heads (lane heatmap, direction, offset) on the finest satellite level or the BEV
-    dense_stride: int = 4  # dense fields at stride 4 of the image (layer1), or 2 (stem + layer1 + layer2, upsampled)
+    dense_aux: bool = False  # dense heads (lane heatmap, direction, offset, ends) on the stride-4 satellite features
     sat_proposals: int = 0  # query slots after the SD ones seeded with lanes traced in the dense fields (dense_aux)
-    sat_connectors: bool = False  # the traced satellite proposals gain junction connectors (needs sat_proposals)
-    sd_gap_fill_m: float = 0.0  # SD proposals within this mean distance of a traced lane free their slot (0: off)
     trace_axis: bool = False  # tracing walks the direction field's axis and orients each lane by its cells' vote
-    junction_connectors: bool = False  # predictions gain Bézier connectors between lanes that meet at a junction
-    border_snap_m: float = 0.0  # predictions: lane ends this close to the crop's border, heading out, reach it (0: off)
-    field_refine: bool = False  # predictions: lanes moved onto the dense fields' centrelines and lane ends
-    field_rescore: float = 0.0  # predictions: score = σ(logit)^(1−W) · (dense fields' lane quality)^W (0: off)
     register_imagery: bool = False  # training estimates each city's imagery offset to the HD map (train split)
     imagery_offsets_m: tuple = ()  # ((city, east m, north m), …): crops are registered by these first
-    o2m_queries: int = 0  # training only: extra free queries matched one-to-many (each GT lane o2m_repeats times)
-    o2m_repeats: int = 3
     # loss weights
     w_cls: float = 2.0  # the score's weight in the loss and in the Hungarian matching cost
     score_loss_gain: float = 1.0  # the score loss only × this (the matching cost keeps w_cls)
     w_pts: float = 5.0
     w_topo: float = 1.0
     w_dense: float = 1.0
-    w_o2m: float = 1.0  # weight of the one-to-many group's loss
 
     def __post_init__(self) -> None:
         if self.modality not in MODALITIES:
@@ -84,17 +82,6 @@ class ModelConfig:
                 f"sat_proposals = {self.sat_proposals} needs dense_aux = true and a count ≥ 0: the satellite proposals "
                 "are lanes traced in the dense heads' fields"
             )
-        if self.sat_connectors and not self.sat_proposals:
-            raise ModelConfigError(
-                "sat_connectors = true needs sat_proposals > 0: the connectors join lanes traced in the dense fields"
-            )
-        if self.sd_gap_fill_m < 0 or (
-            self.sd_gap_fill_m and not (self.modality == "both" and self.num_proposals and self.sat_proposals)
-        ):
-            raise ModelConfigError(
-                f'sd_gap_fill_m = {self.sd_gap_fill_m} must be ≥ 0 metres (0: off) and needs modality = "both" with '
-                "num_proposals > 0 and sat_proposals > 0: SD proposals are dropped where a traced lane already lies"
-            )
         if not self.quality_scale_m > 0:
             raise ModelConfigError(
                 f"quality_scale_m = {self.quality_scale_m} must be > 0 metres: a matched lane's score target is "
@@ -105,22 +92,6 @@ class ModelConfig:
                 f"score_loss_gain = {self.score_loss_gain} must be > 0: it multiplies the lane-score loss "
                 "(w_cls · quality focal loss); 1 leaves it as it is"
             )
-        if self.o2m_queries < 0 or self.o2m_repeats < 1:
-            raise ModelConfigError(
-                f"o2m_queries must be ≥ 0 and o2m_repeats ≥ 1 (got {self.o2m_queries}, {self.o2m_repeats}): the "
-                "one-to-many group has o2m_queries queries, each GT lane matched o2m_repeats times"
-            )
-        if self.border_snap_m < 0:
-            raise ModelConfigError(f"border_snap_m must be ≥ 0 metres (0: off), got {self.border_snap_m}")
-        if not 0.0 <= self.field_rescore <= 1.0 or (self.field_rescore and not self.dense_aux):
-            raise ModelConfigError(
-                f"field_rescore = {self.field_rescore} must lie in [0, 1] (0: off) and needs dense_aux = true: the "
-                "scores are checked against the dense heads' fields"
-            )
-        if self.field_refine and not self.dense_aux:
-            raise ModelConfigError(
-                "field_refine = true needs dense_aux = true: the lanes are moved onto the dense heads' fields"
-            )
         for entry in self.imagery_offsets_m:
             if not (
                 len(entry) == 3 and isinstance(entry[0], str) and all(isinstance(v, (int, float)) for v in entry[1:])
@@ -128,8 +99,6 @@ class ModelConfig:
                 raise ModelConfigError(
                     f"imagery_offsets_m entries are (city, east metres, north metres), got {entry!r}"
                 )
-        if self.dense_stride not in (2, 4):
-            raise ModelConfigError(f"dense_stride must be 2 or 4, got {self.dense_stride}")
         if self.backbone not in ("resnet18", "resnet34", "resnet50"):
             raise ModelConfigError(f"unknown backbone {self.backbone!r}: use resnet18, resnet34 or resnet50")
 
@@ -139,15 +108,18 @@ class ModelConfig:
         if not self.dense_aux:
             return None
         if self.modality in ("both", "sat"):
-            return (self.image_h // self.dense_stride, self.image_w // self.dense_stride)
+            return (self.image_h // 4, self.image_w // 4)
         return (self.bev_h, self.bev_w)
 
     def to_json(self) -> dict:
         return asdict(self)
 
 
+_SD_RECIPE = dict(sd_field=True, num_proposals=64, decoder_sat_levels=2)
+
 REGISTRY: dict[str, ModelConfig] = {
-    "smart_paper": ModelConfig("smart_paper"),
+    "smart_paper": ModelConfig("smart_paper", **_SD_RECIPE),
+    "smart_paper_plain": ModelConfig("smart_paper_plain"),
     "smart_small": ModelConfig(
         "smart_small",
         backbone="resnet18",
@@ -163,9 +135,7 @@ REGISTRY: dict[str, ModelConfig] = {
         topo_dim=64,
         image_h=250,
         image_w=125,
-        sd_field=True,
-        num_proposals=64,
-        decoder_sat_levels=2,
+        **_SD_RECIPE,
     ),
     "smart_tiny": ModelConfig(
         "smart_tiny",
@@ -190,14 +160,38 @@ REGISTRY: dict[str, ModelConfig] = {
     ),
 }
 
+# What each modality adds to a configuration's base (measured: docs/experiments.md). A configuration whose name is
+# in PLAIN_CONFIGS keeps its base as it is (the paper's architecture as published).
+_SAT_RECIPE = dict(dense_aux=True, sat_proposals=48, trace_axis=True, register_imagery=True, score_loss_gain=4.0)
+MODALITY_RECIPE: dict[str, dict] = {"sat": _SAT_RECIPE, "both": _SAT_RECIPE, "sd": {}}
+PLAIN_CONFIGS = frozenset({"smart_paper_plain"})
+
+# Settings removed after they were measured not to help (docs/experiments.md names the commit of each
+# measurement): a checkpoint that used one loads only with its neutral value.
+REMOVED_SETTINGS: dict[str, object] = {
+    "o2m_queries": 0,
+    "o2m_repeats": None,  # any value (meaningless without o2m_queries)
+    "w_o2m": None,
+    "sd_gap_fill_m": 0.0,
+    "sat_connectors": False,
+    "field_refine": False,
+    "field_rescore": 0.0,
+    "dense_stride": 4,
+}
+# Settings that moved to [predict] (predict_config.PredictConfig); a checkpoint that holds them keeps their values.
+MOVED_TO_PREDICT = ("junction_connectors", "border_snap_m")
+
 
 def get_config(name: str, **overrides) -> ModelConfig:
+    """The configuration ``name`` with its modality's recipe (``MODALITY_RECIPE``), then ``overrides``."""
     if name not in REGISTRY:
         raise ModelConfigError(f"unknown model configuration {name!r}: use one of {sorted(REGISTRY)}")
     kinds = {f.name: type(getattr(REGISTRY[name], f.name)) for f in fields(ModelConfig)}
     bad = set(overrides) - set(kinds)
     if bad:
-        raise ModelConfigError(f"unknown model settings {sorted(bad)}; known: {sorted(set(kinds) - {'name'})}")
+        gone = sorted(bad & (set(REMOVED_SETTINGS) | set(MOVED_TO_PREDICT)))
+        hint = f" ({', '.join(gone)}: removed or moved to [predict], see docs/experiments.md)" if gone else ""
+        raise ModelConfigError(f"unknown model settings {sorted(bad)}{hint}; known: {sorted(set(kinds) - {'name'})}")
     checked = {}
     for key, value in overrides.items():
         kind = kinds[key]
@@ -208,4 +202,26 @@ def get_config(name: str, **overrides) -> ModelConfig:
         if type(value) is not kind:
             raise ModelConfigError(f"model setting {key} must be {kind.__name__}, got {value!r}")
         checked[key] = value
-    return replace(REGISTRY[name], **checked)
+    modality = checked.get("modality", REGISTRY[name].modality)
+    if modality not in MODALITIES:
+        raise ModelConfigError(f"modality must be one of {MODALITIES}, got {modality!r}")
+    recipe = {} if name in PLAIN_CONFIGS else MODALITY_RECIPE[modality]
+    return replace(REGISTRY[name], **{**recipe, **checked})
+
+
+def config_from_checkpoint(saved: dict) -> ModelConfig:
+    """A checkpoint's stored ``model_config`` → the configuration. Every field is stored, so the recipe of today
+    does not change an older model. A removed setting at its neutral value is dropped, any other value is refused
+    in one line; the prediction settings it held (``MOVED_TO_PREDICT``) are read by ``predict_config_of``."""
+    d = dict(saved)
+    name = d.pop("name")
+    for key, neutral in REMOVED_SETTINGS.items():
+        value = d.pop(key, neutral)
+        if neutral is not None and value != neutral:
+            raise ModelConfigError(
+                f"this checkpoint was trained with {key} = {value!r}, a setting removed after it was measured not to "
+                "help (docs/experiments.md names the commit); predict with that commit of smart, or retrain"
+            )
+    for key in MOVED_TO_PREDICT:
+        d.pop(key, None)
+    return get_config(name, **d)

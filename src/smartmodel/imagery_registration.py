@@ -25,6 +25,7 @@ not touched.
 
 from __future__ import annotations
 
+import sys
 from dataclasses import dataclass
 
 import cv2
@@ -200,10 +201,12 @@ def registered_config(mcfg, data_dir, split: str, splits_file=None, frame_ids=No
     if not mcfg.register_imagery or mcfg.imagery_offsets_m or mcfg.modality == "sd":
         return mcfg, {}
     found = estimate_offsets(split_rows(data_dir, split, splits_file, limit, frame_ids))
-    if not found:
-        raise DataError(
-            f"{data_dir}: imagery registration found fewer than {MIN_FRAMES} frames with lanes outside intersections "
-            f"in the first {limit} frames of split {split!r}; set [model] register_imagery = false or "
-            "imagery_offsets_m by hand"
+    if not found:  # the recipe asks for it by default: a small dataset trains on, uncorrected, and says so
+        print(
+            f"imagery registration: fewer than {MIN_FRAMES} frames with lanes outside intersections in the first "
+            f"{limit} frames of split {split!r} of {data_dir}; crops are not corrected (set [model] "
+            "imagery_offsets_m by hand, or register_imagery = false to silence this)",
+            file=sys.stderr,
         )
+        return mcfg, {}
     return replace(mcfg, imagery_offsets_m=tuple(o.as_setting() for o in found.values())), found

@@ -20,6 +20,7 @@ from smartdata.atomic import atomic_write_json
 
 from .errors import DataError
 from .inference import batched_outputs, prediction_lane_sets, target_lane_sets
+from .predict_config import PredictConfig
 
 CALIBRATION_FILE = "topology_calibration.json"
 THRESHOLD_GRID = (0.5, 0.4, 0.3, 0.25, 0.2, 0.15, 0.1, 0.07, 0.05)
@@ -35,10 +36,17 @@ class TopologyCalibration:
 
 
 def calibrate_topology_threshold(
-    model, batches, split: str, device=None, precision: str = "fp32", grid: tuple[float, ...] = THRESHOLD_GRID
+    model,
+    batches,
+    split: str,
+    device=None,
+    precision: str = "fp32",
+    grid: tuple[float, ...] = THRESHOLD_GRID,
+    settings: PredictConfig | None = None,
 ) -> TopologyCalibration:
-    """Best TOP_ll threshold of ``grid`` on the frames of ``batches`` (ties go to the threshold nearest 0.5).
-    The frames are predicted once; each threshold only re-shifts the link scores (arrays, no JSON)."""
+    """Best TOP_ll threshold of ``grid`` on the frames of ``batches`` (ties go to the threshold nearest 0.5),
+    with the post-processing of ``settings`` (junction connectors, border snap; none when None). The frames are
+    predicted once; each threshold only re-shifts the link scores (arrays, no JSON)."""
     from .evaluation.evaluate import evaluate
 
     outs, gts = [], {}
@@ -48,10 +56,12 @@ def calibrate_topology_threshold(
     if not gts:
         raise DataError(f"no {split!r} frames to calibrate the topology threshold on: check the split file")
     scores = {}
+    connectors = settings.connectors() if settings else None
+    snap_m = settings.border_snap_m if settings else 0.0
     for t in grid:
         preds = {}
         for out, ids in outs:
-            preds.update(prediction_lane_sets(out, ids, topology_threshold=t))
+            preds.update(prediction_lane_sets(out, ids, t, connectors, snap_m))
         scores[t] = evaluate(gts, preds).TOP_ll
     best = max(grid, key=lambda t: (round(scores[t], 6), -abs(t - 0.5)))
     return TopologyCalibration(best, split, len(gts), {f"{t:g}": scores[t] for t in grid})
@@ -70,19 +80,26 @@ def calibrate_run(
     """Calibrate the run at ``ckpt`` on ``frames`` frames spread evenly over ``split``; write the calibration
     next to the checkpoint, tied to it by its sha256."""
     from .batch_stream import inference_loader
-    from .checkpoint import checkpoint_path, file_digest, load_model
+    from .checkpoint import checkpoint_path, file_digest, load_run
     from .device import resolve_device
     from .shard_index import RowGroupIndex
 
     dev = resolve_device(device)
-    model, mcfg, _ = load_model(ckpt, dev)
+    run = load_run(ckpt, dev)
     ids = RowGroupIndex.build(data, split, splits_file).frame_ids()
     step = max(1, len(ids) // frames)
     chosen = set(ids[::step][:frames])
     loader, _ = inference_loader(
-        data, split, splits_file, mcfg, 8, workers, frame_ids=chosen, pin_memory=dev.type == "cuda"
+        data,
+        split,
+        splits_file,
+        run.config,
+        run.predict.batch_size,
+        workers,
+        frame_ids=chosen,
+        pin_memory=dev.type == "cuda",
     )
-    cal = calibrate_topology_threshold(model, loader, split, dev, precision)
+    cal = calibrate_topology_threshold(run.model, loader, split, dev, precision, settings=run.predict)
     cal = replace(cal, checkpoint_sha256=file_digest(ckpt))
     return cal, write_calibration(checkpoint_path(ckpt).parent, cal)
 

@@ -1,4 +1,5 @@
-"""The training pipeline TOML: ``[model]`` names a configuration and its overrides, ``[train]`` the run.
+"""The training pipeline TOML: ``[model]`` names a configuration and its overrides, ``[train]`` the run,
+``[predict]`` how the model's outputs become lane graphs (``predict_config``; stored in the checkpoint).
 
 Every key is checked: an unknown section or key is an error that lists the known ones, a value of the wrong
 type or out of range is an error naming the key (TOML booleans only: ``"no"`` is not false).
@@ -8,11 +9,12 @@ from __future__ import annotations
 
 import tomllib
 import typing
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 
 from .device import PRECISIONS
 from .errors import DataError, ModelConfigError
+from .predict_config import PredictConfig
 
 
 @dataclass(frozen=True)
@@ -44,6 +46,8 @@ class TrainConfig:
     prefetch: int = 2  # batches in flight per worker
     shuffle_groups: int = 8  # row groups whose rows are shuffled together (block shuffle window)
     cache_samples: int = 0  # encoded samples kept per loader worker (0: none; for runs over a handful of frames)
+    tensorboard: bool = True  # also write training, validation and the learning rate to RUN/tb/ (TensorBoard)
+    predict: PredictConfig = field(default_factory=PredictConfig)  # [predict]: applied at validation and later
 
     def __post_init__(self) -> None:
         positive = (
@@ -102,9 +106,9 @@ def load_train_config(path: str | Path, **cli) -> TrainConfig:
         data = tomllib.loads(p.read_text())
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise DataError(f"{p}: malformed TOML ({exc})") from None
-    bad_sections = set(data) - {"model", "train"}
+    bad_sections = set(data) - {"model", "train", "predict"}
     if bad_sections:
-        raise ModelConfigError(f"{p}: unknown sections {sorted(bad_sections)}; known: ['model', 'train']")
+        raise ModelConfigError(f"{p}: unknown sections {sorted(bad_sections)}; known: ['model', 'predict', 'train']")
     model = data.get("model", {})
     bad_model = set(model) - {"config", "overrides"}
     if bad_model:
@@ -113,7 +117,7 @@ def load_train_config(path: str | Path, **cli) -> TrainConfig:
     for k in ("split", "val_split"):
         if train.get(k) in ("all", ""):
             train[k] = None
-    known = {f.name for f in fields(TrainConfig)} - {"model", "overrides"}
+    known = {f.name for f in fields(TrainConfig)} - {"model", "overrides", "predict"}
     bad = set(train) - known
     if bad:
         raise ModelConfigError(f"{p}: unknown [train] settings {sorted(bad)}; known: {sorted(known)}")
@@ -124,6 +128,14 @@ def load_train_config(path: str | Path, **cli) -> TrainConfig:
     overrides = model.get("overrides", {})
     if not isinstance(overrides, dict):
         raise ModelConfigError(f"{p}: [model.overrides] must be a table")
-    cfg = TrainConfig(model=name, overrides=dict(overrides), **train)
+    section = data.get("predict", {})
+    if not isinstance(section, dict):
+        raise ModelConfigError(f"{p}: [predict] must be a table")
+    try:
+        predict = PredictConfig.from_dict(str(p), section)
+    except ModelConfigError as exc:
+        msg = str(exc)
+        raise ModelConfigError(msg if msg.startswith(str(p)) else f"{p}: {msg}") from None
+    cfg = TrainConfig(model=name, overrides=dict(overrides), predict=predict, **train)
     cli = {k: v for k, v in cli.items() if v is not None}
-    return TrainConfig(**{**asdict(cfg), **cli})
+    return replace(cfg, **cli)

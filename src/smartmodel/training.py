@@ -10,6 +10,7 @@ the checkpoint's step, so a run stopped at any step and resumed leaves the same 
 from __future__ import annotations
 
 import json
+import shutil
 import sys
 import time
 from dataclasses import dataclass
@@ -30,6 +31,7 @@ from .errors import DataError
 from .imagery_registration import registered_config
 from .schedule import BudgetClock, make_optimizer
 from .shard_index import RowGroupIndex
+from .tensorboard_log import TB_DIR, TensorBoardLog
 from .train_config import TrainConfig, load_train_config  # noqa: F401  (re-exported for callers)
 
 METRICS = "metrics.jsonl"
@@ -60,20 +62,24 @@ def prepare_run_folder(out: Path, resume: bool, overwrite: bool, ctx: DistContex
 
 
 class MetricsLog:
-    """``metrics.jsonl``, written by rank 0 only, one JSON object a line, flushed at once."""
+    """``metrics.jsonl``, written by rank 0 only, one JSON object a line, flushed at once; with ``tensorboard``
+    the same records also go to ``RUN/tb/`` (``tensorboard_log``)."""
 
-    def __init__(self, path: Path, enabled: bool) -> None:
+    def __init__(self, path: Path, enabled: bool, tensorboard: bool = False) -> None:
         self.path = path
         self._fh = open(path, "a") if enabled else None
+        self._tb = TensorBoardLog(path.parent, enabled and tensorboard)
 
     def write(self, rec: dict) -> None:
         if self._fh is not None:
             self._fh.write(json.dumps(rec) + "\n")
             self._fh.flush()
+        self._tb.write(rec)
 
     def close(self) -> None:
         if self._fh is not None:
             self._fh.close()
+        self._tb.close()
 
     @staticmethod
     def cut(path: Path, step: int) -> None:
@@ -193,7 +199,9 @@ def train(
     )
     workers = default_workers() if tcfg.num_workers < 0 else tcfg.num_workers
     batches = iter(make_loader(stream, workers, tcfg.prefetch, pin_memory=device.type == "cuda"))
-    log = MetricsLog(out / METRICS, ctx.is_main)
+    if ctx.is_main and not resume:  # a run started over drops the old run's TensorBoard events
+        shutil.rmtree(out / TB_DIR, ignore_errors=True)
+    log = MetricsLog(out / METRICS, ctx.is_main, tcfg.tensorboard)
     bar, task = _progress(tcfg.max_steps, step) if progress and ctx.is_main else (None, None)
     t0, frames_done, wait_s, last = time.perf_counter(), 0, 0.0, {}
     try:
@@ -237,7 +245,7 @@ def train(
                 )
             if val_loader is not None and ((tcfg.val_every and step % tcfg.val_every == 0) or step == tcfg.max_steps):
                 if ctx.is_main:
-                    last["val"] = evaluate(run.core, val_loader, device, tcfg.precision)
+                    last["val"] = evaluate(run.core, val_loader, device, tcfg.precision, tcfg.predict)
                     log.write({"step": step, "val": last["val"]})
                 barrier(ctx)
             if out_of_time:

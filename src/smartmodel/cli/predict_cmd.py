@@ -23,93 +23,100 @@ def predict_cmd(
     ),
     split: Optional[str] = typer.Option(None, "--split"),
     splits: Optional[Path] = typer.Option(None, "--splits"),
-    batch_size: int = typer.Option(8, "--batch-size", min=1),
+    batch_size: Optional[int] = typer.Option(
+        None, "--batch-size", min=1, help="Default: the run's [predict] batch_size."
+    ),
     topology_threshold: Optional[float] = typer.Option(
         None,
         "--topology-threshold",
         min=1e-6,
         max=1 - 1e-6,
-        help="Topology score mapped to 0.5 (default: the run's topology_calibration.json, else 0.5).",
+        help="Topology score mapped to 0.5 (default: the run's [predict] topology_threshold: its "
+        "topology_calibration.json, else 0.5).",
     ),
     junction_connectors: Optional[bool] = typer.Option(
         None,
         "--junction-connectors/--no-junction-connectors",
-        help="Append Bézier connectors between lanes that meet at a junction (default: the model's "
-        "[model] junction_connectors).",
-    ),
-    trace_axis: Optional[bool] = typer.Option(
-        None,
-        "--trace-axis/--no-trace-axis",
-        help="Trace the satellite proposals along the direction field's axis, each lane oriented by its cells' vote "
-        "(default: the model's [model] trace_axis; only for runs with sat_proposals).",
+        help="Append Bézier connectors between lanes that meet at a junction (default: the run's [predict] "
+        "junction_connectors).",
     ),
     border_snap_m: Optional[float] = typer.Option(
         None,
         "--border-snap-m",
         min=0.0,
         help="Lane ends within this many metres of the crop's border, heading out, are moved onto it (0: off; "
-        "default: the model's [model] border_snap_m).",
+        "default: the run's [predict] border_snap_m).",
     ),
-    field_refine: Optional[bool] = typer.Option(
+    trace_axis: Optional[bool] = typer.Option(
         None,
-        "--field-refine/--no-field-refine",
-        help="Move every lane onto the dense fields' centreline and lane ends (default: the model's [model] "
-        "field_refine; only for runs with dense_aux).",
-    ),
-    field_rescore: Optional[float] = typer.Option(
-        None,
-        "--field-rescore",
-        min=0.0,
-        max=1.0,
-        help="Weight W of the dense fields' check of every lane: score = σ(logit)^(1−W) · quality^W (0: off; "
-        "default: the model's [model] field_rescore; only for runs with dense_aux).",
+        "--trace-axis/--no-trace-axis",
+        help="Trace the satellite proposals along the direction field's axis (default: the model's [model] "
+        "trace_axis; only for runs with sat_proposals).",
     ),
     device: Optional[str] = DEVICE,
     precision: Optional[str] = PRECISION,
     workers: Optional[int] = WORKERS,
     progress: bool = typer.Option(True, "--progress/--no-progress", help="Progress bar with frames/s on stderr."),
 ) -> None:
-    """Predict lane graphs for a dataset split."""
+    """Predict lane graphs for a dataset split, with the run's [predict] settings unless overridden."""
     from ..batch_stream import inference_loader
-    from ..checkpoint import load_model
+    from ..checkpoint import load_run
     from ..device import check_precision, resolve_device
     from ..evaluation.write import LaneSetWriter, format_of
-    from ..inference import batched_outputs
-    from ..model.junction_connectors import ConnectorSettings
     from ..topology_calibration import read_threshold
 
     format_of(out)  # an unknown suffix fails before any work
     dev = resolve_device(device or "auto")
     precision = check_precision(precision or "fp32")
-    model, mcfg, post = load_model(ckpt, dev)
+    run = load_run(ckpt, dev)
     if trace_axis is not None:
-        model.cfg = dataclasses.replace(model.cfg, trace_axis=trace_axis)
-    if field_refine is not None:
-        model.cfg = dataclasses.replace(model.cfg, field_refine=field_refine)
-    if field_rescore is not None:
-        model.cfg = dataclasses.replace(model.cfg, field_rescore=field_rescore)
-    threshold = topology_threshold if topology_threshold is not None else read_threshold(ckpt)
-    use_connectors = mcfg.junction_connectors if junction_connectors is None else junction_connectors
-    connectors = ConnectorSettings() if use_connectors else None
-    snap_m = mcfg.border_snap_m if border_snap_m is None else border_snap_m
-    loader, n = inference_loader(data, split, splits, mcfg, batch_size, workers, pin_memory=dev.type == "cuda")
+        run.model.cfg = dataclasses.replace(run.model.cfg, trace_axis=trace_axis)
+    settings = dataclasses.replace(
+        run.predict,
+        **{
+            k: v
+            for k, v in dict(
+                junction_connectors=junction_connectors,
+                border_snap_m=border_snap_m,
+                topology_threshold=topology_threshold,
+                batch_size=batch_size,
+            ).items()
+            if v is not None
+        },
+    )
+    threshold = settings.fixed_threshold or read_threshold(ckpt)
+    loader, n = inference_loader(
+        data, split, splits, run.config, settings.batch_size, workers, pin_memory=dev.type == "cuda"
+    )
     t0 = time.perf_counter()
     with LaneSetWriter(out) as writer, _bar(n, progress) as bar:
-        for batch, outputs in batched_outputs(model, loader, dev, precision):
-            for fid, frame in post(
-                outputs, batch["frame_ids"], topology_threshold=threshold, connectors=connectors, border_snap_m=snap_m
-            ).items():
-                writer.write(fid, frame)
-            bar.advance(len(batch["frame_ids"]))
+        for frame_id, frame in predicted_frames(run, loader, dev, precision, settings, threshold):
+            writer.write(frame_id, frame)
+            bar.advance(1)
     rate = writer.count / max(time.perf_counter() - t0, 1e-9)
+    snap_m = settings.border_snap_m
     typer.echo(
         f"{writer.count} frames → {out} ({rate:.1f} frames/s, topology threshold {threshold:g}"
-        f"{', junction connectors' if connectors else ''}{f', border snap {snap_m:g} m' if snap_m else ''}"
-        f"{', axis tracing' if model.cfg.trace_axis else ''}"
-        f"{', field refine' if model.cfg.field_refine else ''}"
-        f"{f', field rescore {model.cfg.field_rescore:g}' if model.cfg.field_rescore else ''})",
+        f"{', junction connectors' if settings.junction_connectors else ''}"
+        f"{f', border snap {snap_m:g} m' if snap_m else ''}"
+        f"{', axis tracing' if run.model.cfg.trace_axis and run.model.cfg.sat_proposals else ''})",
         err=True,
     )
+
+
+def predicted_frames(run, loader, device, precision: str, settings, threshold: float):
+    """``(frame id, frame in the evaluator's JSON form)`` for every frame of ``loader``."""
+    from ..inference import batched_outputs
+
+    connectors = settings.connectors()
+    for batch, outputs in batched_outputs(run.model, loader, device, precision):
+        yield from run.postprocess(
+            outputs,
+            batch["frame_ids"],
+            topology_threshold=threshold,
+            connectors=connectors,
+            border_snap_m=settings.border_snap_m,
+        ).items()
 
 
 class _bar:

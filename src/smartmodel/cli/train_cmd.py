@@ -15,6 +15,10 @@ def train_cmd(
     data: Path = typer.Option(..., "--data", help="Dataset folder (with splits.json for train/val splits)."),
     out: Optional[Path] = typer.Option(None, "--out", help="Run folder (default runs/<pipeline name>)."),
     max_steps: Optional[int] = typer.Option(None, "--max-steps", min=1),
+    max_minutes: Optional[float] = typer.Option(
+        None, "--max-minutes", min=0.0, help="Training-time budget in minutes (the pipeline's [train] max_minutes)."
+    ),
+    seed: Optional[int] = typer.Option(None, "--seed", min=0, help="The run's [train] seed (weights, batch order)."),
     resume: bool = typer.Option(False, "--resume", help="Continue the run in --out from its last.pt."),
     overwrite: bool = typer.Option(False, "--overwrite", help="Start the run in --out over (deletes only run files)."),
     splits: Optional[Path] = typer.Option(None, "--splits"),
@@ -28,7 +32,15 @@ def train_cmd(
 
     from ..training import load_train_config, train
 
-    cfg = load_train_config(pipeline, max_steps=max_steps, device=device, precision=precision, num_workers=workers)
+    cfg = load_train_config(
+        pipeline,
+        max_steps=max_steps,
+        max_minutes=max_minutes,
+        seed=seed,
+        device=device,
+        precision=precision,
+        num_workers=workers,
+    )
     if modality:
         cfg = replace(cfg, overrides={**cfg.overrides, "modality": modality})
     out = out or Path("runs") / pipeline.stem

@@ -10,14 +10,12 @@ from .smart import SMART
 
 def build(cfg: ModelConfig):
     criterion = SetCriterion(
-        cfg.w_cls,
-        cfg.w_pts,
-        cfg.w_topo,
-        cfg.aux_loss,
-        cfg.quality_cls,
-        cfg.w_dense,
-        cfg.w_o2m,
-        cfg.o2m_repeats,
+        w_cls=cfg.w_cls,
+        w_pts=cfg.w_pts,
+        w_topo=cfg.w_topo,
+        aux_loss=cfg.aux_loss,
+        quality_cls=cfg.quality_cls,
+        w_dense=cfg.w_dense,
         quality_scale_m=cfg.quality_scale_m,
         score_loss_gain=cfg.score_loss_gain,
     )

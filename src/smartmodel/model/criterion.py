@@ -11,10 +11,6 @@ the matching does not lean further on the scores.
 A*_{ik} = A[m(i), m(k)] for matched pairs (0 elsewhere) and N = max(1, #GT).
 With ``aux_loss`` the same loss, matched anew, is added for every earlier decoder layer's prediction
 (``outputs["aux"]``, scores and points only), as in DETR; the reported components are those of the last layer.
-With one-to-many matching (``outputs["o2m"]``: the extra queries' per-layer predictions, training only; H-DETR's
-hybrid matching as in MapTRv2) every GT lane is repeated ``o2m_repeats`` times and matched to those queries by the
-same Hungarian cost, so each GT lane trains k queries at once; the group's score and point losses (no topology),
-normalised by its own k·#GT, are added with weight ``w_o2m``.
 With ``dense_aux`` the dense heads' loss (``dense_heads.dense_loss``: heatmap, direction, offset) is added with
 weight ``w_dense``.
 """
@@ -52,20 +48,19 @@ def sigmoid_focal(logits: torch.Tensor, targets: torch.Tensor, alpha: float = 0.
 class SetCriterion(nn.Module):
     def __init__(
         self,
+        *,
         w_cls: float,
         w_pts: float,
         w_topo: float,
         aux_loss: bool = True,
         quality_cls: bool = True,
         w_dense: float = 1.0,
-        w_o2m: float = 1.0,
-        o2m_repeats: int = 3,
         quality_scale_m: float = 2.0,
         score_loss_gain: float = 1.0,
     ) -> None:
         super().__init__()
         self.quality_scale_m, self.score_loss_gain = quality_scale_m, score_loss_gain
-        self.w_dense, self.w_o2m, self.o2m_repeats = w_dense, w_o2m, o2m_repeats
+        self.w_dense = w_dense
         self.w_cls, self.w_pts, self.w_topo, self.aux_loss, self.quality_cls = (
             w_cls,
             w_pts,
@@ -79,12 +74,6 @@ class SetCriterion(nn.Module):
         if self.aux_loss:
             for aux in outputs.get("aux", []):
                 losses["loss"] = losses["loss"] + self.layer_loss(aux, targets)["loss"]
-        if outputs.get("o2m"):
-            repeated = [{"points": t["points"].repeat(self.o2m_repeats, 1, 1)} for t in targets]
-            layers = outputs["o2m"] if self.aux_loss else outputs["o2m"][-1:]
-            o2m = [self.layer_loss(out, repeated) for out in layers]
-            losses["loss"] = losses["loss"] + self.w_o2m * sum(x["loss"] for x in o2m)
-            losses["loss_o2m"] = o2m[-1]["loss"].detach()
         if "dense" in outputs and targets and "dense" in targets[0]:
             dense = dense_loss(outputs["dense"], targets)
             losses["loss"] = losses["loss"] + self.w_dense * sum(dense.values())

@@ -27,13 +27,10 @@ from ..dense_targets import DenseTargetConfig
 
 
 class DenseHeads(nn.Module):
-    def __init__(self, in_channels: int, hidden: int = 64, reduce: bool = False) -> None:
-        """``reduce``: a 1 × 1 convolution to ``hidden`` channels first (for wide inputs on fine grids)."""
+    def __init__(self, in_channels: int, hidden: int = 64) -> None:
         super().__init__()
-        first = [nn.Conv2d(in_channels, hidden, 1), nn.GroupNorm(8, hidden), nn.ReLU()] if reduce else []
         self.trunk = nn.Sequential(
-            *first,
-            nn.Conv2d(hidden if reduce else in_channels, hidden, 3, padding=1),
+            nn.Conv2d(in_channels, hidden, 3, padding=1),
             nn.GroupNorm(8, hidden),
             nn.ReLU(),
             nn.Conv2d(hidden, hidden, 3, padding=1),

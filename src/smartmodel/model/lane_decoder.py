@@ -18,11 +18,6 @@ run on the last layer, where the SD baseline's links between proposals enter as 
 ``sat_levels`` each layer also samples the satellite pyramid directly (finest levels first, stride 4 and 8:
 the 2 m BEV cells are too coarse for sub-metre lane positions). ``[B, D, H, W]`` → one heads-output dict
 per layer (the last is the prediction).
-
-With ``num_o2m`` (training only) a second group of free queries runs beside the first through every layer, for
-one-to-many matching (``criterion``): a self-attention mask keeps the two groups apart, so the first group computes
-exactly what it computes alone, and at inference the second group is not run at all. Its per-layer predictions
-(scores and points, no topology) are returned under the last dict's ``"o2m"`` key.
 """
 
 from __future__ import annotations
@@ -59,9 +54,8 @@ class DecoderLayer(nn.Module):
         refs: torch.Tensor,
         bev: torch.Tensor,
         sat: list[torch.Tensor] | None = None,
-        attn_mask: torch.Tensor | None = None,
     ) -> torch.Tensor:
-        a, _ = self.self_attn(q + pos, q + pos, q, attn_mask=attn_mask, need_weights=False)
+        a, _ = self.self_attn(q + pos, q + pos, q, need_weights=False)
         q = self.norm1(q + a)
         q = self.norm2(q + self.cross(q + pos, refs, [bev]))
         if self.sat_cross is not None and sat is not None:  # the crop is aligned with the BEV grid: same references
@@ -84,14 +78,9 @@ class LaneDecoder(nn.Module):
         num_proposals: int = 0,
         sat_proposals: int = 0,
         sat_levels: int = 0,
-        num_o2m: int = 0,
     ) -> None:
         super().__init__()
         self.n_points, self.num_lane_points = n_points, num_lane_points
-        self.num_o2m = num_o2m
-        if num_o2m:
-            self.o2m_query = nn.Embedding(num_o2m, d_model)
-            self.o2m_query_pos = nn.Embedding(num_o2m, d_model)
         self.num_sd = min(num_proposals, num_queries)
         self.num_sat = min(sat_proposals, num_queries - self.num_sd)  # the slots after the SD ones
         self.num_proposals = self.num_sd + self.num_sat
@@ -148,30 +137,14 @@ class LaneDecoder(nn.Module):
                 prior[:, :n, :n] = proposal_topology[:, :n, :n] * mm[:, :, None] * mm[:, None, :]
         if sat is not None and any(getattr(layer.sat_cross, "fast", False) for layer in self.layers):
             sat = [s.contiguous(memory_format=torch.channels_last) for s in sat]  # once for all layers' samples
-        mask = None
-        if self.num_o2m and self.training:  # the one-to-many group after the Q queries, masked from them
-            e = self.num_o2m
-            q = torch.cat([q, self.o2m_query.weight.unsqueeze(0).expand(b, -1, -1)], dim=1)
-            o2m_pos = self.o2m_query_pos.weight.unsqueeze(0).expand(b, -1, -1)
-            pos = torch.cat([pos, o2m_pos], dim=1)
-            base = torch.cat([base, uv_to_points01(self.ref(o2m_pos).sigmoid(), self.num_lane_points)], dim=1)
-            group = torch.arange(nq + e, device=bev.device) >= nq
-            mask = group[:, None] != group[None, :]  # True: may not attend
-        outs, o2m = [], []
+        outs = []
         for k, layer in enumerate(self.layers):
-            q = layer(q, pos, sampling_references(base, self.n_points), bev, sat, mask)
-            out = heads(q[:, :nq], base[:, :nq], topology=k == len(self.layers) - 1, prior_topology=prior)
-            out["base_points"] = base[:, :nq]
+            q = layer(q, pos, sampling_references(base, self.n_points), bev, sat)
+            out = heads(q, base, topology=k == len(self.layers) - 1, prior_topology=prior)
+            out["base_points"] = base
             outs.append(out)
-            new_base = [out["pred_points"]]
-            if mask is not None:
-                extra = heads(q[:, nq:], base[:, nq:], topology=False)
-                o2m.append(extra)
-                new_base.append(extra["pred_points"])
             if refine:
-                base = torch.cat(new_base, dim=1).detach()
-        if o2m:
-            outs[-1]["o2m"] = o2m
+                base = out["pred_points"].detach()
         return outs
 
 
@@ -190,5 +163,4 @@ def build_lane_decoder(cfg: ModelConfig, use_sd: bool, use_sat: bool) -> LaneDec
         num_proposals=cfg.num_proposals if use_sd else 0,
         sat_proposals=cfg.sat_proposals if use_sat else 0,
         sat_levels=cfg.decoder_sat_levels if use_sat else 0,
-        num_o2m=cfg.o2m_queries,
     )

@@ -35,7 +35,6 @@ from smartdata.geometry.region import DEFAULT_REGION, EgoRegion
 
 from ..dense_targets import cell_centres
 from ..proposal_slots import proposal_slots
-from .junction_connectors import ConnectorSettings, complete_junctions
 
 
 @dataclass(frozen=True)
@@ -204,12 +203,10 @@ def traced_proposals(
     k: int,
     num_points: int = 11,
     settings: TraceSettings = TraceSettings(),
-    connectors: ConnectorSettings | None = None,
 ) -> dict:
     """The dense heads' outputs for a batch → the ``k`` most confident traced lanes per frame as decoder
     proposals: ``proposals [B, k, P, 3]`` (normalised; 0.5 where empty), ``proposal_mask [B, k]``,
-    ``proposal_conf [B, k]``, ``proposal_topology [B, k, k]``, on the fields' device. With ``connectors``, the
-    traced lanes gain junction connectors (``junction_connectors``), which rank after them for the slots."""
+    ``proposal_conf [B, k]``, ``proposal_topology [B, k, k]``, on the fields' device."""
     heat = dense["heat"].detach().float().sigmoid()[:, 0].cpu().numpy()
     ends = dense["ends"].detach().float().sigmoid()[:, 0].cpu().numpy()
     direction = dense["direction"].detach().float().cpu().numpy()
@@ -217,9 +214,6 @@ def traced_proposals(
     slots = []
     for i in range(len(heat)):
         lanes = trace_lanes(heat[i], ends[i], direction[i], offset[i], num_points, settings)
-        points, confidence, topology = lanes.points_m, lanes.confidence, lanes.topology
-        if connectors is not None:
-            points, confidence, topology = complete_junctions(points, confidence, topology, connectors)
-        slots.append(proposal_slots(points, confidence, topology, k, num_points))
+        slots.append(proposal_slots(lanes.points_m, lanes.confidence, lanes.topology, k, num_points))
     device = dense["heat"].device
     return {key: torch.stack([s[key] for s in slots]).to(device) for key in slots[0]}

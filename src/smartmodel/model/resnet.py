@@ -101,17 +101,15 @@ class ResNet(nn.Module):
         """The last three stages (strides 8, 16, 32)."""
         return self.features(x)[1:]
 
-    def features(self, x: torch.Tensor, with_stem: bool = False) -> list[torch.Tensor]:
-        """All four stages (strides 4, 8, 16, 32); channels ``[width·e] + out_channels``. ``with_stem``: the stem's
-        output (stride 2, ``width`` channels) first."""
+    def features(self, x: torch.Tensor) -> list[torch.Tensor]:
+        """All four stages (strides 4, 8, 16, 32); channels ``[width·e] + out_channels``."""
         if self.fast and not self.training and not torch.is_grad_enabled():
-            return self._folded_features(x, with_stem)
+            return self._folded_features(x)
         s0 = self.relu(self.bn1(self.conv1(x)))
         s1 = self.layer1(self.maxpool(s0))
         s2 = self.layer2(s1)
         s3 = self.layer3(s2)
-        stages = [s1, s2, s3, self.layer4(s3)]
-        return [s0] + stages if with_stem else stages
+        return [s1, s2, s3, self.layer4(s3)]
 
     def _conv_bn_pairs(self) -> list[tuple[nn.Conv2d, nn.BatchNorm2d]]:
         """Every convolution with the BatchNorm after it: every block registers each ``bn`` right after its
@@ -129,7 +127,7 @@ class ResNet(nn.Module):
             out[conv] = (w, bn.bias - bn.running_mean * scale)
         return out
 
-    def _folded_features(self, x: torch.Tensor, with_stem: bool) -> list[torch.Tensor]:
+    def _folded_features(self, x: torch.Tensor) -> list[torch.Tensor]:
         # the folded weights' inputs: an optimiser step, load_state_dict or a statistics update invalidates them
         tensors = [
             t
@@ -156,4 +154,4 @@ class ResNet(nn.Module):
                     y = conv(blk.conv2, y, relu=False)
                 t = F.relu(y + idt, inplace=True)
             stages.append(t)
-        return [s0] + stages if with_stem else stages
+        return stages

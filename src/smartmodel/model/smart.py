@@ -15,7 +15,6 @@ Outputs: ``pred_logits [B, Q]``, ``pred_points [B, Q, 11, 3]`` (normalised), ``p
 from __future__ import annotations
 
 import torch
-import torch.nn.functional as F
 from torch import nn
 
 from smartdata.sd.encoding import NUM_ATTRIBUTES
@@ -23,16 +22,12 @@ from smartdata.sd.encoding import NUM_ATTRIBUTES
 from ..config import ModelConfig
 from .bev_fusion import build_bev_fusion
 from .dense_heads import DenseHeads
-from .field_refine import refine_lanes
-from .field_rescore import field_quality, rescored_logits
 from .heads import LaneHeads
-from .junction_connectors import ConnectorSettings
 from .lane_decoder import build_lane_decoder
 from .lane_tracing import TraceSettings, traced_proposals
 from .resnet import ResNet
 from .sd_encoder import SDEncoder
 from .sd_field import SDField
-from .sd_gap_fill import covered_m, gap_fill_mask
 
 QUERY_FREE, QUERY_SD, QUERY_TRACED = 0, 1, 2
 QUERY_SOURCES = ("free", "sd", "traced")  # out["query_source"] indexes this
@@ -72,31 +67,15 @@ class SMART(nn.Module):
         self.fusion = build_bev_fusion(cfg)
         self.decoder = build_lane_decoder(cfg, self.use_sd, self.use_sat)
         self.heads = LaneHeads(d, cfg.num_points, cfg.gcn_layers, cfg.topo_dim)
-        if cfg.dense_aux:  # on the satellite features (stride 4 or 2), else on the BEV map (SD only)
-            self.dense_heads = self._build_dense_heads(cfg, d)
-
-    def _build_dense_heads(self, cfg: ModelConfig, d: int) -> DenseHeads:
-        if not self.use_sat:
-            return DenseHeads(d)
-        c1 = self.backbone.layer1[-1].conv1.in_channels
-        if cfg.dense_stride == 2:  # stem + layer1 + layer2, reduced to 32 channels first (4× the cells of stride 4)
-            return DenseHeads(cfg.backbone_width + c1 + self.backbone.out_channels[0], hidden=32, reduce=True)
-        return DenseHeads(c1)
-
-    def _dense_input(self, feats: list[torch.Tensor]) -> torch.Tensor:
-        """The dense heads' input from the backbone's features (``with_stem`` when ``dense_stride`` is 2)."""
-        if self.cfg.dense_stride == 4:
-            return feats[0]
-        s0 = feats[0]
-        up = [F.interpolate(f, size=s0.shape[-2:], mode="bilinear", align_corners=False) for f in feats[1:3]]
-        return torch.cat([s0] + up, dim=1)
+        if cfg.dense_aux:  # on the stride-4 satellite features, else on the BEV map (SD only)
+            self.dense_heads = DenseHeads(self.backbone.layer1[-1].conv1.in_channels if self.use_sat else d)
 
     def bev_features(self, batch: dict) -> torch.Tensor:
         return self._encode(batch)[0]
 
     def _encode(self, batch: dict) -> tuple[torch.Tensor, list[torch.Tensor] | None, torch.Tensor | None]:
         """BEV features; when the decoder looks at the image directly, its finest satellite levels; with the dense
-        heads on the image, their input (``_dense_input``)."""
+        heads on the image, their input (the stride-4 features)."""
         sd_tokens = sd_mask = sat = field = fine = dense_in = None
         if self.use_sd:
             sd_mask = batch["sd_mask"]
@@ -105,10 +84,8 @@ class SMART(nn.Module):
                 field = self.sd_field(batch["sd_points"], batch["sd_attrs"], sd_mask, self.fusion.ref)  # [B, H·W, D]
         if self.use_sat:
             img = (batch["image"] - self.mean) / self.std
-            with_stem = self.cfg.dense_aux and self.cfg.dense_stride == 2
-            feats = self.backbone.features(img, with_stem=with_stem)
-            dense_in = self._dense_input(feats) if self.cfg.dense_aux else None
-            feats = feats[1:] if with_stem else feats
+            feats = self.backbone.features(img)
+            dense_in = feats[0] if self.cfg.dense_aux else None
             sat = [proj(f) for proj, f in zip(self.input_proj, feats[1:])]  # 3 × [B, D, h, w]
             if self.cfg.decoder_sat_levels:
                 fine = ([self.fine_proj(feats[0])] + sat)[: self.cfg.decoder_sat_levels]
@@ -117,13 +94,12 @@ class SMART(nn.Module):
     def forward(self, batch: dict) -> dict:
         bev, fine, dense_in = self._encode(batch)
         dense = None
-        if self.cfg.dense_aux and (self.training or self.decoder.num_sat or self.predicts_from_fields):
+        if self.cfg.dense_aux and (self.training or self.decoder.num_sat):
             dense = self.dense_heads(dense_in if self.use_sat else bev, self.cfg.dense_hw)
         proposals = {k: batch.get(k) for k in ("proposals", "proposal_mask", "proposal_conf", "proposal_topology")}
         if self.decoder.num_sat:  # lanes traced in the dense fields, after the SD proposals' slots
-            connectors = ConnectorSettings() if self.cfg.sat_connectors else None
             settings = TraceSettings(axis_walk=self.cfg.trace_axis)
-            traced = traced_proposals(dense, self.decoder.num_sat, settings=settings, connectors=connectors)
+            traced = traced_proposals(dense, self.decoder.num_sat, settings=settings)
             proposals = self._with_sat_proposals(proposals, traced)
         outs = self.decoder(
             bev,
@@ -137,11 +113,6 @@ class SMART(nn.Module):
         )
         out = outs[-1]
         out["query_source"] = self._query_source(proposals.get("proposal_mask"), out["pred_logits"])
-        if self.cfg.field_refine and not self.training:  # predictions only: the loss sees the decoder's own lanes
-            out["pred_points"] = refine_lanes(out["pred_points"], dense)
-        if self.cfg.field_rescore and not self.training:
-            quality = field_quality(out["pred_points"], dense)
-            out["pred_logits"] = rescored_logits(out["pred_logits"], quality, self.cfg.field_rescore)
         out["aux"] = outs[:-1]  # earlier layers' predictions, for the auxiliary losses
         out["bev"] = bev
         if dense is not None and self.training:  # training signal only: not part of the prediction
@@ -160,11 +131,6 @@ class SMART(nn.Module):
             source[:, :n] = torch.where(filled, kind.expand_as(filled), source[:, :n])
         return source
 
-    @property
-    def predicts_from_fields(self) -> bool:
-        """Whether the prediction reads the dense fields (``field_refine``, ``field_rescore``)."""
-        return self.cfg.field_refine or bool(self.cfg.field_rescore)
-
     def _with_sat_proposals(self, sd: dict, sat: dict) -> dict:
         """The decoder's proposal slots: the first ``num_sd`` SD proposals (when the SD modality is on), then the
         satellite ones; links only within each source."""
@@ -173,9 +139,6 @@ class SMART(nn.Module):
             return sat
         b, k = sat["proposal_mask"].shape
         sd_mask = sd["proposal_mask"][:, :n]
-        if self.cfg.sd_gap_fill_m:  # the image's lanes first; OSM proposals only where nothing was traced
-            covered = covered_m(sd["proposals"][:, :n], sat["proposals"], sat["proposal_mask"])
-            sd_mask = gap_fill_mask(sd_mask, covered, self.cfg.sd_gap_fill_m)
         topo = sat["proposal_topology"].new_zeros(b, n + k, n + k)
         topo[:, :n, :n] = sd["proposal_topology"][:, :n, :n]
         topo[:, n:, n:] = sat["proposal_topology"]
