@@ -1,15 +1,53 @@
 """Atomic file writes: write a temporary file in the same folder, fsync, then rename over the target.
 
 A reader never sees a half-written file, a killed writer leaves at most a ``.tmp-*`` file behind, and
-parallel writers of the same content are safe (the last rename wins, both are complete).
+parallel writers of the same content are safe (the last rename wins, both are complete), also from several
+machines on one shared filesystem (``mkstemp`` names are unique, ``rename`` is atomic on POSIX and NFS).
+A full disk or a file-size limit (ENOSPC, EDQUOT, EFBIG) is one :class:`OutputWriteError` naming the target;
+the temporary is removed and the target keeps its earlier content. Folders are published the same way
+(:func:`publish_folder`: render into a temporary folder, rename it into place; the first complete one wins).
 """
 
 from __future__ import annotations
 
+import errno
 import json
 import os
+import shutil
+import socket
 import tempfile
 from pathlib import Path
+
+DISK_FULL_ERRNOS = {errno.ENOSPC: "no space left on the device", errno.EFBIG: "file too large (a file-size limit)"}
+if hasattr(errno, "EDQUOT"):
+    DISK_FULL_ERRNOS[errno.EDQUOT] = "disk quota exceeded"
+
+
+def disk_full_problem(exc: BaseException) -> str | None:
+    """What a write failure means when it is a full disk or a size limit (None otherwise); torch's writer reports
+    those as a RuntimeError ("file write failed"), so the chain of causes is searched too."""
+    seen = 0
+    while exc is not None and seen < 8:
+        if isinstance(exc, OSError) and exc.errno in DISK_FULL_ERRNOS:
+            return DISK_FULL_ERRNOS[exc.errno]
+        text = str(exc) if isinstance(exc, RuntimeError) else ""
+        if "No space left on device" in text:
+            return DISK_FULL_ERRNOS[errno.ENOSPC]
+        if "File too large" in text:
+            return DISK_FULL_ERRNOS[errno.EFBIG]
+        if "file write failed" in text or "PytorchStreamWriter" in text or "inline_container" in text:  # torch.save
+            return "the write failed (no space left on the device, or a file-size limit)"
+        exc, seen = exc.__cause__ or exc.__context__, seen + 1
+    return None
+
+
+def raise_if_disk_full(exc: BaseException, target: str | Path) -> None:
+    """Re-raise a full disk / size limit while writing ``target`` as one :class:`OutputWriteError`."""
+    problem = disk_full_problem(exc)
+    if problem is not None:
+        from .errors import OutputWriteError
+
+        raise OutputWriteError(target, f"{problem}; free space (or raise the limit) and rerun") from None
 
 
 def atomic_write_bytes(path: str | Path, data: bytes) -> None:
@@ -22,11 +60,12 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> None:
             os.fsync(fh.fileno())
         os.chmod(tmp, default_file_mode())
         os.replace(tmp, target)
-    except BaseException:
+    except BaseException as exc:
         try:
             os.unlink(tmp)
         except FileNotFoundError:
             pass
+        raise_if_disk_full(exc, target)
         raise
 
 
@@ -34,13 +73,81 @@ def make_temp(target: Path) -> tuple[int, str]:
     """A temporary file beside ``target`` (folder created); an unwritable folder is one error naming it."""
     try:
         target.parent.mkdir(parents=True, exist_ok=True)
-        return tempfile.mkstemp(prefix=f".tmp-{target.name}.", dir=target.parent)
+        return tempfile.mkstemp(prefix=f".tmp-{target.name}.{temp_tag()}.", dir=target.parent)
     except PermissionError:
         from .errors import InputFileError
 
         raise InputFileError(
             target.parent, f"cannot write {target.name} here (permission denied); choose a writable output folder"
         ) from None
+    except OSError as exc:
+        raise_if_disk_full(exc, target)
+        raise
+
+
+def temp_tag() -> str:
+    """``<host>.<pid>``: which machine and process made a temporary (stale ones of dead processes can be told)."""
+    host = "".join(c if c.isalnum() or c in "-_" else "_" for c in socket.gethostname())[:40] or "host"
+    return f"{host}.{os.getpid()}"
+
+
+def publish_folder(folder: Path, fill) -> bool:
+    """Make ``folder`` by ``fill(tmp)`` into a fresh temporary folder beside it, then rename it into place.
+
+    Concurrent publishers (processes, machines) each fill their own temporary; the first rename wins and the
+    others drop theirs, so a reader sees either no folder or a complete one, never a folder being filled.
+    Returns whether this call published it. ``folder`` must not exist already (callers check its marker file).
+    """
+    folder.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".tmp-{folder.name}.{temp_tag()}.", dir=folder.parent))
+    try:
+        fill(tmp)
+        os.chmod(tmp, 0o777 & ~_umask())
+        try:
+            os.rename(tmp, folder)  # fails when another publisher's complete folder is already there
+            return True
+        except OSError as exc:
+            if exc.errno not in (errno.ENOTEMPTY, errno.EEXIST) or not folder.is_dir():
+                raise
+            return False
+    except BaseException as exc:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise_if_disk_full(exc, folder)
+        raise
+    finally:
+        if tmp.exists():
+            shutil.rmtree(tmp, ignore_errors=True)
+
+
+def remove_stale_temps(folder: Path) -> int:
+    """Remove the temporaries in ``folder`` (not below it) left by dead processes of this host (kill -9, a lost
+    power supply); those of live processes, and of other hosts, stay. Returns how many were removed."""
+    from .folder_lock import pid_alive
+
+    me = temp_tag().split(".")[0]
+    removed = 0
+    try:
+        entries = list(Path(folder).iterdir())
+    except OSError:
+        return 0
+    for e in entries:
+        if not e.name.startswith(".tmp-"):
+            continue
+        parts = e.name.rsplit(".", 3)
+        if len(parts) != 4 or parts[1] != me or not parts[2].isdigit() or pid_alive(int(parts[2])):
+            continue
+        if e.is_dir() and not e.is_symlink():
+            shutil.rmtree(e, ignore_errors=True)
+        else:
+            e.unlink(missing_ok=True)
+        removed += 1
+    return removed
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
 
 
 def default_file_mode() -> int:

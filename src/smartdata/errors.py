@@ -44,3 +44,18 @@ class AuthError(SourceError):
 
 class CacheMissError(SourceError):
     """Cache-only mode was asked for and the item is not in the cache."""
+
+
+class OutputWriteError(SmartDataError):
+    """A file could not be written: the disk is full (ENOSPC, EDQUOT) or the file hit a size limit (EFBIG).
+
+    Raised by every writer of ``smartdata`` with the file's name; the earlier files are left as they were."""
+
+    def __init__(self, path: str | Path, problem: str) -> None:
+        self.path = str(path)
+        self.problem = problem
+        super().__init__(f"{self.path}: {problem}")
+
+
+class FolderBusyError(SmartDataError):
+    """Another live process (a build, a training run) holds the lock of the folder this command would write."""

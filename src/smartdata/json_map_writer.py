@@ -3,7 +3,8 @@ in memory for a whole dataset.
 
 ``JsonMapWriter`` writes ``{key: value, …}`` with the same bytes as ``json.dumps(mapping, indent=1) + "\\n"``
 (what ``atomic.atomic_write_json`` writes), into a temporary file that replaces the target only when the run
-completes (``close()``, or leaving the ``with`` block without an exception); an interrupted run leaves nothing.
+completes (``close()``, or leaving the ``with`` block without an exception); an interrupted run leaves nothing,
+and a full disk is one ``OutputWriteError`` naming the target (the earlier file of that name is kept).
 """
 
 from __future__ import annotations
@@ -12,7 +13,7 @@ import json
 import os
 from pathlib import Path
 
-from .atomic import CloseOrAbort, default_file_mode, make_temp
+from .atomic import CloseOrAbort, default_file_mode, make_temp, raise_if_disk_full
 
 
 class JsonMapWriter(CloseOrAbort):
@@ -24,17 +25,29 @@ class JsonMapWriter(CloseOrAbort):
 
     def write(self, frame_id: str, frame: dict) -> None:
         body = json.dumps(frame, indent=1).replace("\n", "\n ")
-        self._fh.write(("{\n" if self.count == 0 else ",\n") + f" {json.dumps(frame_id)}: {body}")
+        try:
+            self._fh.write(("{\n" if self.count == 0 else ",\n") + f" {json.dumps(frame_id)}: {body}")
+        except OSError as exc:
+            raise_if_disk_full(exc, self.path)
+            raise
         self.count += 1
 
     def close(self) -> None:
-        self._fh.write("{}\n" if self.count == 0 else "\n}\n")
-        self._fh.flush()
-        os.fsync(self._fh.fileno())
-        self._fh.close()
-        os.chmod(self._tmp, default_file_mode())
-        os.replace(self._tmp, self.path)
+        try:
+            self._fh.write("{}\n" if self.count == 0 else "\n}\n")
+            self._fh.flush()
+            os.fsync(self._fh.fileno())
+            self._fh.close()
+            os.chmod(self._tmp, default_file_mode())
+            os.replace(self._tmp, self.path)
+        except BaseException as exc:  # a full disk, or Ctrl-C before the rename: no temporary is left
+            self.abort()
+            raise_if_disk_full(exc, self.path)
+            raise
 
     def abort(self) -> None:
-        self._fh.close()
+        try:
+            self._fh.close()  # flushing the buffer fails again on a full disk: the file is dropped anyway
+        except OSError:
+            pass
         Path(self._tmp).unlink(missing_ok=True)

@@ -52,6 +52,9 @@ def resample_by_arc_length(points: np.ndarray, num_points: int) -> np.ndarray:
     return out
 
 
+PARALLEL_EPS_M = 1e-9  # |dx| or |dy| of a segment below a nanometre: parallel to that edge (qk / pk would overflow)
+
+
 def _clip_intervals(p0: np.ndarray, d: np.ndarray, region: EgoRegion) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Liang–Barsky for all segments at once: (t0 [S], t1 [S], inside [S]) of p0 + t·d within the box."""
     t0 = np.zeros(len(p0))
@@ -64,7 +67,7 @@ def _clip_intervals(p0: np.ndarray, d: np.ndarray, region: EgoRegion) -> tuple[n
             (-d[:, 1], p0[:, 1] - region.y_min_m),
             (d[:, 1], region.y_max_m - p0[:, 1]),
         ):
-            parallel = pk == 0.0
+            parallel = np.abs(pk) <= PARALLEL_EPS_M  # a segment this flat along the axis never crosses the edge
             ok &= ~(parallel & (qk < 0.0))
             r = qk / np.where(parallel, 1.0, pk)
             t0 = np.where(~parallel & (pk < 0.0), np.maximum(t0, r), t0)

@@ -23,6 +23,7 @@ from pathlib import Path
 
 import osmium
 
+from ..atomic import default_file_mode, raise_if_disk_full, temp_tag
 from ..errors import InputFileError
 from .footprint_cells import _LON_SPAN, CELL_DEG, FootprintCells
 
@@ -59,6 +60,7 @@ def clip_osm_file(
     codes = cells.codes
     floor = math.floor
     inside: set[int] = set()
+    tmp: Path | None = None
     try:
         box = _header_box(src)
         for n in osmium.FileProcessor(str(src), osmium.osm.NODE):  # pass 1
@@ -82,8 +84,7 @@ def clip_osm_file(
             header.add_box(box)
         header.set("generator", f"smart sd clip v{CLIP_VERSION}")
         out.parent.mkdir(parents=True, exist_ok=True)
-        tmp = out.with_name(f".tmp-{os.getpid()}-{out.name}")
-        tmp.unlink(missing_ok=True)
+        tmp = out.with_name(f".tmp-{out.name}.{temp_tag()}.{os.urandom(4).hex()}.osm.pbf")  # unique per writer
         written = 0
         writer = osmium.SimpleWriter(str(tmp), header=header)
         try:  # pass 3: nodes first, then ways (the order readers with a location table need)
@@ -94,9 +95,24 @@ def clip_osm_file(
             for w in osmium.FileProcessor(str(src), osmium.osm.WAY).with_filter(osmium.filter.KeyFilter("highway")):
                 if w.id in keep_ways:
                     writer.add_way(w)
-        finally:
             writer.close()
-        os.replace(tmp, out)
-    except RuntimeError as exc:
-        raise InputFileError(src, f"corrupt or truncated OSM file ({exc})") from None
+        except BaseException:
+            _close_quietly(writer)
+            raise
+        os.chmod(tmp, default_file_mode())
+        os.replace(tmp, out)  # concurrent clippers of the same key write the same bytes: the last rename wins
+    except BaseException as exc:
+        if tmp is not None:
+            tmp.unlink(missing_ok=True)
+        raise_if_disk_full(exc, out)
+        if isinstance(exc, RuntimeError):
+            raise InputFileError(src, f"corrupt or truncated OSM file ({exc})") from None
+        raise
     return ClipReport(str(src), str(out), n_inside, len(keep_ways), written, time.perf_counter() - t0)
+
+
+def _close_quietly(writer) -> None:
+    try:
+        writer.close()
+    except (RuntimeError, OSError):
+        pass

@@ -1,4 +1,5 @@
-"""Writing one shard atomically: zstd-compressed Parquet, row groups sized for streaming."""
+"""Writing one shard atomically: zstd-compressed Parquet, row groups sized for streaming; a full disk is one
+``OutputWriteError`` naming the shard, and leaves no partial file."""
 
 from __future__ import annotations
 
@@ -9,7 +10,7 @@ from pathlib import Path
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from ..atomic import default_file_mode, make_temp
+from ..atomic import default_file_mode, make_temp, raise_if_disk_full
 from .schema import SCHEMA
 
 
@@ -31,8 +32,9 @@ def write_shard(path: str | Path, rows: list[dict], row_group_rows: int = 64) ->
         os.chmod(tmp, default_file_mode())
         size = os.path.getsize(tmp)
         os.replace(tmp, path)
-    except BaseException:
+    except BaseException as exc:
         Path(tmp).unlink(missing_ok=True)
+        raise_if_disk_full(exc, path)
         raise
     return {"rows": table.num_rows, "bytes": size, "sha256": digest.hexdigest()}
 
