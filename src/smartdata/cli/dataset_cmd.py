@@ -44,6 +44,12 @@ def build_cmd(
     result = build_dataset(cfg, out, workers, executor, overwrite, strict, console)
     if result.up_to_date:
         return
+    problem = quality_problem(result.manifest, cfg.max_skipped_fraction, out)
+    if problem:  # a short report: the reasons by kind, the file listing every skipped frame
+        console.print("[red]build failed[/red]: ", end="")
+        console.print(problem, highlight=False, soft_wrap=True, markup=False)
+        console.print(f"dataset: {out} ({result.manifest['counts']['frames']} frames in {result.seconds:.1f} s)")
+        raise typer.Exit(1)
     reader = DatasetReader(out)
     cities = Counter(r["city"] for r in reader.iter_rows(columns=["city", "frame_id"]))
     print_summary(result.manifest, console, cities)
@@ -56,10 +62,6 @@ def build_cmd(
         write_preview(best, out / "preview.png")
         console.print(f"preview of {best['frame_id']}: {out / 'preview.png'}")
     console.print(f"dataset: {out} ({result.manifest['counts']['frames']} frames in {result.seconds:.1f} s)")
-    problem = quality_problem(result.manifest, cfg.max_skipped_fraction)
-    if problem:
-        console.print(f"[red]build failed[/red]: {problem}")
-        raise typer.Exit(1)
 
 
 @app.command("plan")

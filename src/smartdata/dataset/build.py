@@ -17,16 +17,23 @@
   dataset of the same pipeline and inputs says "up to date" and changes nothing.
 * Manifest: schema version, pipeline, sources and versions (each HD map with its format, sha256 and the
   licence note of its folder), counts, every shard (rows, bytes, sha256), skipped inputs and frames with
-  reasons; rewritten atomically after every build (appends included).
+  reasons; rewritten atomically after every build (appends included). The skipped inputs and frames also go
+  to ``skipped.jsonl`` (one JSON object a line), which a failed build's short summary names.
+* Before any work (``preflight.py``): missing or unreadable roots and OSM files, roots without inputs.
+* Faults: one build per output folder (``.smart-build.lock``, ``folder_lock.py``; temporaries of killed builds
+  are removed under it). Shared caches are safe under concurrent builds on several processes or machines:
+  files are written atomically, simulated imagery is rendered into a temporary folder that is renamed into
+  place (``atomic.publish_folder``; one renderer per folder where the filesystem has locks).
 """
 
 from __future__ import annotations
 
+import fcntl
 import hashlib
 import json
+import os
 import shutil
 import time
-from collections import Counter
 from dataclasses import dataclass
 from importlib import metadata
 from pathlib import Path
@@ -36,8 +43,9 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 from rich.text import Text
 
 from .. import __version__
-from ..atomic import atomic_write_json
+from ..atomic import atomic_write_json, publish_folder, remove_stale_temps, temp_tag
 from ..errors import ConfigError, SmartDataError
+from ..folder_lock import FolderLock
 from ..hdmap.licence import licence_note
 from ..shards.schema import SCHEMA_VERSION
 from ..sim import SIMULATED_LABEL
@@ -47,14 +55,18 @@ from .inputs import BuildInput, HDMapInput, discover_build_inputs, input_key
 from .pipeline_config import DERIVED, PER_INPUT, PipelineConfig
 from .plan import FramePlan, PlanRequest, plan_frames
 from .plan_report import PlanReport, make_plan_report, print_plan
+from .preflight import check_before_work, check_found_inputs
 from .sd_extracts import SDPlan, prepare_extracts, uses_extracts
+from .skip_summary import summary_lines, write_skipped_file
 from .task import ImageryPlan, TaskSpec
 
 PLAN_FILE = "_progress/plan.json"
-OURS = ("shards", "_progress", "manifest.json", "preview.png", "splits.json")  # what --overwrite may delete
+OURS = ("shards", "_progress", "manifest.json", "preview.png", "splits.json", "skipped.jsonl")  # --overwrite deletes
+BUILD_LOCK = ".smart-build.lock"
+SKIPPED_FILE = "skipped.jsonl"
 AV2_LICENCE = "CC BY-NC-SA 4.0, © 2022 Argo AI, LLC"
 HDMAP_RENDERER_VERSION = 1
-MAX_SKIP_LINES = 50
+MAX_SKIP_LINES = 10  # skipped inputs listed one a line; more are summarised by kind
 
 
 @dataclass
@@ -144,13 +156,13 @@ def _sim_imagery(cfg: PipelineConfig, inputs: list[BuildInput], plan: FramePlan,
         h.update(f"seed={cfg.imagery.seed};zoom={cfg.imagery.zoom};renderer=1".encode())
         name = f"{city}-{h.hexdigest()[:12]}"
         folder = Path(cfg.cache_root) / "sim_imagery" / name
-        if not (folder / "imagery.json").is_file():
-            console.print(f"rendering simulated imagery for {city} ({len(maps)} maps) → {folder}")
-            tmp = folder.with_name(f".tmp-{name}")
-            shutil.rmtree(tmp, ignore_errors=True)
-            render_imagery_for_maps(sorted(maps), city, tmp, cfg.imagery.seed, cfg.imagery.zoom)
-            shutil.rmtree(folder, ignore_errors=True)
-            tmp.rename(folder)
+        render_once(
+            folder,
+            lambda tmp, maps=maps, city=city: render_imagery_for_maps(
+                sorted(maps), city, tmp, cfg.imagery.seed, cfg.imagery.zoom
+            ),
+            lambda: console.print(f"rendering simulated imagery for {city} ({len(maps)} maps) → {folder}"),
+        )
         specs[city] = str(folder)
         labels[city] = f"{SIMULATED_LABEL}:smart-sim-imagery:{name}"
     map_specs, map_labels = {}, {}
@@ -174,14 +186,45 @@ def _hd_map_imagery(cfg: PipelineConfig, item: HDMapInput, frames_xy_m, console:
     h.update(f"seed={cfg.imagery.seed};zoom={cfg.imagery.zoom};renderer={HDMAP_RENDERER_VERSION}".encode())
     name = f"hdmap-{map_sha[:8]}-{h.hexdigest()[:12]}"
     folder = Path(cfg.cache_root) / "sim_imagery" / name
-    if not (folder / "imagery.json").is_file():
-        console.print(f"rendering simulated imagery for {item.path.name} ({len(frames_xy_m)} frames) → {folder}")
-        tmp = folder.with_name(f".tmp-{name}")
-        shutil.rmtree(tmp, ignore_errors=True)
-        render_lane_map_imagery(read_hd_map(item.path), frames_xy_m, tmp, cfg.imagery.seed, cfg.imagery.zoom)
-        shutil.rmtree(folder, ignore_errors=True)
-        tmp.rename(folder)
+    render_once(
+        folder,
+        lambda tmp: render_lane_map_imagery(
+            read_hd_map(item.path), frames_xy_m, tmp, cfg.imagery.seed, cfg.imagery.zoom
+        ),
+        lambda: console.print(
+            f"rendering simulated imagery for {item.path.name} ({len(frames_xy_m)} frames) → {folder}"
+        ),
+    )
     return folder
+
+
+def render_once(folder: Path, render, announce) -> None:
+    """``folder`` of the shared cache (``imagery.json`` marks it complete), rendered by ``render(tmp)`` unless a
+    build, here or on another machine, has published it already. Renderers of one folder take turns on a lock
+    beside it (where the filesystem has locks; without them both render and the first rename wins)."""
+    if (folder / "imagery.json").is_file():
+        return
+    folder.parent.mkdir(parents=True, exist_ok=True)
+    remove_stale_temps(folder.parent)
+    fd = os.open(folder.parent / f".{folder.name}.lock", os.O_RDWR | os.O_CREAT, 0o666)
+    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX)  # waits while another build renders this folder
+        except OSError:
+            pass  # no locks here: publish_folder alone keeps readers safe
+        if (folder / "imagery.json").is_file():
+            return
+        if folder.exists():  # an incomplete folder (of an older version of this code): set aside, then removed
+            aside = folder.with_name(f".tmp-{folder.name}.{temp_tag()}.stale")
+            try:
+                os.rename(folder, aside)
+            except OSError:
+                pass
+            shutil.rmtree(aside, ignore_errors=True)
+        announce()
+        publish_folder(folder, render)
+    finally:
+        os.close(fd)
 
 
 def _network_imagery(cfg: PipelineConfig, plan: FramePlan, report: PlanReport, console: Console) -> ImageryPlan:
@@ -292,7 +335,7 @@ def _prepare_out_dir(out: Path, cfg: PipelineConfig, overwrite: bool) -> dict | 
     """
     plan_path = out / PLAN_FILE
     manifest_path = out / "manifest.json"
-    if not (out.exists() and any(out.iterdir())):
+    if not (out.exists() and any(p.name != BUILD_LOCK for p in out.iterdir())):
         out.mkdir(parents=True, exist_ok=True)
         return None
     ours = manifest_path.exists() or plan_path.exists()
@@ -363,8 +406,28 @@ def build_dataset(
     out = Path(out)
     if executor not in EXECUTORS:
         raise ConfigError(f"unknown executor {executor!r}: use local or ray")
+    if out.exists() and not out.is_dir():
+        raise ConfigError(f"--out {out} is a file, not a dataset folder; pick another --out")
+    check_before_work(cfg)
+    with FolderLock(out, BUILD_LOCK, "another dataset build"):
+        return _build_locked(cfg, out, workers, executor, overwrite, strict, console, t0)
+
+
+def _build_locked(
+    cfg: PipelineConfig,
+    out: Path,
+    workers: int | None,
+    executor: str,
+    overwrite: bool,
+    strict: bool,
+    console: Console,
+    t0: float,
+) -> BuildResult:
     previous = _prepare_out_dir(out, cfg, overwrite)
+    for sub in (out, out / "shards", out / "_progress"):
+        remove_stale_temps(sub)  # of a build killed here (kill -9); this build holds the folder's lock
     inputs, root_errors = discover_all(cfg, strict)
+    check_found_inputs(cfg, len(inputs), root_errors)
     check_inputs_fit(cfg, inputs)
     task_inputs, n_new = _assign_tasks(previous, inputs, cfg.inputs_per_task)
     manifest_path = out / "manifest.json"
@@ -425,28 +488,34 @@ def build_dataset(
     manifest = _write_manifest(
         out, cfg, specs, inputs, imagery, root_errors, time.perf_counter() - t0, workers, executor
     )
+    write_skipped_file(out / SKIPPED_FILE, manifest["skipped"])
     input_skips = [s for s in manifest["skipped"] if s["frame_id"] is None]
-    for s in input_skips[:MAX_SKIP_LINES]:
-        console.print(Text.assemble(("skipped input ", "yellow"), s["reason"]), highlight=False, soft_wrap=True)
-    if len(input_skips) > MAX_SKIP_LINES:
-        console.print(f"… and {len(input_skips) - MAX_SKIP_LINES} more skipped inputs (manifest.json: skipped)")
+    if len(input_skips) <= MAX_SKIP_LINES:
+        for s in input_skips:
+            console.print(Text.assemble(("skipped input ", "yellow"), s["reason"]), highlight=False, soft_wrap=True)
+    else:
+        for line in summary_lines(input_skips, out / SKIPPED_FILE):
+            console.print(line, highlight=False, soft_wrap=True, markup=False)
     return BuildResult(out, manifest, time.perf_counter() - t0, new_tasks=len(todo))
 
 
-def quality_problem(manifest: dict, max_skipped_fraction: float) -> str | None:
-    """Why a finished build must count as failed (0 frames, or too many frames skipped), with the top reasons."""
+def quality_problem(manifest: dict, max_skipped_fraction: float, out: Path | None = None) -> str | None:
+    """Why a finished build must count as failed (0 frames, or too many frames skipped): a headline, then the
+    skip reasons grouped by kind (count and one example each) and the file that lists every one (≤ 10 lines)."""
     c = manifest["counts"]
     total = c["frames"] + c["frames_skipped"]
-    reasons = Counter(s["reason"] for s in manifest["skipped"])
-    top = "; ".join(f"{n} × {r[:160]}" for r, n in reasons.most_common(5))
     if c["frames"] == 0:
-        return f"the build produced 0 frames. Top skip reasons: {top or 'no inputs found under [inputs] roots'}"
-    if total and c["frames_skipped"] / total > max_skipped_fraction:
-        return (
+        head = "the build produced 0 frames"
+    elif total and c["frames_skipped"] / total > max_skipped_fraction:
+        head = (
             f"{c['frames_skipped']} of {total} frames were skipped, more than [output] max_skipped_fraction = "
-            f"{max_skipped_fraction:g}. Top skip reasons: {top}"
+            f"{max_skipped_fraction:g}"
         )
-    return None
+    else:
+        return None
+    skipped = manifest["skipped"]
+    listed = out / SKIPPED_FILE if out is not None and (out / SKIPPED_FILE).is_file() else None
+    return "\n".join([head, *summary_lines(skipped, listed)] if skipped else [head])
 
 
 def _record_ok(out: Path, task_id: int) -> bool:

@@ -7,6 +7,8 @@ from collections import Counter
 from rich.console import Console
 from rich.table import Table
 
+from .skip_summary import EXAMPLE_CHARS, MAX_KINDS, group_skips
+
 
 def print_summary(manifest: dict, console: Console, city_counts: Counter | None = None) -> None:
     c = manifest["counts"]
@@ -29,9 +31,9 @@ def print_summary(manifest: dict, console: Console, city_counts: Counter | None 
     console.print(t)
     skipped = manifest.get("skipped", [])
     if skipped:
-        s = Table(title=f"skipped ({len(skipped)})")
-        s.add_column("input / frame")
-        s.add_column("reason")
-        for item in skipped[:20]:
-            s.add_row(item["frame_id"] or item["input"], item["reason"][:100])
+        s = Table(title=f"skipped ({len(skipped)}, by reason; every one in skipped.jsonl)")
+        s.add_column("count", justify="right")
+        s.add_column("reason (one example)")
+        for g in group_skips(skipped)[:MAX_KINDS]:
+            s.add_row(str(g.count), g.example[:EXAMPLE_CHARS])
         console.print(s)

@@ -8,6 +8,9 @@
   Retry-After (or backoff) delay and halves its rate (at most once a second, so one burst of 429s counts
   once), which then recovers by 10 % per successful tile back to ``rate_limit_rps``;
 * 401/403 stop the whole run at once (``AuthError``); 404 marks the tile missing;
+* a source that answers nothing but errors to the first ``FAIL_FAST_AFTER`` tiles of a prefetch (a wrong URL
+  template, tileset or zoom; a server that is down) stops the prefetch with one ``SourceError`` naming the
+  source, its commonest answer and an example tile, instead of trying every tile of every frame;
 * each response validated: status, content type, decodes as an image of the expected size;
 * URLs are redacted in every log line and message (and urllib3's own debug log is filtered).
 """
@@ -35,6 +38,7 @@ from .sources import TileNotFound, XYZTemplateSource
 from .tile_math import TileId
 
 log = logging.getLogger("smartdata.tiles")
+FAIL_FAST_AFTER = 16  # tiles answered, none of them with an image: the source is wrong or down
 
 
 class _RedactFilter(logging.Filter):
@@ -138,6 +142,7 @@ class TileFetcher:
         self._lock = threading.Lock()
         self.report = FetchReport()
         self._rng = random.Random(0)
+        self._stop = threading.Event()  # set when a prefetch gives up: tiles in flight stop retrying
 
     # -- one tile -------------------------------------------------------------------------------
     def get(self, tile: TileId) -> bytes:
@@ -198,7 +203,7 @@ class TileFetcher:
                     retry_after = parse_retry_after(resp.headers.get("Retry-After"))
                 else:
                     raise SourceError(f"{shown}: HTTP {status}; check the source URL template")
-            if attempt == self.policy.max_attempts:
+            if attempt == self.policy.max_attempts or self._stop.is_set():
                 break
             delay = self.policy.delay_s(attempt, retry_after, self._rng)
             with self._lock:
@@ -208,7 +213,9 @@ class TileFetcher:
                 self.limiter.slow_down(delay)  # the next acquire() of every thread waits out the pause
             else:
                 self.sleep(delay)
-        raise NetworkError(f"{shown}: gave up after {self.policy.max_attempts} attempts ({last})")
+        exc = NetworkError(f"{shown}: gave up after {self.policy.max_attempts} attempts ({last})")
+        exc.answer = last  # what the server answered, for the prefetch's fail-fast summary
+        raise exc
 
     # -- many tiles -----------------------------------------------------------------------------
     def prefetch(self, tiles: Iterable[TileId], on_done: Callable[[int], None] | None = None) -> FetchReport:
@@ -222,22 +229,45 @@ class TileFetcher:
                 f"{len(todo)} of {len(unique)} tiles of {self.source.name} are not in the cache (cache-only mode)"
             )
 
-        abort = threading.Event()
+        abort = self._stop
+        abort.clear()
+        answers: Counter = Counter()  # answers to the tiles fetched so far ("ok" for an image)
+        first_failure: list[TileId] = []
+
+        def note(t: TileId, answer: str) -> None:
+            with self._lock:
+                answers[answer] += 1
+                if answer != "ok" and not first_failure:
+                    first_failure.append(t)
+                n = sum(answers.values())
+                dead = n >= FAIL_FAST_AFTER and not answers["ok"]
+            if dead and not abort.is_set():
+                abort.set()
+                common, k = answers.most_common(1)[0]
+                e = first_failure[0]
+                raise SourceError(
+                    f"imagery source {redact_text(self.source.display_template)} answered {common} to "
+                    f"{'each' if k == n else f'{k}'} of its first {n} tile requests and no image to any (e.g. tile "
+                    f"{e.z}/{e.x}/{e.y}); fix [imagery] source (URL template, tileset, zoom) or retry when it is up"
+                )
 
         def one(t: TileId) -> None:
             if abort.is_set():
                 return
             try:
                 self.get(t)
+                note(t, "ok")
             except AuthError:
                 abort.set()
                 raise
             except TileNotFound:
                 with self._lock:
                     self.report.missing.append(t)
+                note(t, "HTTP 404 (no such tile)")
             except NetworkError as exc:
                 with self._lock:
                     self.report.failed.append((t, str(exc)))
+                note(t, getattr(exc, "answer", "") or "errors")
             finally:
                 if on_done:
                     on_done(1)
