@@ -9,13 +9,14 @@ from __future__ import annotations
 
 import os
 import pickle
+import warnings
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import torch
 
-from smartdata.atomic import default_file_mode, make_temp
+from smartdata.atomic import default_file_mode, make_temp, raise_if_disk_full
 from smartdata.shards.writer import file_sha256
 
 from .config import ModelConfig, config_from_checkpoint
@@ -51,8 +52,9 @@ def save_checkpoint(path: Path, *, model, opt, sched, scaler, step: int, mcfg, t
         torch.save(state, tmp)
         os.chmod(tmp, default_file_mode())
         os.replace(tmp, path)
-    except BaseException:
+    except BaseException as exc:
         Path(tmp).unlink(missing_ok=True)
+        raise_if_disk_full(exc, path)  # one line naming the file; the previous checkpoint stays as it was
         raise
 
 
@@ -61,14 +63,35 @@ def load_checkpoint(ckpt: str | Path) -> dict:
     if not p.is_file():
         hint = " (train into this folder first, or drop --resume)" if Path(ckpt).is_dir() else ""
         raise DataError(f"{p}: checkpoint not found{hint}")
+    if p.stat().st_size == 0:
+        raise DataError(f"{p}: not a smart checkpoint (the file is empty)")
     try:
-        state = torch.load(p, map_location="cpu", weights_only=True)
-    except (pickle.UnpicklingError, RuntimeError, EOFError, OSError, ValueError, AttributeError) as exc:
-        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        raise DataError(f"{p}: not a smart checkpoint ({first[:160]})") from None
+        with warnings.catch_warnings():  # torch warns about pickle protocols of files that are not ours
+            warnings.simplefilter("ignore")
+            state = torch.load(p, map_location="cpu", weights_only=True)
+    except pickle.UnpicklingError:
+        raise DataError(
+            f"{p}: not a smart checkpoint (it holds Python objects other than tensors and plain data, which "
+            "smart never loads)"
+        ) from None
+    except EOFError as exc:
+        raise DataError(f"{p}: not a smart checkpoint, or a truncated one ({_first_line(exc)})") from None
+    except PermissionError:
+        raise DataError(f"{p}: cannot read the checkpoint (permission denied)") from None
+    except Exception as exc:  # noqa: BLE001  text, a zip of something else, a truncated file: torch raises anything
+        raise DataError(f"{p}: not a smart checkpoint, or a truncated one ({_first_line(exc)})") from None
     if not isinstance(state, dict) or not {"model", "model_config", "step"} <= set(state):
         raise DataError(f"{p}: not a smart checkpoint (no model / model_config / step entries)")
+    if not isinstance(state["model"], dict) or not isinstance(state["model_config"], dict):
+        raise DataError(f"{p}: not a smart checkpoint (model / model_config are not tables)")
     return state
+
+
+def _first_line(exc: BaseException) -> str:
+    """The first line of torch's message (some span pages), or the exception's name (``KeyError: 101``)."""
+    text = str(exc).strip()
+    first = text.splitlines()[0] if text else ""
+    return (f"{type(exc).__name__}: {first}" if isinstance(exc, (KeyError, IndexError)) or not first else first)[:160]
 
 
 def file_digest(ckpt: str | Path) -> str:

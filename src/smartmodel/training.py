@@ -29,6 +29,7 @@ from .distributed import DistContext, any_rank, barrier, init_distributed
 from .engine import evaluate, train_one_step
 from .errors import DataError
 from .imagery_registration import registered_config
+from .run_lock import holds_run_lock
 from .schedule import BudgetClock, make_optimizer
 from .shard_index import RowGroupIndex
 from .tensorboard_log import TB_DIR, TensorBoardLog
@@ -159,6 +160,7 @@ def _progress(total: int, start: int):
     return bar, task
 
 
+@holds_run_lock  # one trainer per run folder (run.lock): a second one stops before touching it
 def train(
     tcfg: TrainConfig,
     data_dir: str | Path,

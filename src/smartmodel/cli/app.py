@@ -4,6 +4,8 @@
 * expected errors (``SmartDataError``, ``SmartModelError``): one line on stderr naming the file and the problem,
   exit 2 (``--debug`` before the sub-command shows the traceback);
 * Ctrl-C: "interrupted", exit 130 (every command writes its files atomically, so nothing is left half-written);
+* a full disk or a file-size limit (ENOSPC, EDQUOT, EFBIG; SIGXFSZ is ignored so that the write fails instead of
+  killing the process): one line naming the file when the writer knows it, exit 2; earlier files stay intact;
 * anything else is a bug: one line, exit 1 (``--debug`` for the traceback).
 
 Sub-commands are imported only when they run (``COMMANDS``): ``smart eval`` loads the evaluator, not the dataset
@@ -13,10 +15,12 @@ builder; ``smart --help`` and unknown commands load them all, so that click can 
 from __future__ import annotations
 
 import importlib
+import signal
 import sys
 
 import typer
 
+from smartdata.atomic import disk_full_problem
 from smartdata.errors import SmartDataError
 
 from ..errors import SmartModelError
@@ -82,6 +86,8 @@ def _command_of(args: list[str]) -> str | None:
 def main(argv: list[str] | None = None) -> None:
     args = list(sys.argv[1:] if argv is None else argv)
     debug = "--debug" in args
+    if hasattr(signal, "SIGXFSZ"):
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)  # over ``ulimit -f``: a write error (EFBIG), not a core dump
     try:
         code = build_app(_command_of(args))(args=args, prog_name="smart", standalone_mode=False)
     except (SmartDataError, SmartModelError) as exc:
@@ -100,6 +106,12 @@ def main(argv: list[str] | None = None) -> None:
     except Exception as exc:
         if debug:
             raise
+        problem = disk_full_problem(exc)
+        if problem is not None:
+            where = getattr(exc, "filename", None)
+            named = f"{where}: " if where else ""
+            print(f"error: {named}{problem} while writing; free space and rerun", file=sys.stderr)
+            sys.exit(2)
         message = f"error: internal error {type(exc).__name__}: {exc} (rerun with --debug for the traceback)"
         print(message.replace("\n", " "), file=sys.stderr)
         sys.exit(1)
