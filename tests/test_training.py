@@ -4,7 +4,6 @@ and memory bounded by the loader, not by the dataset's size."""
 
 import json
 import os
-import signal
 import subprocess
 import sys
 import time
@@ -24,7 +23,7 @@ from smartmodel.engine import evaluate
 from smartmodel.shard_index import RowGroupIndex
 from smartmodel.training import TrainConfig, train
 
-from .dataset_fixtures import copy_scenarios, sigint_as_on_a_terminal, smart, write_pipeline
+from .dataset_fixtures import copy_scenarios, smart, write_pipeline
 
 PAPER_STEPS = 12  # smart_paper at batch 2 on 2 CPU threads: a few seconds a step
 OVERFIT = dict(
@@ -305,32 +304,22 @@ def test_ctrl_c_exits_130_and_the_resumed_run_matches(small_ds, tmp_path):
     )
     r = smart("train", toml, "--data", small_ds, "--out", tmp_path / "a")
     assert r.returncode == 0, r.stderr
-    proc = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "smartmodel.cli",
-            "train",
-            str(toml),
-            "--data",
-            str(small_ds),
-            "--out",
-            str(tmp_path / "b"),
-        ],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        preexec_fn=sigint_as_on_a_terminal,
-    )
+    from .test_faults_support import interrupt_while_working
+
     metrics = tmp_path / "b" / "metrics.jsonl"
-    deadline = time.time() + 120
-    while time.time() < deadline and not (metrics.is_file() and len(metrics.read_text().splitlines()) >= 7):
-        time.sleep(0.02)
-    assert proc.poll() is None, "the run ended before it could be interrupted"
-    proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=60)
-    assert proc.returncode == 130 and "interrupted" in err, err[-2000:]
-    assert not list((tmp_path / "b").glob(".tmp-*"))
+
+    def logged_steps() -> list[int]:
+        lines = metrics.read_text().split("\n")[:-1] if metrics.is_file() else []  # complete lines only
+        return [json.loads(line)["step"] for line in lines if line.strip()]
+
+    # frozen when step 7 was logged, the child is checked to be short of step 20 before SIGINT reaches it
+    r = interrupt_while_working(
+        ["train", toml, "--data", small_ds, "--out", tmp_path / "b"],
+        ready=lambda: len(logged_steps()) >= 7,
+        still_working=lambda: max(logged_steps()) < 20,
+    )
+    assert r.returncode == 130 and "interrupted" in r.stderr, r.stderr[-2000:]
+    assert not list((tmp_path / "b").glob(".tmp-*")) and not (tmp_path / "b" / "run.lock").exists()
     r = smart("train", toml, "--data", small_ds, "--out", tmp_path / "b", "--resume")
     assert r.returncode == 0, r.stderr
     la, lb = _losses(tmp_path / "a"), _losses(tmp_path / "b")
