@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 import tomllib
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
@@ -146,6 +147,29 @@ def _check_keys(p: Path, data: dict) -> None:
                 raise InputFileError(p, f"[{section}] {key} must be a string, got {value!r}")
             if (section, key) not in _BOOLS and isinstance(value, bool):
                 raise InputFileError(p, f"[{section}] {key} must be a number or string, not a boolean")
+            kind = _numbers().get((section, key))
+            if kind is not None:
+                _check_number(p, section, key, value, kind)
+
+
+def _numbers() -> dict[tuple[str, str], str]:
+    """(section, key) → "int" or "float", from the settings dataclasses and the plain keys."""
+    import dataclasses
+
+    out = {("sampling", "rate_hz"): "float", ("sampling", "drop_still_m"): "float"}
+    out.update({("output", k): "int" for k in ("inputs_per_task", "row_group_rows")})
+    out.update({("output", "max_skipped_fraction"): "float", ("execution", "workers"): "int"})
+    for section, cls in (("sd", SDSettings), ("imagery", ImagerySettings)):
+        out.update({(section, f.name): f.type for f in dataclasses.fields(cls) if f.type in ("int", "float")})
+    return out
+
+
+def _check_number(p: Path, section: str, key: str, value, kind: str) -> None:
+    """A whole number where one is meant, a finite number for the others (a string, nan or inf is an error)."""
+    ok = isinstance(value, int) if kind == "int" else isinstance(value, (int, float)) and math.isfinite(value)
+    if isinstance(value, bool) or not ok:
+        what = "a whole number" if kind == "int" else "a finite number"
+        raise InputFileError(p, f"[{section}] {key} must be {what}, got {value!r}")
 
 
 def load_pipeline(path: str | Path) -> PipelineConfig:

@@ -112,7 +112,13 @@ def clip_osm_file(
 
 
 def _close_quietly(writer) -> None:
+    """Close a writer that failed (a full disk). libosmium's writer then stays in its error state and its C++
+    destructor would throw again, which aborts the process (``terminate``) instead of reporting one line; so a
+    failed writer is kept alive for the rest of the process (one small object, on a path that ends the command)."""
     try:
         writer.close()
     except (RuntimeError, OSError):
         pass
+    import ctypes
+
+    ctypes.pythonapi.Py_IncRef(ctypes.py_object(writer))  # never destroyed: its destructor cannot abort us
