@@ -30,17 +30,26 @@ lint: $(STAMP)
 	$(VENV)/bin/ruff format --check src tests benchmarks
 
 DEMO := out/demo
+DEMO_WORLD_SEED ?= 7
+DEMO_SEED ?= 0
+# The demo: a small simulated world (labelled simulated) where the shipped recipe learns in minutes on 2 cores,
+# smart_tiny trained on its geo-disjoint training split, evaluated on its validation split and on the real sample's.
 demo: dataset
 	mkdir -p $(DEMO)
-	$(SMART) dataset split out/sample --geo-disjoint --cell-m 200 --val 0.25 --out out/sample/splits.json
-	$(SMART) train pipelines/train_tiny.toml --data out/sample --out $(DEMO)/run --overwrite
-	$(SMART) calibrate $(DEMO)/run --data out/sample --split train
-	$(SMART) predict $(DEMO)/run --data out/sample --split val --out $(DEMO)/pred_smart.json
-	$(SMART) baseline sd out/sample --split val --out $(DEMO)/pred_sd.json
-	$(SMART) dataset gt out/sample --split val --out $(DEMO)/gt.json
-	$(SMART) eval --gt $(DEMO)/gt.json --pred $(DEMO)/pred_smart.json --json > $(DEMO)/eval_smart.json
-	$(SMART) eval --gt $(DEMO)/gt.json --pred $(DEMO)/pred_sd.json --json > $(DEMO)/eval_sd.json
-	$(PY) -m smartmodel.demo $(DEMO)
+	test -f $(DEMO)/world/world.json || $(SMART) sim city --seed $(DEMO_WORLD_SEED) --size-m 700 --scenarios 240 --out $(DEMO)/world > $(DEMO)/world.log
+	cd $(DEMO)/world && $(abspath $(SMART)) dataset build pipeline.toml --out ../world_ds --no-preview --workers 2
+	$(SMART) dataset split $(DEMO)/world_ds --geo-disjoint --cell-m 200 --val 0.25 --out $(DEMO)/world_ds/splits.json > /dev/null
+	$(SMART) dataset split out/sample --geo-disjoint --cell-m 200 --val 0.25 --out out/sample/splits.json > /dev/null
+	OMP_NUM_THREADS=2 $(SMART) train pipelines/train_tiny.toml --data $(DEMO)/world_ds --out $(DEMO)/run --overwrite --seed $(DEMO_SEED)
+	$(SMART) calibrate $(DEMO)/run --data $(DEMO)/world_ds --split train --frames 200
+	for d in world:$(DEMO)/world_ds sample:out/sample; do n=$${d%%:*}; ds=$${d#*:}; \
+	  $(SMART) predict $(DEMO)/run --data $$ds --split val --out $(DEMO)/pred_smart_$$n.json --no-progress && \
+	  $(SMART) baseline sd $$ds --split val --out $(DEMO)/pred_sd_$$n.json && \
+	  $(SMART) dataset gt $$ds --split val --out $(DEMO)/gt_$$n.json && \
+	  $(SMART) eval --gt $(DEMO)/gt_$$n.json --pred $(DEMO)/pred_smart_$$n.json --json > $(DEMO)/eval_smart_$$n.json && \
+	  $(SMART) eval --gt $(DEMO)/gt_$$n.json --pred $(DEMO)/pred_sd_$$n.json --json > $(DEMO)/eval_sd_$$n.json || exit 1; \
+	done
+	$(PY) -m smartmodel.demo $(DEMO) $(DEMO)/world_ds
 	@echo "report: $(DEMO)/report.md"
 
 bench: $(STAMP)

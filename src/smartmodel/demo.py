@@ -1,4 +1,5 @@
-"""``python -m smartmodel.demo OUT``: assemble the demo report from the files ``make demo`` wrote."""
+"""``python -m smartmodel.demo OUT WORLD_DS``: assemble the demo report from the files ``make demo`` wrote: the
+model and the SD-only heuristic on the simulated demo world's validation frames and on the real sample's."""
 
 from __future__ import annotations
 
@@ -11,23 +12,25 @@ from smartdata.shards.reader import DatasetReader
 
 from .demo_report import loss_curve_png, write_report
 
+MIN_SCORE = 0.3  # lanes drawn in the pictures (quality-focal scores read ≈ exp(−d / 2 m))
 
-def main(out: str, data: str = "out/sample") -> None:
+
+def main(out: str, world_ds: str, pictures: int = 3) -> None:
     d = Path(out)
-    results = {
-        "SMART (smart_tiny, SD + satellite)": json.loads((d / "eval_smart.json").read_text()),
-        "SD-only heuristic baseline": json.loads((d / "eval_sd.json").read_text()),
-    }
+    results = {}
+    for key, where in (("world", "demo world (simulated), val"), ("sample", "real sample (rendered imagery), val")):
+        results[f"SMART tiny, SD + satellite — {where}"] = json.loads((d / f"eval_smart_{key}.json").read_text())
+        results[f"SD-only heuristic — {where}"] = json.loads((d / f"eval_sd_{key}.json").read_text())
     loss_curve_png(d / "run" / "metrics.jsonl", d / "loss_curve.png")
-    pred = json.loads((d / "pred_smart.json").read_text())
-    reader = DatasetReader(data)
+    pred = json.loads((d / "pred_smart_world.json").read_text())
+    reader = DatasetReader(world_ds)
     pngs = []
-    for fid in sorted(pred)[:: max(1, len(pred) // 3)][:3]:
-        lanes = [l["points"] for l in pred[fid]["lane_centerline"] if l["confidence"] >= 0.1]
+    for fid in sorted(pred)[:: max(1, len(pred) // pictures)][:pictures]:
+        lanes = [ln["points"] for ln in pred[fid]["lane_centerline"] if ln["confidence"] >= MIN_SCORE]
         name = f"pred_{fid}.png"
         write_preview(reader.row(fid), d / name, extra_lanes=lanes)
         pngs.append(name)
-    print(write_report(d, results, pngs))
+    print(write_report(d, results, pngs, MIN_SCORE))
 
 
 if __name__ == "__main__":

@@ -46,19 +46,28 @@ def loss_curve_png(metrics_jsonl: Path, out: Path, size=(640, 320)) -> None:
     cv2.imwrite(str(out), img)
 
 
-def write_report(out_dir: Path, results: dict[str, dict], pngs: list[str]) -> Path:
+def write_report(out_dir: Path, results: dict[str, dict], pngs: list[str], min_score: float = 0.3) -> Path:
     lines = [
         "# smart demo report",
         "",
-        "Dataset: the embedded sample (real AV2 scenarios + real OSM, **simulated** imagery); geo-disjoint val split.",
+        "SMART tiny with the shipped recipe, trained a few minutes on 2 CPU cores on the training split of a small",
+        "**simulated** world (procedural roads, OSM and imagery), then evaluated on that world's geo-disjoint",
+        "validation split and, unchanged, on the embedded sample (real AV2 scenarios and real OSM, imagery",
+        "rendered by the project). Post-processing: the run's [predict] settings.",
         "",
-        "| method | DET_l | TOP_ll | DET_l @1/2/3 m |",
-        "| --- | --- | --- | --- |",
+        "| method — frames | DET_l | TOP_ll | DET_l @1/2/3 m | frames |",
+        "| --- | --- | --- | --- | --- |",
     ]
     for name, r in results.items():
         per = " / ".join(f"{v:.3f}" for v in r["DET_l_per_threshold"].values())
-        lines.append(f"| {name} | {r['DET_l']:.4f} | {r['TOP_ll']:.4f} | {per} |")
-    lines += ["", "![loss curve](loss_curve.png)", ""] + [f"![{p}]({p})" for p in pngs]
+        lines.append(f"| {name} | {r['DET_l']:.4f} | {r['TOP_ll']:.4f} | {per} | {r.get('n_frames', '')} |")
+    lines += [
+        "",
+        "![loss curve](loss_curve.png)",
+        "",
+        f"Demo-world validation frames: ground truth in cyan, predicted lanes scored ≥ {min_score:g} in magenta.",
+        "",
+    ] + [f"![{p}]({p})" for p in pngs]
     path = out_dir / "report.md"
     atomic_write_text(path, "\n".join(lines) + "\n")
     return path
