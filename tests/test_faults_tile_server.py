@@ -57,5 +57,5 @@ def test_a_source_that_answers_only_errors_stops_after_its_first_answers(tmp_pat
         fetcher = TileFetcher(XYZTemplateSource(srv.url_template), None, workers=2, sleep=lambda s: None)
         fetcher.policy = type(fetcher.policy)(max_attempts=2, base_delay_s=0.0)
         with pytest.raises(SourceError, match=r"answered HTTP 500 to each of its first \d+ tile requests"):
-            fetcher.prefetch([TileId(20, x, 7) for x in range(500)])
+            fetcher.prefetch([TileId(20, x, 7) for x in range(500)], fail_fast_after=FAIL_FAST_AFTER)
         assert srv.log.requests <= 2 * (FAIL_FAST_AFTER + 2)  # not 1000: two attempts of the first tiles only

@@ -119,11 +119,20 @@ def publish_folder(folder: Path, fill) -> bool:
             shutil.rmtree(tmp, ignore_errors=True)
 
 
+def pid_alive(pid: int) -> bool:
+    """Whether a process of this id runs on this host."""
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # someone else's live process
+        return True
+    return True
+
+
 def remove_stale_temps(folder: Path) -> int:
     """Remove the temporaries in ``folder`` (not below it) left by dead processes of this host (kill -9, a lost
     power supply); those of live processes, and of other hosts, stay. Returns how many were removed."""
-    from .folder_lock import pid_alive
-
     me = temp_tag().split(".")[0]
     removed = 0
     try:

@@ -23,7 +23,7 @@ import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
-from .atomic import raise_if_disk_full
+from .atomic import pid_alive, raise_if_disk_full
 from .errors import FolderBusyError, InputFileError
 
 NO_LOCKS = {errno.ENOLCK, errno.EOPNOTSUPP, getattr(errno, "ENOTSUP", errno.EOPNOTSUPP)}
@@ -51,16 +51,6 @@ def read_owner(path: Path) -> LockOwner | None:
         return LockOwner(int(d["pid"]), str(d["host"]), str(d["started_utc"]), str(d.get("command", "")))
     except (OSError, ValueError, KeyError, TypeError):
         return None
-
-
-def pid_alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:  # someone else's live process
-        return True
-    return True
 
 
 def owner_is_gone(owner: LockOwner | None) -> bool:

@@ -229,6 +229,7 @@ def render_once(folder: Path, render, announce) -> None:
 
 def _network_imagery(cfg: PipelineConfig, plan: FramePlan, report: PlanReport, console: Console) -> ImageryPlan:
     from ..retry_policy import RetryPolicy
+    from ..tiles.http_fetcher import FAIL_FAST_AFTER
     from ..tiles.provider import open_tile_provider
 
     im = cfg.imagery
@@ -265,7 +266,7 @@ def _network_imagery(cfg: PipelineConfig, plan: FramePlan, report: PlanReport, c
                 done["n"] += n
                 bar.update(t, advance=n, rate=f"{done['n'] / max(time.perf_counter() - t0, 1e-9):.1f} tiles/s")
 
-            fetch = provider.prefetch(plan.tiles, on_done=advance)
+            fetch = provider.prefetch(plan.tiles, on_done=advance, fail_fast_after=FAIL_FAST_AFTER)
         if fetch is not None and fetch.failed:
             console.print(
                 f"[yellow]{len(fetch.failed)} tiles could not be fetched; their frames will be skipped[/yellow]"

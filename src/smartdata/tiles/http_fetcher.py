@@ -8,7 +8,7 @@
   Retry-After (or backoff) delay and halves its rate (at most once a second, so one burst of 429s counts
   once), which then recovers by 10 % per successful tile back to ``rate_limit_rps``;
 * 401/403 stop the whole run at once (``AuthError``); 404 marks the tile missing;
-* a source that answers nothing but errors to the first ``FAIL_FAST_AFTER`` tiles of a prefetch (a wrong URL
+* a source that answers nothing but errors to the first ``FAIL_FAST_AFTER`` tiles of a build's prefetch (a wrong URL
   template, tileset or zoom; a server that is down) stops the prefetch with one ``SourceError`` naming the
   source, its commonest answer and an example tile, instead of trying every tile of every frame;
 * each response validated: status, content type, decodes as an image of the expected size;
@@ -218,8 +218,14 @@ class TileFetcher:
         raise exc
 
     # -- many tiles -----------------------------------------------------------------------------
-    def prefetch(self, tiles: Iterable[TileId], on_done: Callable[[int], None] | None = None) -> FetchReport:
-        """Make every tile available in the cache; 401/403 abort at once, other failures are listed."""
+    def prefetch(
+        self,
+        tiles: Iterable[TileId],
+        on_done: Callable[[int], None] | None = None,
+        fail_fast_after: int | None = None,
+    ) -> FetchReport:
+        """Make every tile available in the cache; 401/403 abort at once, other failures are listed. With
+        ``fail_fast_after`` (a build passes ``FAIL_FAST_AFTER``), that many answers without one image stop it."""
         unique = sorted(set(tiles))
         todo = [t for t in unique if self.cache is None or not self.cache.has(t)]
         self.report.requested += len(unique)
@@ -240,7 +246,7 @@ class TileFetcher:
                 if answer != "ok" and not first_failure:
                     first_failure.append(t)
                 n = sum(answers.values())
-                dead = n >= FAIL_FAST_AFTER and not answers["ok"]
+                dead = fail_fast_after is not None and n >= fail_fast_after and not answers["ok"]
             if dead and not abort.is_set():
                 abort.set()
                 common, k = answers.most_common(1)[0]

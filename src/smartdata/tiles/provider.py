@@ -28,8 +28,10 @@ class TileProvider:
     read: Callable[[TileId], bytes]
     fetcher: TileFetcher | None = None
 
-    def prefetch(self, tiles: Iterable[TileId], on_done: Callable[[int], None] | None = None) -> FetchReport | None:
-        return self.fetcher.prefetch(tiles, on_done) if self.fetcher else None
+    def prefetch(
+        self, tiles: Iterable[TileId], on_done: Callable[[int], None] | None = None, fail_fast_after: int | None = None
+    ) -> FetchReport | None:
+        return self.fetcher.prefetch(tiles, on_done, fail_fast_after) if self.fetcher else None
 
 
 @dataclass(frozen=True)
