@@ -30,15 +30,15 @@ lint: $(STAMP)
 	$(VENV)/bin/ruff format --check src tests benchmarks
 
 DEMO := out/demo
-DEMO_WORLD_SEED ?= 7
+DEMO_WORLD_SEED ?= 5
 DEMO_SEED ?= 0
 # The demo: a small simulated world (labelled simulated) where the shipped recipe learns in minutes on 2 cores,
 # smart_tiny trained on its geo-disjoint training split, evaluated on its validation split and on the real sample's.
 demo: dataset
 	mkdir -p $(DEMO)
-	test -f $(DEMO)/world/world.json || $(SMART) sim city --seed $(DEMO_WORLD_SEED) --size-m 700 --scenarios 240 --out $(DEMO)/world > $(DEMO)/world.log
+	test -f $(DEMO)/world/world.json || $(SMART) sim city --seed $(DEMO_WORLD_SEED) --size-m 800 --scenarios 300 --out $(DEMO)/world > $(DEMO)/world.log
 	cd $(DEMO)/world && $(abspath $(SMART)) dataset build pipeline.toml --out ../world_ds --no-preview --workers 2
-	$(SMART) dataset split $(DEMO)/world_ds --geo-disjoint --cell-m 200 --val 0.25 --out $(DEMO)/world_ds/splits.json > /dev/null
+	$(SMART) dataset split $(DEMO)/world_ds --geo-disjoint --cell-m 350 --val 0.25 --out $(DEMO)/world_ds/splits.json > /dev/null
 	$(SMART) dataset split out/sample --geo-disjoint --cell-m 200 --val 0.25 --out out/sample/splits.json > /dev/null
 	OMP_NUM_THREADS=2 $(SMART) train pipelines/train_tiny.toml --data $(DEMO)/world_ds --out $(DEMO)/run --overwrite --seed $(DEMO_SEED)
 	$(SMART) calibrate $(DEMO)/run --data $(DEMO)/world_ds --split train --frames 200

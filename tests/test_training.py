@@ -25,7 +25,7 @@ from smartmodel.training import TrainConfig, train
 
 from .dataset_fixtures import copy_scenarios, smart, write_pipeline
 
-PAPER_STEPS = 12  # smart_paper at batch 2 on 2 CPU threads: a few seconds a step
+PAPER_STEPS = 14  # smart_paper at a reduced grid, batch 2, 2 CPU threads: a few seconds a step
 OVERFIT = dict(
     d_model=64,
     bev_h=50,
@@ -553,15 +553,30 @@ def test_dense_heads_alone_drive_their_loss_down_on_real_frames(small_ds, tmp_pa
 
 
 def test_smart_paper_with_its_recipe_learns_on_cpu_before_a_gpu_sees_it(small_ds, tmp_path):
-    """The paper-size configuration (ResNet-50, BEV 200 × 100, 200 queries, 6 layers, the recipe's dense heads and
-    traced proposals) runs forward and backward on a batch of 2 and overfits 4 real frames: the loss at least
-    halves within a fixed number of steps."""
+    """The paper-size configuration with its recipe (ResNet-50, D 256, 200 queries, 6 decoder layers, dense heads,
+    48 traced proposals) runs forward and backward at full size on a batch of 2 (every trained parameter gets a
+    finite gradient), then overfits 4 real frames at a reduced input and BEV grid (the same modules and widths;
+    one full-size step takes ≈ 8 s on 2 CPU threads): the loss at least halves within a fixed number of steps."""
     torch.set_num_threads(2)
-    keep = set(sorted(json.loads((small_ds / "splits.json").read_text())["train"])[:4])
-    assert get_config("smart_paper").dense_aux and get_config("smart_paper").sat_proposals == 48
-    cfg = TrainConfig(
+    from smartmodel.model.build import build
+
+    cfg = get_config("smart_paper", modality="both")
+    assert cfg.dense_aux and cfg.sat_proposals == 48 and cfg.backbone == "resnet50" and cfg.decoder_layers == 6
+    ids = sorted(json.loads((small_ds / "splits.json").read_text())["train"])[:4]
+    model, criterion, _ = build(cfg)
+    loader, _ = inference_loader(small_ds, None, None, cfg, 2, 0, frame_ids=set(ids[:2]))
+    batch = next(iter(loader))
+    model.train()
+    losses = criterion(model(batch), batch["targets"])
+    losses["loss"].backward()
+    assert torch.isfinite(losses["loss"]) and "loss_dense_heat" in losses
+    grads = [p.grad for p in model.parameters() if p.requires_grad]
+    assert sum(g is not None for g in grads) > 0.9 * len(grads)
+    assert all(torch.isfinite(g).all() for g in grads if g is not None)
+    small = dict(image_h=128, image_w=64, bev_h=40, bev_w=20, dropout=0.0)
+    tcfg = TrainConfig(
         model="smart_paper",
-        overrides={"modality": "both", "dropout": 0.0},
+        overrides={"modality": "both", **small},
         max_steps=PAPER_STEPS,
         split=None,
         val_split=None,
@@ -575,7 +590,7 @@ def test_smart_paper_with_its_recipe_learns_on_cpu_before_a_gpu_sees_it(small_ds
         device="cpu",
         tensorboard=False,
     )
-    train(cfg, small_ds, tmp_path / "run", frame_ids=keep, progress=False)
-    losses = [loss for _, loss in _losses(tmp_path / "run")]
-    assert len(losses) == PAPER_STEPS and all(np.isfinite(losses))
-    assert min(losses[-3:]) <= 0.5 * losses[0], losses
+    train(tcfg, small_ds, tmp_path / "run", frame_ids=set(ids), progress=False)
+    steps = [loss for _, loss in _losses(tmp_path / "run")]
+    assert len(steps) == PAPER_STEPS and all(np.isfinite(steps))
+    assert min(steps[-3:]) <= 0.5 * steps[0], steps

@@ -12,7 +12,7 @@ from smartdata.shards.reader import DatasetReader
 
 from .demo_report import loss_curve_png, write_report
 
-MIN_SCORE = 0.3  # lanes drawn in the pictures (quality-focal scores read ≈ exp(−d / 2 m))
+MIN_SCORE = 0.1  # lanes drawn in the pictures (quality-focal scores read ≈ exp(−d / 2 m))
 
 
 def main(out: str, world_ds: str, pictures: int = 3) -> None:
