@@ -12,7 +12,7 @@ from smartdata.shards.reader import DatasetReader
 
 from .demo_report import loss_curve_png, write_report
 
-MIN_SCORE = 0.1  # lanes drawn in the pictures (quality-focal scores read ≈ exp(−d / 2 m))
+TOP_LANES = 15  # lanes drawn per picture: the best-scored (a few minutes of training leave every score low)
 
 
 def main(out: str, world_ds: str, pictures: int = 3) -> None:
@@ -26,11 +26,12 @@ def main(out: str, world_ds: str, pictures: int = 3) -> None:
     reader = DatasetReader(world_ds)
     pngs = []
     for fid in sorted(pred)[:: max(1, len(pred) // pictures)][:pictures]:
-        lanes = [ln["points"] for ln in pred[fid]["lane_centerline"] if ln["confidence"] >= MIN_SCORE]
+        ranked = sorted(pred[fid]["lane_centerline"], key=lambda ln: -ln["confidence"])
+        lanes = [ln["points"] for ln in ranked[:TOP_LANES]]
         name = f"pred_{fid}.png"
         write_preview(reader.row(fid), d / name, extra_lanes=lanes)
         pngs.append(name)
-    print(write_report(d, results, pngs, MIN_SCORE))
+    print(write_report(d, results, pngs, TOP_LANES))
 
 
 if __name__ == "__main__":

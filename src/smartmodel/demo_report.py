@@ -46,7 +46,7 @@ def loss_curve_png(metrics_jsonl: Path, out: Path, size=(640, 320)) -> None:
     cv2.imwrite(str(out), img)
 
 
-def write_report(out_dir: Path, results: dict[str, dict], pngs: list[str], min_score: float = 0.3) -> Path:
+def write_report(out_dir: Path, results: dict[str, dict], pngs: list[str], top_lanes: int = 15) -> Path:
     lines = [
         "# smart demo report",
         "",
@@ -65,7 +65,7 @@ def write_report(out_dir: Path, results: dict[str, dict], pngs: list[str], min_s
         "",
         "![loss curve](loss_curve.png)",
         "",
-        f"Demo-world validation frames: ground truth in cyan, predicted lanes scored ≥ {min_score:g} in magenta.",
+        f"Demo-world validation frames: ground truth in cyan, the {top_lanes} best-scored predicted lanes in magenta.",
         "",
     ] + [f"![{p}]({p})" for p in pngs]
     path = out_dir / "report.md"
