@@ -134,3 +134,15 @@ def test_smart_predict_lists_no_switch_that_was_measured_worse():
 
 def test_registry_names():
     assert set(REGISTRY) == {"smart_tiny", "smart_small", "smart_paper", "smart_paper_plain"}
+
+
+def test_metrics_records_become_tensorboard_scalars():
+    from smartmodel.tensorboard_log import scalars
+
+    rec = {"step": 3, "loss": 1.5, "lr": 1e-3, "val": {"DET_l": 0.2, "DET_l_per_threshold": {"1.0": 0.1}}, "x": "s"}
+    assert scalars(rec) == [
+        ("train/loss", 1.5),
+        ("train/lr", 1e-3),
+        ("val/DET_l", 0.2),
+        ("val/DET_l_per_threshold/1.0", 0.1),
+    ]

@@ -335,6 +335,7 @@ def test_train_predict_eval_priors_cli(small_ds, tmp_path):
     rows = [json.loads(line) for line in (tmp_path / "run" / "metrics.jsonl").read_text().splitlines()]
     assert [x["step"] for x in rows if "loss" in x] == [1, 2, 3, 4, 5, 6] and any("val" in x for x in rows)
     assert (tmp_path / "run" / "last.pt").is_file()
+    assert list((tmp_path / "run" / "tb").glob("events.out.tfevents.*"))  # [train] tensorboard = true by default
     r = smart("calibrate", tmp_path / "run", "--data", small_ds, "--split", "train", "--frames", "6")
     assert r.returncode == 0, r.stderr
     cal = json.loads((tmp_path / "run" / "topology_calibration.json").read_text())

@@ -202,10 +202,8 @@ def get_config(name: str, **overrides) -> ModelConfig:
         if type(value) is not kind:
             raise ModelConfigError(f"model setting {key} must be {kind.__name__}, got {value!r}")
         checked[key] = value
-    modality = checked.get("modality", REGISTRY[name].modality)
-    if modality not in MODALITIES:
-        raise ModelConfigError(f"modality must be one of {MODALITIES}, got {modality!r}")
-    recipe = {} if name in PLAIN_CONFIGS else MODALITY_RECIPE[modality]
+    modality = checked.get("modality", REGISTRY[name].modality)  # an unknown one is refused by ModelConfig
+    recipe = {} if name in PLAIN_CONFIGS else MODALITY_RECIPE.get(modality, {})
     return replace(REGISTRY[name], **{**recipe, **checked})
 
 

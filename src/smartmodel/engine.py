@@ -14,7 +14,7 @@ import torch
 
 from .device import as_float32, autocast, to_device
 from .inference import batched_outputs, prediction_lane_sets, target_lane_sets
-from .predict_config import PredictConfig
+from .predict_config import PLAIN, PredictConfig
 
 
 def train_one_step(
@@ -56,18 +56,17 @@ def train_one_step(
 
 
 def evaluate(
-    model, batches: Iterable[dict], device: torch.device, precision: str = "fp32", settings: PredictConfig | None = None
+    model, batches: Iterable[dict], device: torch.device, precision: str = "fp32", settings: PredictConfig = PLAIN
 ) -> dict:
     """DET_l / TOP_ll of the model's predictions against the batches' own targets (arrays straight into the
     evaluator: no JSON round trip), post-processed by ``settings`` (junction connectors, border snap; the
     topology threshold stays 0.5: a run is calibrated after training)."""
     from .evaluation.evaluate import evaluate as evaluate_sets
 
-    connectors = settings.connectors() if settings else None
-    snap_m = settings.border_snap_m if settings else 0.0
+    connectors = settings.connectors()
     preds, gts = {}, {}
     for batch, outputs in batched_outputs(model, batches, device, precision):
-        preds.update(prediction_lane_sets(outputs, batch["frame_ids"], 0.5, connectors, snap_m))
+        preds.update(prediction_lane_sets(outputs, batch["frame_ids"], 0.5, connectors, settings.border_snap_m))
         gts.update(target_lane_sets(batch))
     if not gts:
         return {"frames": 0}

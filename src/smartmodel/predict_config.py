@@ -40,12 +40,8 @@ class PredictConfig:
                 f"[predict] border_snap_m must lie in [0, 25] metres (0: off), got {self.border_snap_m}"
             )
         t = self.topology_threshold
-        if isinstance(t, str):
-            if t != CALIBRATION:
-                raise ModelConfigError(
-                    f'[predict] topology_threshold must be "{CALIBRATION}" or a number in (0, 1), got {t!r}'
-                )
-        elif isinstance(t, bool) or not isinstance(t, (int, float)) or not 0.0 < t < 1.0:
+        number = not isinstance(t, (bool, str)) and isinstance(t, (int, float)) and 0.0 < t < 1.0
+        if t != CALIBRATION and not number:
             raise ModelConfigError(
                 f'[predict] topology_threshold must be "{CALIBRATION}" or a number in (0, 1), got {t!r}'
             )
@@ -53,13 +49,11 @@ class PredictConfig:
             raise ModelConfigError(f"[predict] batch_size must be an integer ≥ 1, got {self.batch_size!r}")
 
     @classmethod
-    def from_dict(cls, where: str, d: dict) -> "PredictConfig":
+    def from_dict(cls, d: dict) -> "PredictConfig":
         known = {f.name for f in fields(cls)}
         bad = set(d) - known
         if bad:
-            raise ModelConfigError(f"{where}: unknown [predict] settings {sorted(bad)}; known: {sorted(known)}")
-        if isinstance(d.get("border_snap_m"), int) and not isinstance(d.get("border_snap_m"), bool):
-            d = {**d, "border_snap_m": float(d["border_snap_m"])}
+            raise ModelConfigError(f"unknown [predict] settings {sorted(bad)}; known: {sorted(known)}")
         return cls(**d)
 
     def connectors(self):
@@ -84,9 +78,13 @@ def predict_config_of(state: dict) -> PredictConfig:
     default then), so that its predictions stay what they were."""
     saved = (state.get("train_config") or {}).get("predict")
     if isinstance(saved, dict):
-        return PredictConfig.from_dict("checkpoint", saved)
+        return PredictConfig.from_dict(saved)
     old = state.get("model_config") or {}
     return PredictConfig(
         junction_connectors=bool(old.get("junction_connectors", False)),
         border_snap_m=float(old.get("border_snap_m", 0.0)),
     )
+
+
+# No post-processing: the models' own lanes (validation and calibration callers that pass no settings).
+PLAIN = PredictConfig(junction_connectors=False, border_snap_m=0.0)

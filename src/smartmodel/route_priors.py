@@ -80,7 +80,7 @@ def precompute_route_priors(
     from .inference import batched_outputs
     from .model.postprocess import frame_arrays
     from .samples import collate, encode_row
-    from .topology_calibration import read_threshold
+    from .topology_calibration import run_threshold
 
     console = console or Console(stderr=True)
     route_id = route_id_of(route_path, spacing_m, lateral_offset_m)
@@ -91,7 +91,7 @@ def precompute_route_priors(
         raise ConfigError(
             f"--feature-stride {feature_stride} must divide the model's BEV grid {mcfg.bev_h} × {mcfg.bev_w}"
         )
-    threshold = settings.fixed_threshold or read_threshold(run)  # the run's [predict], as smart predict
+    threshold = run_threshold(run, settings)  # the run's [predict], as smart predict
     connectors = settings.connectors()
     batch_size = batch_size or settings.batch_size
     enc = EncodeSettings.for_model(mcfg)

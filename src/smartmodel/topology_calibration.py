@@ -20,7 +20,7 @@ from smartdata.atomic import atomic_write_json
 
 from .errors import DataError
 from .inference import batched_outputs, prediction_lane_sets, target_lane_sets
-from .predict_config import PredictConfig
+from .predict_config import PLAIN, PredictConfig
 
 CALIBRATION_FILE = "topology_calibration.json"
 THRESHOLD_GRID = (0.5, 0.4, 0.3, 0.25, 0.2, 0.15, 0.1, 0.07, 0.05)
@@ -42,10 +42,10 @@ def calibrate_topology_threshold(
     device=None,
     precision: str = "fp32",
     grid: tuple[float, ...] = THRESHOLD_GRID,
-    settings: PredictConfig | None = None,
+    settings: PredictConfig = PLAIN,
 ) -> TopologyCalibration:
     """Best TOP_ll threshold of ``grid`` on the frames of ``batches`` (ties go to the threshold nearest 0.5),
-    with the post-processing of ``settings`` (junction connectors, border snap; none when None). The frames are
+    with the post-processing of ``settings`` (junction connectors, border snap; none by default). The frames are
     predicted once; each threshold only re-shifts the link scores (arrays, no JSON)."""
     from .evaluation.evaluate import evaluate
 
@@ -56,12 +56,11 @@ def calibrate_topology_threshold(
     if not gts:
         raise DataError(f"no {split!r} frames to calibrate the topology threshold on: check the split file")
     scores = {}
-    connectors = settings.connectors() if settings else None
-    snap_m = settings.border_snap_m if settings else 0.0
+    connectors = settings.connectors()
     for t in grid:
         preds = {}
         for out, ids in outs:
-            preds.update(prediction_lane_sets(out, ids, t, connectors, snap_m))
+            preds.update(prediction_lane_sets(out, ids, t, connectors, settings.border_snap_m))
         scores[t] = evaluate(gts, preds).TOP_ll
     best = max(grid, key=lambda t: (round(scores[t], 6), -abs(t - 0.5)))
     return TopologyCalibration(best, split, len(gts), {f"{t:g}": scores[t] for t in grid})
@@ -108,6 +107,12 @@ def write_calibration(run_dir: str | Path, cal: TopologyCalibration) -> Path:
     path = Path(run_dir) / CALIBRATION_FILE
     atomic_write_json(path, asdict(cal))
     return path
+
+
+def run_threshold(ckpt: str | Path, settings: PredictConfig) -> float:
+    """The topology decision threshold a prediction of the run ``ckpt`` uses: ``[predict] topology_threshold`` when
+    it is a number, else the run's calibration (``read_threshold``)."""
+    return settings.fixed_threshold or read_threshold(ckpt)
 
 
 def read_threshold(ckpt: str | Path) -> float:

@@ -132,10 +132,9 @@ def load_train_config(path: str | Path, **cli) -> TrainConfig:
     if not isinstance(section, dict):
         raise ModelConfigError(f"{p}: [predict] must be a table")
     try:
-        predict = PredictConfig.from_dict(str(p), section)
+        predict = PredictConfig.from_dict(section)
     except ModelConfigError as exc:
-        msg = str(exc)
-        raise ModelConfigError(msg if msg.startswith(str(p)) else f"{p}: {msg}") from None
+        raise ModelConfigError(f"{p}: {exc}") from None
     cfg = TrainConfig(model=name, overrides=dict(overrides), predict=predict, **train)
     cli = {k: v for k, v in cli.items() if v is not None}
     return replace(cfg, **cli)

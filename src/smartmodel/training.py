@@ -58,6 +58,7 @@ def prepare_run_folder(out: Path, resume: bool, overwrite: bool, ctx: DistContex
         out.mkdir(parents=True, exist_ok=True)
         for n in present:
             (out / n).unlink()
+        shutil.rmtree(out / TB_DIR, ignore_errors=True)  # the old run's TensorBoard events
         for tmp in out.glob(".tmp-*"):
             tmp.unlink()
 
@@ -201,8 +202,6 @@ def train(
     )
     workers = default_workers() if tcfg.num_workers < 0 else tcfg.num_workers
     batches = iter(make_loader(stream, workers, tcfg.prefetch, pin_memory=device.type == "cuda"))
-    if ctx.is_main and not resume:  # a run started over drops the old run's TensorBoard events
-        shutil.rmtree(out / TB_DIR, ignore_errors=True)
     log = MetricsLog(out / METRICS, ctx.is_main, tcfg.tensorboard)
     bar, task = _progress(tcfg.max_steps, step) if progress and ctx.is_main else (None, None)
     t0, frames_done, wait_s, last = time.perf_counter(), 0, 0.0, {}

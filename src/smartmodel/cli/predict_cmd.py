@@ -63,7 +63,7 @@ def predict_cmd(
     from ..checkpoint import load_run
     from ..device import check_precision, resolve_device
     from ..evaluation.write import LaneSetWriter, format_of
-    from ..topology_calibration import read_threshold
+    from ..topology_calibration import run_threshold
 
     format_of(out)  # an unknown suffix fails before any work
     dev = resolve_device(device or "auto")
@@ -84,7 +84,7 @@ def predict_cmd(
             if v is not None
         },
     )
-    threshold = settings.fixed_threshold or read_threshold(ckpt)
+    threshold = run_threshold(ckpt, settings)
     loader, n = inference_loader(
         data, split, splits, run.config, settings.batch_size, workers, pin_memory=dev.type == "cuda"
     )
