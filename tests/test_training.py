@@ -512,8 +512,9 @@ def test_budget_schedule_ends_annealed_when_the_budget_stops_the_run(small_ds, t
         val_split=None,
         num_workers=0,
         lr=1e-3,
-        max_minutes=0.1,
+        max_minutes=0.15,
         schedule="budget",
+        budget_clock="cpu",  # a busy machine must not eat the warm-up
     )
     train(cfg, small_ds, tmp_path / "run", progress=False)
     rows = [json.loads(line) for line in (tmp_path / "run" / "metrics.jsonl").read_text().splitlines()]
@@ -523,6 +524,22 @@ def test_budget_schedule_ends_annealed_when_the_budget_stops_the_run(small_ds, t
     assert all(b <= a + 1e-12 for a, b in zip(lrs[2:], lrs[3:]))
     with pytest.raises(Exception, match="budget"):
         replace(cfg, max_minutes=0.0)
+    with pytest.raises(Exception, match="budget_clock 'gpu'"):
+        replace(cfg, budget_clock="gpu")
+
+
+def test_a_cpu_budget_clock_does_not_count_time_spent_waiting():
+    import time
+
+    from smartmodel.schedule import BudgetClock
+
+    wall, cpu = BudgetClock(1.0, offset_s=5.0), BudgetClock(1.0, offset_s=5.0, kind="cpu")
+    time.sleep(0.3)
+    assert wall.elapsed_s() >= 5.3 and cpu.elapsed_s() < 5.1
+    t = time.process_time()
+    while time.process_time() - t < 0.2:  # busy work counts on both
+        pass
+    assert cpu.elapsed_s() >= 5.2 and 0 < cpu.fraction() < 1
 
 
 def test_dense_heads_alone_drive_their_loss_down_on_real_frames(small_ds, tmp_path):

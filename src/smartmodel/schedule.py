@@ -1,8 +1,10 @@
 """The learning-rate schedule: linear warm-up over ``warmup`` optimiser steps, then cosine decay to 0.
 
 ``schedule = "steps"``: the cosine runs over ``max_steps`` (deterministic: the lr of step k is a function of k).
-``schedule = "budget"``: the cosine runs over the wall-clock budget ``max_minutes`` (``BudgetClock``), so a run
-stopped by its budget ends annealed however fast the machine is; the lr then depends on the measured time.
+``schedule = "budget"``: the cosine runs over the time budget ``max_minutes`` (``BudgetClock``), so a run stopped
+by its budget ends annealed however fast the machine is; the lr then depends on the measured time. The budget is
+wall-clock time (``budget_clock = "wall"``) or the training process's CPU time (``"cpu"``: on a shared machine a
+one-thread run gets the same number of steps however many other jobs run beside it).
 """
 
 from __future__ import annotations
@@ -20,14 +22,19 @@ def lr_factor(step: int, warmup: int, total: int) -> float:
     return 0.5 * (1 + math.cos(math.pi * min(1.0, t)))
 
 
-class BudgetClock:
-    """Training time of a run in seconds, carried over resumes (``offset_s`` from the checkpoint)."""
+BUDGET_CLOCKS = {"wall": time.perf_counter, "cpu": time.process_time}
 
-    def __init__(self, budget_min: float, offset_s: float = 0.0) -> None:
-        self.budget_s, self.offset_s, self._t0 = budget_min * 60.0, offset_s, time.perf_counter()
+
+class BudgetClock:
+    """Training time of a run in seconds, carried over resumes (``offset_s`` from the checkpoint): wall-clock time,
+    or with ``kind = "cpu"`` the CPU time of this process (all its threads)."""
+
+    def __init__(self, budget_min: float, offset_s: float = 0.0, kind: str = "wall") -> None:
+        self._now = BUDGET_CLOCKS[kind]
+        self.budget_s, self.offset_s, self._t0 = budget_min * 60.0, offset_s, self._now()
 
     def elapsed_s(self) -> float:
-        return self.offset_s + time.perf_counter() - self._t0
+        return self.offset_s + self._now() - self._t0
 
     def fraction(self) -> float:
         return min(1.0, self.elapsed_s() / self.budget_s) if self.budget_s > 0 else 0.0

@@ -15,6 +15,7 @@ from pathlib import Path
 from .device import PRECISIONS
 from .errors import DataError, ModelConfigError
 from .predict_config import PredictConfig
+from .schedule import BUDGET_CLOCKS
 
 
 @dataclass(frozen=True)
@@ -40,6 +41,7 @@ class TrainConfig:
     stop_at: int | None = None  # end this run early (the schedule still spans max_steps); resume later
     max_minutes: float = 0.0  # training-time budget, summed over resumes (0: none); reaching it checkpoints and stops
     schedule: str = "steps"  # steps: cosine over max_steps | budget: cosine over max_minutes (needs max_minutes)
+    budget_clock: str = "wall"  # what max_minutes counts: wall (elapsed time) | cpu (this process's CPU time)
     device: str = "auto"  # auto | cpu | cuda | cuda:N
     precision: str = "fp32"  # fp32 | bf16 | fp16
     num_workers: int = -1  # data-loader worker processes (-1: from the cores, see batch_stream.default_workers)
@@ -72,6 +74,8 @@ class TrainConfig:
             raise ModelConfigError(f"[train] precision {self.precision!r}: use one of {sorted(PRECISIONS)}")
         if self.schedule not in ("steps", "budget") or (self.schedule == "budget" and not self.max_minutes):
             raise ModelConfigError(f"[train] schedule {self.schedule!r}: use 'steps', or 'budget' with max_minutes > 0")
+        if self.budget_clock not in BUDGET_CLOCKS:
+            raise ModelConfigError(f"[train] budget_clock {self.budget_clock!r}: use one of {sorted(BUDGET_CLOCKS)}")
         if self.cache_samples < 0:
             raise ModelConfigError(f"[train] cache_samples must be ≥ 0, got {self.cache_samples}")
         if self.num_workers < -1:

@@ -117,7 +117,7 @@ def build_run(tcfg: TrainConfig, device: torch.device, ctx: DistContext, out: Pa
     core, criterion, _ = build(mcfg)
     core.to(device)
     state = load_checkpoint(out) if resume else {}
-    clock = BudgetClock(tcfg.max_minutes, float(state.get("elapsed_s", 0.0)))
+    clock = BudgetClock(tcfg.max_minutes, float(state.get("elapsed_s", 0.0)), tcfg.budget_clock)
     opt, sched = make_optimizer(
         core,
         tcfg.lr,
