@@ -21,8 +21,8 @@ from pathlib import Path
 import numpy as np
 
 from smartdata.route.local_frame import LocalFrame
-from smartmodel.route_file import RouteFileWriter
-from smartmodel.route_lookup import RoutePriors
+from smartmodel.inference.route_file import RouteFileWriter
+from smartmodel.inference.route_lookup import RoutePriors
 
 LAT0, LON0 = 30.29, -97.70
 

@@ -18,8 +18,8 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import torch  # noqa: E402
 
-from smartmodel.batch_stream import inference_loader  # noqa: E402
 from smartmodel.config import get_config  # noqa: E402
+from smartmodel.data.batch_stream import inference_loader  # noqa: E402
 from smartmodel.model.positional import bev_grid_positions  # noqa: E402
 from smartmodel.model.sd_field import sd_geometry  # noqa: E402
 

@@ -26,14 +26,14 @@ from pathlib import Path
 
 import torch
 
-from smartmodel.batch_plans import ShuffledPlan
-from smartmodel.batch_stream import BatchStream, EncodeSettings, make_loader
 from smartmodel.config import get_config
-from smartmodel.device import grad_scaler, resolve_device, to_device
-from smartmodel.engine import train_one_step
+from smartmodel.data.batch_plans import ShuffledPlan
+from smartmodel.data.batch_stream import BatchStream, EncodeSettings, make_loader
+from smartmodel.data.shard_index import RowGroupIndex
 from smartmodel.model.build import build
-from smartmodel.schedule import make_optimizer
-from smartmodel.shard_index import RowGroupIndex
+from smartmodel.train.device import grad_scaler, resolve_device, to_device
+from smartmodel.train.engine import train_one_step
+from smartmodel.train.schedule import make_optimizer
 
 PAPER_FRAMES, PAPER_EPOCHS = 810_000, 8
 

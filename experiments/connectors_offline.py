@@ -19,9 +19,9 @@ import numpy as np
 
 from smartmodel.evaluation.io import load_lane_sets
 from smartmodel.evaluation.write import write_predictions
-from smartmodel.model.border_snap import snap_ends_to_border
-from smartmodel.model.junction_connectors import ConnectorSettings, complete_junctions
-from smartmodel.model.postprocess import prediction_frame
+from smartmodel.model.postprocess.border_snap import snap_ends_to_border
+from smartmodel.model.postprocess.junction_connectors import ConnectorSettings, complete_junctions
+from smartmodel.model.postprocess.predictions import prediction_frame
 
 
 def main() -> None:

@@ -21,13 +21,13 @@ import numpy as np
 import torch
 
 import smartmodel.model.smart as smart
-from smartmodel.batch_stream import inference_loader
-from smartmodel.checkpoint import checkpoint_path, load_model
-from smartmodel.dense_targets import rasterise_lanes
+from smartmodel.data.batch_stream import inference_loader
+from smartmodel.data.dense_targets import rasterise_lanes
 from smartmodel.evaluation.evaluate import evaluate
 from smartmodel.evaluation.frame_data import LaneSet
-from smartmodel.inference import batched_outputs, prediction_lane_sets, target_lane_sets
+from smartmodel.inference.model_outputs import batched_outputs, prediction_lane_sets, target_lane_sets
 from smartmodel.model.lane_tracing import TraceSettings, trace_lanes
+from smartmodel.train.checkpoint import checkpoint_path, load_model
 
 FIELDS = ("heat", "ends", "direction", "offset")
 

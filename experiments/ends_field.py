@@ -12,12 +12,12 @@ from pathlib import Path
 
 import numpy as np
 import torch
+from smartmodel.model.field_sampling import sample_fields
 
 from smartdata.geometry.region import DEFAULT_REGION as R
-from smartmodel.batch_stream import inference_loader
-from smartmodel.checkpoint import checkpoint_path, load_model
-from smartmodel.inference import target_lane_sets
-from smartmodel.model.field_sampling import sample_fields
+from smartmodel.data.batch_stream import inference_loader
+from smartmodel.inference.model_outputs import target_lane_sets
+from smartmodel.train.checkpoint import checkpoint_path, load_model
 
 run, data = Path(sys.argv[1]), Path(sys.argv[2])
 model, mcfg, _ = load_model(checkpoint_path(run), torch.device("cpu"))

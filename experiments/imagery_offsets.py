@@ -15,7 +15,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from smartmodel.imagery_registration import estimate_offsets, read_at_city_offsets, split_rows
+from smartmodel.data.imagery_registration import estimate_offsets, read_at_city_offsets, split_rows
 
 
 def darkness_estimate(rows, max_shift_m: float = 3.0, step_m: float = 0.05, max_offset_m: float = 2.5):

@@ -17,14 +17,14 @@ import numpy as np
 import torch
 
 import smartmodel.model.smart as smart_model
-from smartmodel.batch_stream import inference_loader
-from smartmodel.checkpoint import load_model
+from smartmodel.data.batch_stream import inference_loader
+from smartmodel.data.point_norm import denormalise_points
+from smartmodel.data.shard_index import RowGroupIndex
 from smartmodel.evaluation.distance import relaxed_distances
 from smartmodel.evaluation.frame_data import LaneSet
-from smartmodel.inference import batched_outputs, target_lane_sets
+from smartmodel.inference.model_outputs import batched_outputs, target_lane_sets
 from smartmodel.model.smart import QUERY_SD, QUERY_SOURCES, QUERY_TRACED
-from smartmodel.point_norm import denormalise_points
-from smartmodel.shard_index import RowGroupIndex
+from smartmodel.train.checkpoint import load_model
 
 
 def nearest_gt_m(gt: LaneSet, fid: str, points_m: np.ndarray) -> np.ndarray:

@@ -7,12 +7,12 @@ import torch
 
 from smartdata.geometry.region import DEFAULT_REGION
 from smartmodel.config import get_config
+from smartmodel.data.point_norm import normalise_points
 from smartmodel.errors import ModelConfigError
 from smartmodel.evaluation.frechet import frechet_pair
-from smartmodel.model.border_snap import snap_ends_to_border
-from smartmodel.model.postprocess import to_predictions
-from smartmodel.point_norm import normalise_points
-from smartmodel.predict_config import PredictConfig
+from smartmodel.inference.predict_config import PredictConfig
+from smartmodel.model.postprocess.border_snap import snap_ends_to_border
+from smartmodel.model.postprocess.predictions import to_predictions
 
 X_MAX, Y_MAX = DEFAULT_REGION.x_max_m, DEFAULT_REGION.y_max_m  # 50 m, 25 m
 

@@ -8,7 +8,7 @@ from smartdata.av2.frames import SamplingConfig, sample_frames
 from smartdata.av2.hd_map import HDMap
 from smartdata.av2.inputs import discover_inputs
 from smartdata.av2.lane_graph import lane_graph_for_frame
-from smartmodel.dense_targets import cell_centres, rasterise_lanes, rotate_dense_180
+from smartmodel.data.dense_targets import cell_centres, rasterise_lanes, rotate_dense_180
 
 from .conftest import AV2_SDPP
 

@@ -120,8 +120,8 @@ def test_a_lock_is_refused_while_its_owner_lives_and_taken_over_once_it_is_kille
 
 
 def test_a_second_trainer_is_refused_before_it_touches_the_run_folder(tmp_path):
-    from smartmodel.run_lock import LOCK, RunFolderBusyError
-    from smartmodel.training import TrainConfig, train
+    from smartmodel.train.run import TrainConfig, train
+    from smartmodel.train.run_lock import LOCK, RunFolderBusyError
 
     run = tmp_path / "run"
     run.mkdir()

@@ -83,7 +83,7 @@ TRAIN_KEYS = ["batch_size", "max_steps", "warmup_steps", "lr", "num_workers", "l
 @FUZZ
 @given(st.sampled_from(TRAIN_KEYS), VALUES)
 def test_fuzzed_training_values_load_or_give_one_typed_error(tmp_path, key, value):
-    from smartmodel.train_config import load_train_config
+    from smartmodel.train.train_config import load_train_config
 
     path = tmp_path / "t.toml"
     path.write_text(f'[model]\nconfig = "smart_tiny"\n[train]\n{key} = {_toml_value(value)}\n')

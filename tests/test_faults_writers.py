@@ -27,9 +27,9 @@ from .test_faults_support import files_limited_to
 
 SAVE_TINY = """
 import torch
-from smartmodel.checkpoint import save_checkpoint
+from smartmodel.train.checkpoint import save_checkpoint
 from smartmodel.config import get_config
-from smartmodel.train_config import TrainConfig
+from smartmodel.train.train_config import TrainConfig
 
 
 def save_tiny(path, step):
@@ -141,8 +141,8 @@ def _not_checkpoints(d: Path) -> dict[str, Path]:
 
 
 def test_files_that_are_not_checkpoints_give_one_line_each(tmp_path):
-    from smartmodel.checkpoint import load_checkpoint
     from smartmodel.errors import DataError
+    from smartmodel.train.checkpoint import load_checkpoint
 
     files = _not_checkpoints(tmp_path)
     assert len(files) >= 10
@@ -181,7 +181,7 @@ save_tiny(path, 2)
 
 
 def test_kill_9_during_a_checkpoint_write_leaves_the_previous_one_loadable(tmp_path):
-    from smartmodel.checkpoint import load_checkpoint
+    from smartmodel.train.checkpoint import load_checkpoint
 
     run, marker = tmp_path / "run", tmp_path / "marker"
     run.mkdir()

@@ -7,15 +7,15 @@ import numpy as np
 import pytest
 
 from smartmodel.config import get_config
-from smartmodel.errors import DataError, ModelConfigError
-from smartmodel.imagery_registration import (
+from smartmodel.data.imagery_registration import (
     ego_shift_m,
     estimate_offsets,
     frame_correlation,
     register_crop,
     registered_config,
 )
-from smartmodel.samples import decode_image
+from smartmodel.data.samples import decode_image
+from smartmodel.errors import DataError, ModelConfigError
 
 RES_M = 0.2
 H, W = 500, 250  # 100 m × 50 m
@@ -114,7 +114,7 @@ def test_the_setting_is_checked_carried_and_applied_to_its_city_only():
 
 
 def test_training_estimates_the_offsets_once_and_says_what_to_change_when_it_cannot(monkeypatch, capsys):
-    import smartmodel.imagery_registration as reg
+    import smartmodel.data.imagery_registration as reg
 
     yaws = np.random.default_rng(2).uniform(-np.pi, np.pi, 30)
     monkeypatch.setattr(reg, "split_rows", lambda *a, **k: iter([_row(y, i) for i, y in enumerate(yaws)]))

@@ -10,7 +10,7 @@ from smartdata.sim.road_network import generate_network
 from smartdata.sim.world_map import build_world_map
 from smartmodel.evaluation.evaluate import evaluate
 from smartmodel.evaluation.frame_data import LaneSet
-from smartmodel.model.junction_connectors import ConnectorSettings, complete_junctions
+from smartmodel.model.postprocess.junction_connectors import ConnectorSettings, complete_junctions
 
 WHOLE_MAP = ConnectorSettings(max_lanes=100_000, min_score=0.0)
 
@@ -105,8 +105,8 @@ def test_duplicates_are_joined_once_and_low_scores_not_at_all():
 def test_postprocess_appends_connectors_only_when_asked():
     import torch
 
-    from smartmodel.model.postprocess import to_predictions
-    from smartmodel.point_norm import normalise_points
+    from smartmodel.data.point_norm import normalise_points
+    from smartmodel.model.postprocess.predictions import to_predictions
 
     arrive = np.linspace([0.0, 0.0, 0.0], [20.0, 0.0, 0.0], 11)
     leave = np.linspace([40.0, 0.0, 0.0], [60.0, 0.0, 0.0], 11)

@@ -6,12 +6,12 @@ import pytest
 import torch
 
 from smartmodel.config import get_config
-from smartmodel.dense_targets import rasterise_lanes
+from smartmodel.data.dense_targets import rasterise_lanes
+from smartmodel.data.point_norm import denormalise_points
 from smartmodel.errors import ModelConfigError
 from smartmodel.evaluation.frechet import frechet_pair
 from smartmodel.model.build import build
 from smartmodel.model.lane_tracing import TraceSettings, trace_lanes, traced_proposals
-from smartmodel.point_norm import denormalise_points
 
 
 def _lane(x0, x1, y, n=11):

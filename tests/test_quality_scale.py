@@ -7,10 +7,10 @@ import pytest
 import torch
 
 from smartmodel.config import get_config
+from smartmodel.data.point_norm import denormalise_points, normalise_points
 from smartmodel.errors import ModelConfigError
 from smartmodel.model.build import build
 from smartmodel.model.criterion import match_quality
-from smartmodel.point_norm import denormalise_points, normalise_points
 
 
 def _lane_pair(offset_m: float) -> tuple[torch.Tensor, torch.Tensor]:

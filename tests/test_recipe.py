@@ -10,7 +10,6 @@ from dataclasses import asdict, fields
 import pytest
 import torch
 
-from smartmodel.checkpoint import load_run, save_checkpoint
 from smartmodel.config import (
     MODALITY_RECIPE,
     REGISTRY,
@@ -20,9 +19,10 @@ from smartmodel.config import (
     get_config,
 )
 from smartmodel.errors import ModelConfigError
+from smartmodel.inference.predict_config import PredictConfig, predict_config_of
 from smartmodel.model.build import build
-from smartmodel.predict_config import PredictConfig, predict_config_of
-from smartmodel.train_config import TrainConfig, load_train_config
+from smartmodel.train.checkpoint import load_run, save_checkpoint
+from smartmodel.train.train_config import TrainConfig, load_train_config
 
 SAT_PIECES = dict(dense_aux=True, sat_proposals=48, trace_axis=True, register_imagery=True, score_loss_gain=4.0)
 TINY = dict(d_model=32, n_heads=4, bev_h=20, bev_w=10, num_queries=12, image_h=64, image_w=32, ffn_dim=64)
@@ -137,7 +137,7 @@ def test_registry_names():
 
 
 def test_metrics_records_become_tensorboard_scalars():
-    from smartmodel.tensorboard_log import scalars
+    from smartmodel.train.tensorboard_log import scalars
 
     rec = {"step": 3, "loss": 1.5, "lr": 1e-3, "val": {"DET_l": 0.2, "DET_l_per_threshold": {"1.0": 0.1}}, "x": "s"}
     assert scalars(rec) == [

@@ -17,8 +17,8 @@ from smartdata.route.local_frame import LocalFrame
 from smartdata.route.poses import sample_poses
 from smartdata.route.route_input import RouteError, read_route
 from smartmodel.errors import DataError
-from smartmodel.route_file import RouteFile, RouteFileWriter
-from smartmodel.route_lookup import NoPriorNearby, RoutePriors
+from smartmodel.inference.route_file import RouteFile, RouteFileWriter
+from smartmodel.inference.route_lookup import NoPriorNearby, RoutePriors
 
 LAT0, LON0 = 30.29, -97.70
 D, H, W = 3, 20, 10  # a 5 m grid over the 100 m × 50 m region
@@ -171,7 +171,7 @@ def test_a_pose_far_from_the_route_gets_no_prior_within_n_m(tmp_path):
 def test_the_lane_graph_lookup_needs_no_torch(tmp_path):
     _route_file(tmp_path / "r.srp")
     code = (
-        "import sys; from smartmodel.route_lookup import RoutePriors; "
+        "import sys; from smartmodel.inference.route_lookup import RoutePriors; "
         f"rp = RoutePriors.open({str(tmp_path / 'r.srp')!r}); row = rp.file.poses[1]; "
         "p = rp.at(float(row['lat_deg']), float(row['lon_deg']), float(row['heading_enu_rad']), features=False); "
         "print(p.frame_id, len(p.lane_set()), 'torch' in sys.modules)"

@@ -17,8 +17,8 @@ from smartdata.sim.world import WorldParams, make_world
 from smartmodel.evaluation.evaluate import evaluate
 from smartmodel.evaluation.frame_data import LaneSet
 from smartmodel.evaluation.shard_gt import gt_from_dataset
-from smartmodel.priors import SmartPrior
-from smartmodel.route_lookup import NoPriorNearby
+from smartmodel.inference.priors import SmartPrior
+from smartmodel.inference.route_lookup import NoPriorNearby
 
 from .conftest import AV2_SDPP
 from .dataset_fixtures import smart
@@ -48,8 +48,8 @@ def world_run(tmp_path_factory):
 
     from smartdata.dataset.build import build_dataset
     from smartdata.dataset.pipeline_config import load_pipeline
-    from smartmodel.train_config import load_train_config
-    from smartmodel.training import train
+    from smartmodel.train.run import train
+    from smartmodel.train.train_config import load_train_config
 
     d = tmp_path_factory.mktemp("route")
     make_world(WorldParams(seed=5, size_m=400, scenarios=2), d / "w")
@@ -128,11 +128,11 @@ def test_route_through_a_simulated_world(world_run, tmp_path):
 def test_route_over_the_real_austin_sample(world_run, tmp_path, sim_cache):
     """Real OSM (the scenario's Overpass extract), imagery rendered from its HD map, the AV's drive as the route."""
     from smartdata.route.rows import RouteSourceSettings
-    from smartmodel.batch_stream import inference_loader
-    from smartmodel.checkpoint import load_run
     from smartmodel.cli.predict_cmd import predicted_frames
-    from smartmodel.route_priors import precompute_route_priors
-    from smartmodel.topology_calibration import read_threshold
+    from smartmodel.data.batch_stream import inference_loader
+    from smartmodel.inference.route_priors import precompute_route_priors
+    from smartmodel.inference.topology_calibration import read_threshold
+    from smartmodel.train.checkpoint import load_run
 
     sc = AV2_SDPP / "55d42154-7f4e-431f-96db-153885f9adaa"
     t = pq.read_table(sc / f"scenario_{sc.name}.parquet", columns=["track_id", "position_x", "position_y"]).to_pydict()

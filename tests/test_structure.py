@@ -64,6 +64,16 @@ def test_smartdata_never_imports_smartmodel():
     assert not {m: d for m, d in offenders.items() if d}
 
 
+def test_smartmodel_root_holds_only_its_entry_points():
+    """Every module of smartmodel lives in a group (data/, train/, inference/, model/, evaluation/, demo/, cli/);
+    the package root keeps only what every group shares."""
+    root = SRC / "smartmodel"
+    assert sorted(p.name for p in root.glob("*.py")) == ["__init__.py", "config.py", "errors.py"]
+    groups = sorted(p.name for p in root.iterdir() if p.is_dir() and p.name != "__pycache__")
+    assert groups == ["cli", "data", "demo", "evaluation", "inference", "model", "train"]
+    assert all((root / g / "__init__.py").is_file() for g in groups)
+
+
 def test_no_import_cycles():
     graph = _graph()
     # a package's __init__ importing its own submodules is how packages re-export; only module ↔ module counts

@@ -8,17 +8,17 @@ import math
 import pytest
 import torch
 
+from smartmodel.data.point_norm import normalise_points
+from smartmodel.data.samples import collate
 from smartmodel.errors import DataError
-from smartmodel.model.postprocess import to_predictions
-from smartmodel.point_norm import normalise_points
-from smartmodel.samples import collate
-from smartmodel.topology_calibration import (
+from smartmodel.inference.topology_calibration import (
     CALIBRATION_FILE,
     TopologyCalibration,
     calibrate_topology_threshold,
     read_threshold,
     write_calibration,
 )
+from smartmodel.model.postprocess.predictions import to_predictions
 
 
 def _logit(p: float) -> float:
@@ -102,7 +102,7 @@ def test_calibration_finds_the_under_confident_links():
 
 
 def test_run_file_round_trip_and_bad_file(tmp_path):
-    from smartmodel.checkpoint import file_digest
+    from smartmodel.train.checkpoint import file_digest
 
     (tmp_path / "last.pt").write_bytes(b"weights")
     assert read_threshold(tmp_path) == 0.5

@@ -15,13 +15,13 @@ import pyarrow.parquet as pq
 import pytest
 import torch
 
-from smartmodel.batch_plans import SequentialPlan, ShuffledPlan
-from smartmodel.batch_stream import BatchStream, EncodeSettings, inference_loader, make_loader
-from smartmodel.checkpoint import load_model
 from smartmodel.config import get_config
-from smartmodel.engine import evaluate
-from smartmodel.shard_index import RowGroupIndex
-from smartmodel.training import TrainConfig, train
+from smartmodel.data.batch_plans import SequentialPlan, ShuffledPlan
+from smartmodel.data.batch_stream import BatchStream, EncodeSettings, inference_loader, make_loader
+from smartmodel.data.shard_index import RowGroupIndex
+from smartmodel.train.checkpoint import load_model
+from smartmodel.train.engine import evaluate
+from smartmodel.train.run import TrainConfig, train
 
 from .dataset_fixtures import copy_scenarios, smart, write_pipeline
 
@@ -382,7 +382,7 @@ def test_train_predict_eval_priors_cli(small_ds, tmp_path):
     r4 = smart("predict", tmp_path / "run", "--data", small_ds, "--split", "val", "--out", tmp_path / "p4.json",
                "--field-rescore", "0.5")  # fmt: skip
     assert r4.returncode == 2 and "--field-rescore" in r4.stderr and not (tmp_path / "p4.json").exists()
-    from smartmodel.model.border_snap import snap_ends_to_border
+    from smartmodel.model.postprocess.border_snap import snap_ends_to_border
 
     plain, snapped = (json.loads(f.read_text()) for f in (bare, snap))
     for fid, frame in plain.items():  # the CLI applies the same rule as the module (up to the file's 1 mm rounding)
@@ -399,8 +399,8 @@ def test_train_predict_eval_priors_cli(small_ds, tmp_path):
     assert r.returncode == 0, r.stderr
     index = json.loads((tmp_path / "priors" / "index.json").read_text())
     assert index["dtype"] == "float16" and fid in index["frames"]
-    from smartmodel.priors import SmartPrior
-    from smartmodel.samples import collate, encode_row
+    from smartmodel.data.samples import collate, encode_row
+    from smartmodel.inference.priors import SmartPrior
 
     feats = SmartPrior.from_export(tmp_path / "priors", [fid])
     assert feats.shape == (1, 64, 50, 25)
@@ -531,7 +531,7 @@ def test_budget_schedule_ends_annealed_when_the_budget_stops_the_run(small_ds, t
 def test_a_cpu_budget_clock_does_not_count_time_spent_waiting():
     import time
 
-    from smartmodel.schedule import BudgetClock
+    from smartmodel.train.schedule import BudgetClock
 
     wall, cpu = BudgetClock(1.0, offset_s=5.0), BudgetClock(1.0, offset_s=5.0, kind="cpu")
     time.sleep(0.3)

@@ -59,11 +59,11 @@ def predict_cmd(
     progress: bool = typer.Option(True, "--progress/--no-progress", help="Progress bar with frames/s on stderr."),
 ) -> None:
     """Predict lane graphs for a dataset split, with the run's [predict] settings unless overridden."""
-    from ..batch_stream import inference_loader
-    from ..checkpoint import load_run
-    from ..device import check_precision, resolve_device
+    from ..data.batch_stream import inference_loader
     from ..evaluation.write import LaneSetWriter, format_of
-    from ..topology_calibration import run_threshold
+    from ..inference.topology_calibration import run_threshold
+    from ..train.checkpoint import load_run
+    from ..train.device import check_precision, resolve_device
 
     format_of(out)  # an unknown suffix fails before any work
     dev = resolve_device(device or "auto")
@@ -106,7 +106,7 @@ def predict_cmd(
 
 def predicted_frames(run, loader, device, precision: str, settings, threshold: float):
     """``(frame id, frame in the evaluator's JSON form)`` for every frame of ``loader``."""
-    from ..inference import batched_outputs
+    from ..inference.model_outputs import batched_outputs
 
     connectors = settings.connectors()
     for batch, outputs in batched_outputs(run.model, loader, device, precision):

@@ -24,7 +24,7 @@ def priors_export_cmd(
     workers: Optional[int] = WORKERS,
 ) -> None:
     """Fused BEV prior features per frame (float16, keyed by frame id)."""
-    from ..priors import export_priors
+    from ..inference.priors import export_priors
 
     index = export_priors(ckpt, data, split, splits, out, device=device or "auto", workers=workers)
     typer.echo(f"{len(index['frames'])} frames → {out}", err=True)
@@ -87,8 +87,8 @@ def priors_route_cmd(
     from smartdata.errors import ConfigError
     from smartdata.route.rows import RouteSourceSettings
 
-    from ..route_file import COMPRESSIONS, FEATURE_DTYPES
-    from ..route_priors import precompute_route_priors
+    from ..inference.route_file import COMPRESSIONS, FEATURE_DTYPES
+    from ..inference.route_priors import precompute_route_priors
 
     if feature_dtype not in FEATURE_DTYPES:
         raise ConfigError(f"--features {feature_dtype!r}: use one of {', '.join(FEATURE_DTYPES)}")

@@ -30,7 +30,7 @@ def train_cmd(
     """Train SMART from shards (DDP under torchrun: one process per GPU, or per CPU rank with gloo)."""
     from dataclasses import replace
 
-    from ..training import load_train_config, train
+    from ..train.run import load_train_config, train
 
     cfg = load_train_config(
         pipeline,
@@ -59,7 +59,7 @@ def calibrate_cmd(
     workers: Optional[int] = WORKERS,
 ) -> None:
     """Calibrate the topology decision threshold on training frames → <run>/topology_calibration.json."""
-    from ..topology_calibration import calibrate_run
+    from ..inference.topology_calibration import calibrate_run
 
     cal, path = calibrate_run(ckpt, data, split, splits, frames, device or "auto", precision or "fp32", workers)
     grid = ", ".join(f"{t} → {v:.4f}" for t, v in cal.top_ll_by_threshold.items())

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from ..config import ModelConfig
 from .criterion import SetCriterion
-from .postprocess import to_predictions
+from .postprocess.predictions import to_predictions
 from .smart import SMART
 
 

@@ -21,7 +21,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from ..point_norm import denormalise_points
+from ..data.point_norm import denormalise_points
 from .dense_heads import dense_loss
 from .matcher import hungarian_match
 

@@ -23,7 +23,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from ..dense_targets import DenseTargetConfig
+from ..data.dense_targets import DenseTargetConfig
 
 
 class DenseHeads(nn.Module):

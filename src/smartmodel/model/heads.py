@@ -2,7 +2,7 @@
 
 * class: MLP → logit ``[B, Q]``;
 * points: MLP → ``[B, Q, 11, 3]`` in normalised ego coordinates (sigmoid; x over [−50, 50], y over
-  [−25, 25] with a 5 m margin, z over [−5, 5] m: ``smartmodel.point_norm``), as offsets (in logit space) from the
+  [−25, 25] with a 5 m margin, z over [−5, 5] m: ``smartmodel.data.point_norm``), as offsets (in logit space) from the
   query's base lane (see ``lane_decoder``);
 * topology: logit_ij = MLP(ReLU(W_a a_i + W_b b_j)) — the first layer of the pair classifier is split
   into a "from" and a "to" projection and added by broadcasting (``[B, Q, 1, C] + [B, 1, Q, C]``), never
@@ -19,7 +19,7 @@ import math
 import torch
 from torch import nn
 
-from ..point_norm import denormalise_points
+from ..data.point_norm import denormalise_points
 
 # normalisation range (``point_norm``): the region plus a 5 m margin, so points on its edge stay reachable by a sigmoid
 

@@ -33,8 +33,8 @@ import torch
 
 from smartdata.geometry.region import DEFAULT_REGION, EgoRegion
 
-from ..dense_targets import cell_centres
-from ..proposal_slots import proposal_slots
+from ..data.dense_targets import cell_centres
+from ..data.proposal_slots import proposal_slots
 
 
 @dataclass(frozen=True)

@@ -10,7 +10,7 @@ import torch
 
 from smartdata.geometry.region import DEFAULT_REGION
 
-from ..point_norm import RANGE_HI, RANGE_LO
+from ..data.point_norm import RANGE_HI, RANGE_LO
 
 X_MAX_M, Y_MAX_M = DEFAULT_REGION.x_max_m, DEFAULT_REGION.y_max_m  # the BEV grid's row 0 / column 0 (front, left)
 LENGTH_M, WIDTH_M = DEFAULT_REGION.length_m, DEFAULT_REGION.width_m

@@ -12,9 +12,9 @@ from collections.abc import Iterable
 
 import torch
 
+from ..inference.model_outputs import batched_outputs, prediction_lane_sets, target_lane_sets
+from ..inference.predict_config import PLAIN, PredictConfig
 from .device import as_float32, autocast, to_device
-from .inference import batched_outputs, prediction_lane_sets, target_lane_sets
-from .predict_config import PLAIN, PredictConfig
 
 
 def train_one_step(
@@ -61,7 +61,7 @@ def evaluate(
     """DET_l / TOP_ll of the model's predictions against the batches' own targets (arrays straight into the
     evaluator: no JSON round trip), post-processed by ``settings`` (junction connectors, border snap; the
     topology threshold stays 0.5: a run is calibrated after training)."""
-    from .evaluation.evaluate import evaluate as evaluate_sets
+    from ..evaluation.evaluate import evaluate as evaluate_sets
 
     connectors = settings.connectors()
     preds, gts = {}, {}

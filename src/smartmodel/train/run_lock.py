@@ -16,7 +16,7 @@ from pathlib import Path
 from smartdata.errors import FolderBusyError
 from smartdata.folder_lock import FolderLock
 
-from .errors import SmartModelError
+from ..errors import SmartModelError
 
 LOCK = "run.lock"
 

@@ -20,18 +20,18 @@ import torch
 
 from smartdata.atomic import atomic_write_text
 
-from .batch_plans import ShuffledPlan
-from .batch_stream import BatchStream, EncodeSettings, default_workers, inference_loader, make_loader
+from ..config import get_config
+from ..data.batch_plans import ShuffledPlan
+from ..data.batch_stream import BatchStream, EncodeSettings, default_workers, inference_loader, make_loader
+from ..data.imagery_registration import registered_config
+from ..data.shard_index import RowGroupIndex
+from ..errors import DataError
 from .checkpoint import LAST, load_checkpoint, save_checkpoint
-from .config import get_config
 from .device import check_precision, grad_scaler, resolve_device
 from .distributed import DistContext, any_rank, barrier, init_distributed
 from .engine import evaluate, train_one_step
-from .errors import DataError
-from .imagery_registration import registered_config
 from .run_lock import holds_run_lock
 from .schedule import BudgetClock, make_optimizer
-from .shard_index import RowGroupIndex
 from .tensorboard_log import TB_DIR, TensorBoardLog
 from .train_config import TrainConfig, load_train_config  # noqa: F401  (re-exported for callers)
 
@@ -110,7 +110,7 @@ class RunParts:
 
 
 def build_run(tcfg: TrainConfig, device: torch.device, ctx: DistContext, out: Path, resume: bool) -> RunParts:
-    from .model.build import build
+    from ..model.build import build
 
     mcfg = get_config(tcfg.model, **tcfg.overrides)
     torch.manual_seed(tcfg.seed)

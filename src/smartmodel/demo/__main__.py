@@ -10,7 +10,7 @@ from pathlib import Path
 from smartdata.dataset.preview import write_preview
 from smartdata.shards.reader import DatasetReader
 
-from .demo_report import loss_curve_png, write_report
+from .report import loss_curve_png, write_report
 
 TOP_LANES = 15  # lanes drawn per picture: the best-scored (a few minutes of training leave every score low)
 

@@ -13,7 +13,7 @@ import math
 import numpy as np
 import torch
 
-from ..point_norm import denormalise_points
+from ...data.point_norm import denormalise_points
 from .border_snap import snap_ends_to_border
 from .junction_connectors import ConnectorSettings, complete_junctions
 

@@ -25,7 +25,7 @@ import numpy as np
 
 from smartdata.route.local_frame import LocalFrame
 
-from .errors import SmartModelError
+from ..errors import SmartModelError
 from .route_file import RouteFile
 
 DEFAULT_MAX_DISTANCE_M = 25.0  # a quarter of the crop's length: at most a quarter of the grid falls outside
@@ -51,7 +51,7 @@ class RoutePrior:
 
     def lane_set(self):
         """The lanes as the evaluator's ``LaneSet`` (predictions)."""
-        from .evaluation.frame_data import LaneSet
+        from ..evaluation.frame_data import LaneSet
 
         return LaneSet.from_arrays(self.frame_id, self.lane_points, self.topology, self.lane_confidence)
 

@@ -33,8 +33,8 @@ import numpy as np
 
 from smartdata.geometry.region import DEFAULT_REGION, EgoRegion
 
+from ..errors import DataError
 from .crop_jpeg import decode_jpeg
-from .errors import DataError
 
 TOPHAT_M = 1.4  # structures thinner than this and brighter than around them: lane markings
 MIN_TEMPLATE_PX = 50  # frames with fewer marking-template pixels (no lanes outside intersections) are skipped

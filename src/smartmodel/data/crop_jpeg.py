@@ -5,7 +5,7 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from .errors import DataError
+from ..errors import DataError
 
 
 def decode_jpeg(row: dict, flags: int = cv2.IMREAD_COLOR) -> np.ndarray:

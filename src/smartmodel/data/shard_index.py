@@ -16,7 +16,7 @@ import pyarrow.parquet as pq
 from smartdata.dataset.split_file import split_ids
 from smartdata.shards.reader import DatasetReader
 
-from .errors import DataError
+from ..errors import DataError
 
 
 class RowRef(NamedTuple):

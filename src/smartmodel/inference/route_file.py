@@ -35,7 +35,7 @@ import numpy as np
 
 from smartdata.atomic import default_file_mode, make_temp
 
-from .errors import DataError
+from ..errors import DataError
 
 MAGIC = b"SMARTRP1"
 FORMAT = "smart-route-priors"

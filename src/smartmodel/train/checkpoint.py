@@ -19,9 +19,9 @@ import torch
 from smartdata.atomic import default_file_mode, make_temp, raise_if_disk_full
 from smartdata.shards.writer import file_sha256
 
-from .config import ModelConfig, config_from_checkpoint
-from .errors import DataError
-from .predict_config import PredictConfig, predict_config_of
+from ..config import ModelConfig, config_from_checkpoint
+from ..errors import DataError
+from ..inference.predict_config import PredictConfig, predict_config_of
 
 FORMAT = 1
 LAST = "last.pt"
@@ -112,7 +112,7 @@ class LoadedModel:
 
 def load_run(ckpt: str | Path, device: torch.device | None = None) -> LoadedModel:
     """A checkpoint or run folder → ``LoadedModel``."""
-    from .model.build import build
+    from ..model.build import build
 
     state = load_checkpoint(ckpt)
     mcfg = config_from_checkpoint(state["model_config"])

@@ -7,9 +7,9 @@ from collections.abc import Iterable, Iterator
 
 import torch
 
-from .device import as_float32, autocast, to_device
-from .model.junction_connectors import ConnectorSettings
-from .point_norm import denormalise_points
+from ..data.point_norm import denormalise_points
+from ..model.postprocess.junction_connectors import ConnectorSettings
+from ..train.device import as_float32, autocast, to_device
 
 
 def batched_outputs(
@@ -34,7 +34,7 @@ def batched_outputs(
 
 def target_lane_sets(batch: dict) -> dict:
     """The batch's targets as the evaluator's ground truth (``LaneSet`` per frame id; metres, 11 points a lane)."""
-    from .evaluation.frame_data import LaneSet
+    from ..evaluation.frame_data import LaneSet
 
     return {
         fid: LaneSet.from_arrays(fid, denormalise_points(t["points"].cpu()).numpy(), t["topology"].cpu().numpy())
@@ -52,8 +52,8 @@ def prediction_lane_sets(
     """Model outputs as the evaluator's predictions (``LaneSet`` per frame id), without the JSON form: lanes by
     descending score, topology σ(logit − logit(t)), optional junction connectors and border snap as in
     ``model.postprocess``."""
-    from .evaluation.frame_data import LaneSet
-    from .model.postprocess import frame_arrays
+    from ..evaluation.frame_data import LaneSet
+    from ..model.postprocess.predictions import frame_arrays
 
     arrays = frame_arrays(outputs, topology_threshold, connectors, border_snap_m)
     return {fid: LaneSet.from_arrays(fid, p, t, s) for fid, (p, s, t) in zip(frame_ids, arrays)}

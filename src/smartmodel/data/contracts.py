@@ -2,7 +2,7 @@
 
 Shapes: B batch, M SD polylines (``sd_max_polylines``), K SD proposals (``MAX_PROPOSALS``), G ground-truth lanes
 of one frame, P points per lane (11), Q queries. Points of targets and proposals are normalised to [0, 1] over the
-region plus ``POINT_NORM_MARGIN_M`` (``smartmodel.point_norm``); SD points are divided by the region half-extents.
+region plus ``POINT_NORM_MARGIN_M`` (``smartmodel.data.point_norm``); SD points are divided by the region half-extents.
 """
 
 from __future__ import annotations
@@ -28,7 +28,7 @@ class Target(TypedDict, total=False):
 
 
 class Sample(TypedDict):
-    """One encoded shard row (``smartmodel.samples.encode_row``)."""
+    """One encoded shard row (``smartmodel.data.samples.encode_row``)."""
 
     frame_id: str
     city: str
@@ -44,7 +44,7 @@ class Sample(TypedDict):
 
 
 class Batch(TypedDict):
-    """``smartmodel.samples.collate`` of samples: the stacked tensors plus per-frame lists."""
+    """``smartmodel.data.samples.collate`` of samples: the stacked tensors plus per-frame lists."""
 
     image: torch.Tensor  # [B, 3, H, W]
     sd_points: torch.Tensor  # [B, M, P, 2]

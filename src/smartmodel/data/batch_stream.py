@@ -19,7 +19,7 @@ import pyarrow.parquet as pq
 import torch
 from torch.utils.data import DataLoader, IterableDataset, get_worker_info
 
-from .errors import DataError
+from ..errors import DataError
 from .imagery_registration import offsets_by_city
 from .samples import COLUMNS, collate, encode_row, rotate_180
 from .shard_index import RowGroupIndex

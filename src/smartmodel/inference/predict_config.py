@@ -16,7 +16,7 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass, fields
 
-from .errors import ModelConfigError
+from ..errors import ModelConfigError
 
 CALIBRATION = "calibration"
 
@@ -58,7 +58,7 @@ class PredictConfig:
 
     def connectors(self):
         """The junction-connector settings for ``model.postprocess`` (None when off)."""
-        from .model.junction_connectors import ConnectorSettings
+        from ..model.postprocess.junction_connectors import ConnectorSettings
 
         return ConnectorSettings() if self.junction_connectors else None
 

@@ -12,7 +12,7 @@ import os
 
 import torch
 
-from .errors import ModelConfigError
+from ..errors import ModelConfigError
 
 PRECISIONS = {"fp32": None, "bf16": torch.bfloat16, "fp16": torch.float16}
 

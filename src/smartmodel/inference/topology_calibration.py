@@ -18,8 +18,8 @@ from pathlib import Path
 
 from smartdata.atomic import atomic_write_json
 
-from .errors import DataError
-from .inference import batched_outputs, prediction_lane_sets, target_lane_sets
+from ..errors import DataError
+from .model_outputs import batched_outputs, prediction_lane_sets, target_lane_sets
 from .predict_config import PLAIN, PredictConfig
 
 CALIBRATION_FILE = "topology_calibration.json"
@@ -47,7 +47,7 @@ def calibrate_topology_threshold(
     """Best TOP_ll threshold of ``grid`` on the frames of ``batches`` (ties go to the threshold nearest 0.5),
     with the post-processing of ``settings`` (junction connectors, border snap; none by default). The frames are
     predicted once; each threshold only re-shifts the link scores (arrays, no JSON)."""
-    from .evaluation.evaluate import evaluate
+    from ..evaluation.evaluate import evaluate
 
     outs, gts = [], {}
     for batch, out in batched_outputs(model, batches, device, precision):
@@ -78,10 +78,10 @@ def calibrate_run(
 ) -> tuple[TopologyCalibration, Path]:
     """Calibrate the run at ``ckpt`` on ``frames`` frames spread evenly over ``split``; write the calibration
     next to the checkpoint, tied to it by its sha256."""
-    from .batch_stream import inference_loader
-    from .checkpoint import checkpoint_path, file_digest, load_run
-    from .device import resolve_device
-    from .shard_index import RowGroupIndex
+    from ..data.batch_stream import inference_loader
+    from ..data.shard_index import RowGroupIndex
+    from ..train.checkpoint import checkpoint_path, file_digest, load_run
+    from ..train.device import resolve_device
 
     dev = resolve_device(device)
     run = load_run(ckpt, dev)
@@ -118,7 +118,7 @@ def run_threshold(ckpt: str | Path, settings: PredictConfig) -> float:
 def read_threshold(ckpt: str | Path) -> float:
     """The calibrated threshold of the run that holds ``ckpt`` (a run folder or a ``.pt`` in one), else 0.5.
     A calibration computed for another checkpoint (the run was trained further or replaced) is an error."""
-    from .checkpoint import checkpoint_path, file_digest
+    from ..train.checkpoint import checkpoint_path, file_digest
 
     path = checkpoint_path(ckpt).parent / CALIBRATION_FILE
     if not path.is_file():

@@ -25,7 +25,7 @@ from smartdata.route.route_input import read_route
 from smartdata.route.rows import RouteSourceSettings, prepare_route_rows, route_id_of, write_pose_dataset
 from smartdata.tiles.redact import redact_text
 
-from .errors import DataError
+from ..errors import DataError
 from .route_file import RouteFileWriter
 
 
@@ -73,13 +73,13 @@ def precompute_route_priors(
 
     import torch
 
-    from .batch_stream import EncodeSettings
-    from .checkpoint import checkpoint_path, file_digest, load_run
-    from .device import resolve_device
-    from .imagery_registration import offsets_by_city
-    from .inference import batched_outputs
-    from .model.postprocess import frame_arrays
-    from .samples import collate, encode_row
+    from ..data.batch_stream import EncodeSettings
+    from ..data.imagery_registration import offsets_by_city
+    from ..data.samples import collate, encode_row
+    from ..model.postprocess.predictions import frame_arrays
+    from ..train.checkpoint import checkpoint_path, file_digest, load_run
+    from ..train.device import resolve_device
+    from .model_outputs import batched_outputs
     from .topology_calibration import run_threshold
 
     console = console or Console(stderr=True)

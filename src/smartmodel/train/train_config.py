@@ -12,9 +12,9 @@ import typing
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 
+from ..errors import DataError, ModelConfigError
+from ..inference.predict_config import PredictConfig
 from .device import PRECISIONS
-from .errors import DataError, ModelConfigError
-from .predict_config import PredictConfig
 from .schedule import BUDGET_CLOCKS
 
 

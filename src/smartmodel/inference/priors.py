@@ -11,7 +11,7 @@ Export: ``PRIORS/part-XXXXX.npz`` (float16 BEV features ``[D, H, W]`` keyed by f
 * ``from_export(path, frame_ids) -> [B, D, H, W]``: the exported features, without running the model;
 * ``from_route(path).at(lat, lon, heading_enu_rad) -> RoutePrior``: the prior precomputed along a route
   (``smart priors route``) at the nearest pose, warped into the current ego frame (``route_lookup``; NumPy, no
-  torch needed there: a vehicle may import ``smartmodel.route_lookup.RoutePriors`` directly).
+  torch needed there: a vehicle may import ``smartmodel.inference.route_lookup.RoutePriors`` directly).
 """
 
 from __future__ import annotations
@@ -23,9 +23,9 @@ import numpy as np
 import torch
 from torch import nn
 
-from .checkpoint import load_model
-from .device import resolve_device, to_device
-from .model.positional import bev_grid_positions, sinusoidal
+from ..model.positional import bev_grid_positions, sinusoidal
+from ..train.checkpoint import load_model
+from ..train.device import resolve_device, to_device
 
 API_VERSION = 1
 
@@ -94,7 +94,7 @@ def export_priors(
     (each written atomically) and ``index.json`` last."""
     from smartdata.atomic import atomic_write_json
 
-    from .batch_stream import inference_loader
+    from ..data.batch_stream import inference_loader
 
     prior = SmartPrior(checkpoint, device=device)
     loader, _ = inference_loader(data_dir, split, splits_file, prior.config, batch_size, workers)

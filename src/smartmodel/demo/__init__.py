@@ -1,0 +1,1 @@
+"""`make demo`: train on a small simulated world, evaluate, draw pictures (python -m smartmodel.demo)."""

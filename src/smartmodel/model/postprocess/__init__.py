@@ -1,0 +1,1 @@
+"""From model outputs to lane graphs: score and topology conversion, junction connectors, border snap."""
