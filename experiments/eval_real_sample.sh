@@ -1,9 +1,10 @@
 #!/usr/bin/env bash
-# The ablation's runs, evaluated WITHOUT retraining on the real sample (out/sample from `make dataset`: 176 frames of
-# real AV2 HD maps and real OpenStreetMap, imagery rendered by the project from the HD maps), beside the SD-only
-# heuristic on the same frames. Every frame of the sample is used (none of it was seen in training: the models
+# Runs of `python -m experiments.run`, evaluated WITHOUT retraining on the real sample (out/sample from
+# `make dataset`: 176 frames of real AV2 HD maps and real OpenStreetMap, imagery rendered by the project from the HD
+# maps), beside the SD-only heuristic on the same frames. Every frame of the sample is used (none of it was seen in training: the models
 # trained on simulated worlds).
-#   experiments/eval_real_sample.sh OUT RUN [RUN …]     (RUN: a run folder of experiments/ablation_pieces.sh)
+#   experiments/eval_real_sample.sh OUT RUN [RUN …]     (RUN: a run folder, e.g. out/heldout/run_sat_s0)
+#   python -m experiments.table out/heldout --real OUT  (their table)
 set -euo pipefail
 OUT=$1; shift
 SAMPLE=${SAMPLE:-out/sample}

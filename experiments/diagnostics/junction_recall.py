@@ -1,11 +1,11 @@
 """Where a model's TOP_ll goes: recall of turning vs other lanes, and GT links with both ends matched, at 3 m.
 
-For each row of an experiments/ablation_pieces.sh folder (``pred_<row>.json`` against ``gt_val.json``): the share of
+For each prediction of a world folder (``pred_<name>.json`` against ``gt_val.json``, experiments.run): the share of
 GT lanes matched at the 3 m threshold among lanes that turn by more than 20° (first vs last segment heading:
 junction connectors, mostly), shorter than 15 m, and the rest; the GT links (successor pairs) whose two lanes are
 both matched, and of those the ones the prediction scores above TOP_ll's fill value.
 
-    python experiments/junction_recall.py out/pieces sd_baseline sd sat_prop both_prop
+    python -m experiments.diagnostics.junction_recall out/heldout/tune11 sd_heuristic sd_s0 sat_s0 both_s0
 """
 
 from __future__ import annotations

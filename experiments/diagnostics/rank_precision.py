@@ -1,11 +1,11 @@
 """Where a model's DET_l ranking goes wrong: precision at 1 m and 3 m of its predictions in bands of rank (all val
 frames pooled, by descending score, as DET_l's AP ranks them), and the share of each band that lies on an SD-heuristic
-lane (mean point distance under 1 m to one of `pred_sd_baseline.json`'s lanes of the frame), with the precision of
+lane (mean point distance under 1 m to one of the SD heuristic's lanes of the frame), with the precision of
 those and of the others. An SD + satellite model whose SD-seeded queries keep the heuristic's geometry shows a high
 "on SD" share at the top ranks.
 
-    python experiments/rank_precision.py out/osm11/gt_val.json out/osm11/pred_both_regf_conn_snap.json \
-        out/osm11/pred_sd_baseline.json
+    python -m experiments.diagnostics.rank_precision out/heldout/tune11/gt_val.json \
+        out/heldout/tune11/pred_both_s0.json out/heldout/tune11/pred_sd_heuristic.json
 """
 
 from __future__ import annotations

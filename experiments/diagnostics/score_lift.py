@@ -5,7 +5,7 @@ the tracing's own confidence (the proposal's, before the decoder) and by the dec
 learned to rank lifts the second figure well above the first; the collapsed SD + satellite run of world 11 seed 2 did
 not. Also the share of SD-proposal / traced / free slots among the 500 best-scored lanes.
 
-    python experiments/score_lift.py out/osm11/run_both_regf_s2 out/osm11/ds [--frames 200] [--split train]
+    python -m experiments.diagnostics.score_lift out/heldout/run_both_s0 out/heldout/tune11/ds [--frames 200]
 """
 
 from __future__ import annotations

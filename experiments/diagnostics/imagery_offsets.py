@@ -2,7 +2,7 @@
 ``imagery_registration`` (lane markings), and a darkness-based estimate for comparison (the GT centrelines over the
 darkest asphalt), from the first FRAMES training frames.
 
-    python experiments/imagery_offsets.py out/osm11 out/osm23 [--frames 400]
+    python -m experiments.diagnostics.imagery_offsets out/heldout/tune11 out/heldout/test101 [--frames 400]
 """
 
 from __future__ import annotations
@@ -41,7 +41,7 @@ def darkness_estimate(rows, max_shift_m: float = 3.0, step_m: float = 0.05, max_
 
 def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("folders", nargs="+", type=Path, help="experiments/ablation_pieces.sh folders (world/, ds/)")
+    ap.add_argument("folders", nargs="+", type=Path, help="world folders (world/, ds/) of experiments.worlds")
     ap.add_argument("--frames", type=int, default=400)
     args = ap.parse_args()
     for folder in args.folders:

@@ -5,8 +5,8 @@ connectors give; here the settings can be varied in seconds. ``--border-snap-m M
 metres of the crop's border onto it, as ``smart predict --border-snap-m`` does after the connectors
 (``model.border_snap``); ``--no-connectors`` applies only that.
 
-    python experiments/connectors_offline.py PRED.json OUT.json [--max-lanes 30] [--min-score 0.03] ...
-    python experiments/connectors_offline.py PRED.json OUT.json --no-connectors --border-snap-m 1.5
+    python -m experiments.diagnostics.connectors_offline PRED.json OUT.json [--max-lanes 30] [--min-score 0.03] ...
+    python -m experiments.diagnostics.connectors_offline PRED.json OUT.json --no-connectors --border-snap-m 1.5
 """
 
 from __future__ import annotations

@@ -2,7 +2,7 @@
 world's OSM is as poor as the real one (issue 13: a simulated OSM that is too clean hands the SD-only model its
 lanes and topology for free).
 
-    .venv/bin/python experiments/osm_fidelity.py DATASET [DATASET ...] [--split val] [--frames 400]
+    python -m experiments.diagnostics.osm_fidelity DATASET [DATASET ...] [--split val] [--frames 400]
 
 Per dataset, over its frames (ego frame, metres, the 100 m x 50 m region):
   lane_to_sd_p50/p90_m   distance from every GT lane point to the nearest SD polyline

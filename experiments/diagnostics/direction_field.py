@@ -9,7 +9,7 @@ keeps its dense fields. Reports:
   (``trace_axis``), and with the field's sign taken from the ground truth (an oracle: the best a sign fix can do);
 * the run's own predictions on the same frames.
 
-    python experiments/direction_field.py out/pieces/run_sat_prop --data out/pieces/ds --split val --frames 160
+    python -m experiments.diagnostics.direction_field out/heldout/run_sat_s0 --data out/heldout/tune11/ds --frames 160
 """
 
 from __future__ import annotations
