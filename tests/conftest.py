@@ -1,7 +1,12 @@
-"""Shared fixtures: the real sample data copied into ``data/samples`` (never ``../shared``)."""
+"""Shared fixtures and helpers: the real sample data copied into ``data/samples`` (never ``../shared``), pipelines
+over copies of the real SD++ scenarios with a session-wide cache of simulated imagery, and ``smart()``: the one way
+a test runs the CLI in a subprocess."""
 
 from __future__ import annotations
 
+import shutil
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -36,3 +41,59 @@ def _one_thread():
 def sim_cache(tmp_path_factory):
     """One cache root for the whole session, so simulated imagery of the samples is rendered once."""
     return tmp_path_factory.mktemp("cache")
+
+
+def copy_scenarios(dst: Path, which: list[int] | None = None) -> Path:
+    dst.mkdir(parents=True, exist_ok=True)
+    for i, s in enumerate(sdpp_scenarios()):
+        if which is None or i in which:
+            shutil.copytree(s, dst / s.name)
+    return dst
+
+
+def write_pipeline(
+    path: Path,
+    roots: list[Path],
+    cache_root: Path,
+    imagery: str = "simulated",
+    inputs_per_task: int = 1,
+    extra: str = "",
+) -> Path:
+    roots_toml = ", ".join(f'"{r}"' for r in roots)
+    path.write_text(
+        f"""
+[dataset]
+name = "test"
+cache_root = "{cache_root}"
+[inputs]
+roots = [{roots_toml}]
+[sampling]
+rate_hz = 1.0
+[sd]
+source = "per-input"
+[imagery]
+source = "{imagery}"
+zoom = 20
+res_m_per_px = 0.2
+[output]
+inputs_per_task = {inputs_per_task}
+row_group_rows = 8
+{extra}
+"""
+    )
+    return path
+
+
+def smart(*args, **kw):
+    return subprocess.run(
+        [sys.executable, "-m", "smartmodel.cli", *map(str, args)], capture_output=True, text=True, **kw
+    )
+
+
+def sigint_as_on_a_terminal() -> None:
+    """``preexec_fn`` of a child the test will interrupt: a suite started in the background (``make test &``)
+    inherits SIGINT ignored, and Python then installs no KeyboardInterrupt handler, so the child would never see
+    the test's Ctrl-C."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_DFL)  # kept across exec, unlike a handler

@@ -10,8 +10,7 @@ import numpy as np
 from smartdata.tiles.provider import TileProvider
 from smartdata.tiles.tile_cutter import cut_tiles, geotiff_lonlat_transform
 from smartdata.tiles.tile_math import TileId
-
-from .conftest import IMAGERY
+from tests.conftest import IMAGERY
 
 cv2.utils.logging.setLogLevel(cv2.utils.logging.LOG_LEVEL_ERROR)
 

@@ -10,7 +10,9 @@ from pathlib import Path
 
 import pytest
 
-SRC = Path(__file__).resolve().parents[1] / "src"
+from tests.conftest import ROOT
+
+SRC = ROOT / "src"
 
 
 def _module_name(path: Path) -> str:
@@ -114,14 +116,14 @@ def test_no_import_cycles():
 def test_eval_and_sd_baseline_never_import_torch(args, tmp_path):
     import json
 
-    from .conftest import CASES
+    from tests.conftest import CASES
 
     case = json.loads((CASES / "v001_tiny_recall_topo.json").read_text())
     for kind in ("gt", "pred"):
         (tmp_path / f"{kind}.json").write_text(json.dumps({"/".join(f["token"]): f[kind] for f in case["frames"]}))
     ds = tmp_path / "ds"
     if "baseline" in args:
-        from .dataset_fixtures import copy_scenarios, smart, write_pipeline
+        from tests.conftest import copy_scenarios, smart, write_pipeline
 
         root = copy_scenarios(tmp_path / "in", which=[0])
         r = smart(
