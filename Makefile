@@ -23,21 +23,23 @@ dataset: $(STAMP)
 	$(SMART) dataset build $(PIPELINE)
 
 test: $(STAMP)
-	$(PY) -m pytest tests
+	$(PY) -m pytest -n 2 tests
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check src tests benchmarks experiments
 	$(VENV)/bin/ruff format --check src tests benchmarks experiments
 	$(PY) -m experiments.run --check-rows
+	$(VENV)/bin/mypy src
 
 DEMO := out/demo
 DEMO_WORLD_SEED ?= 5
 DEMO_SEED ?= 0
-# The demo: a small simulated world (labelled simulated) where the shipped recipe learns in minutes on 2 cores,
+# The demo: a small simulated world (labelled simulated; its OSM as loose as the real sample's, the real_sample
+# profile of the held-out worlds) where the shipped recipe learns in minutes on 2 cores,
 # smart_tiny trained on its geo-disjoint training split, evaluated on its validation split and on the real sample's.
 demo: dataset
 	mkdir -p $(DEMO)
-	test -f $(DEMO)/world/world.json || $(SMART) sim city --seed $(DEMO_WORLD_SEED) --size-m 800 --scenarios 300 --out $(DEMO)/world > $(DEMO)/world.log
+	test -f $(DEMO)/world/world.json || $(SMART) sim city --seed $(DEMO_WORLD_SEED) --size-m 800 --scenarios 300 --osm-profile real_sample --out $(DEMO)/world > $(DEMO)/world.log
 	cd $(DEMO)/world && $(abspath $(SMART)) dataset build pipeline.toml --out ../world_ds --no-preview --workers 2
 	$(SMART) dataset split $(DEMO)/world_ds --geo-disjoint --cell-m 350 --val 0.25 --out $(DEMO)/world_ds/splits.json > /dev/null
 	$(SMART) dataset split out/sample --geo-disjoint --cell-m 200 --val 0.25 --out out/sample/splits.json > /dev/null

@@ -16,7 +16,9 @@ import os
 import shutil
 import socket
 import tempfile
+from collections.abc import Callable
 from pathlib import Path
+from typing import Self
 
 DISK_FULL_ERRNOS = {errno.ENOSPC: "no space left on the device", errno.EFBIG: "file too large (a file-size limit)"}
 if hasattr(errno, "EDQUOT"):
@@ -27,17 +29,18 @@ def disk_full_problem(exc: BaseException) -> str | None:
     """What a write failure means when it is a full disk or a size limit (None otherwise); torch's writer reports
     those as a RuntimeError ("file write failed"), so the chain of causes is searched too."""
     seen = 0
-    while exc is not None and seen < 8:
-        if isinstance(exc, OSError) and exc.errno in DISK_FULL_ERRNOS:
-            return DISK_FULL_ERRNOS[exc.errno]
-        text = str(exc) if isinstance(exc, RuntimeError) else ""
+    cur: BaseException | None = exc
+    while cur is not None and seen < 8:
+        if isinstance(cur, OSError) and cur.errno in DISK_FULL_ERRNOS:
+            return DISK_FULL_ERRNOS[cur.errno]
+        text = str(cur) if isinstance(cur, RuntimeError) else ""
         if "No space left on device" in text:
             return DISK_FULL_ERRNOS[errno.ENOSPC]
         if "File too large" in text:
             return DISK_FULL_ERRNOS[errno.EFBIG]
         if "file write failed" in text or "PytorchStreamWriter" in text or "inline_container" in text:  # torch.save
             return "the write failed (no space left on the device, or a file-size limit)"
-        exc, seen = exc.__cause__ or exc.__context__, seen + 1
+        cur, seen = cur.__cause__ or cur.__context__, seen + 1
     return None
 
 
@@ -91,7 +94,7 @@ def temp_tag() -> str:
     return f"{host}.{os.getpid()}"
 
 
-def publish_folder(folder: Path, fill) -> bool:
+def publish_folder(folder: Path, fill: Callable[[Path], object]) -> bool:
     """Make ``folder`` by ``fill(tmp)`` into a fresh temporary folder beside it, then rename it into place.
 
     Concurrent publishers (processes, machines) each fill their own temporary; the first rename wins and the
@@ -171,7 +174,7 @@ def atomic_write_text(path: str | Path, text: str) -> None:
     atomic_write_bytes(path, text.encode("utf-8"))
 
 
-def atomic_write_json(path: str | Path, obj) -> None:
+def atomic_write_json(path: str | Path, obj: object) -> None:
     atomic_write_text(path, json.dumps(obj, indent=1, sort_keys=False) + "\n")
 
 
@@ -185,10 +188,10 @@ class CloseOrAbort:
     def abort(self) -> None:
         raise NotImplementedError
 
-    def __enter__(self):
+    def __enter__(self) -> Self:
         return self
 
-    def __exit__(self, exc_type, *_) -> None:
+    def __exit__(self, exc_type: type[BaseException] | None, *_: object) -> None:
         if exc_type is None:
             self.close()
         else:

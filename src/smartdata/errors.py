@@ -7,6 +7,10 @@ The command line prints ``str(error)`` on one line and exits with status 2 (1 fo
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from .tiles.tile_math import TileId
 
 
 class SmartDataError(Exception):
@@ -37,6 +41,8 @@ class SourceError(SmartDataError):
 class NetworkError(SourceError):
     """A network source is unreachable or kept failing after the allowed retries."""
 
+    answer: str = ""  # what the server last answered (the tile fetcher sets it), for the prefetch's summary
+
 
 class AuthError(SourceError):
     """A server refused our credentials (HTTP 401/403). The token never appears in the message."""
@@ -44,6 +50,8 @@ class AuthError(SourceError):
 
 class CacheMissError(SourceError):
     """Cache-only mode was asked for and the item is not in the cache."""
+
+    tile: TileId | None = None  # the missing tile, when a tile (the tile fetcher sets it)
 
 
 class OutputWriteError(SmartDataError):

@@ -25,6 +25,7 @@ settings (junction connectors, border snap, the topology threshold) live in ``pr
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, fields, replace
+from typing import Any, TypedDict
 
 from .errors import ModelConfigError
 
@@ -115,7 +116,13 @@ class ModelConfig:
         return asdict(self)
 
 
-_SD_RECIPE = dict(sd_field=True, num_proposals=64, decoder_sat_levels=2)
+class _SDRecipe(TypedDict):
+    sd_field: bool
+    num_proposals: int
+    decoder_sat_levels: int
+
+
+_SD_RECIPE = _SDRecipe(sd_field=True, num_proposals=64, decoder_sat_levels=2)
 
 REGISTRY: dict[str, ModelConfig] = {
     "smart_paper": ModelConfig("smart_paper", **_SD_RECIPE),
@@ -182,7 +189,7 @@ REMOVED_SETTINGS: dict[str, object] = {
 MOVED_TO_PREDICT = ("junction_connectors", "border_snap_m")
 
 
-def get_config(name: str, **overrides) -> ModelConfig:
+def get_config(name: str, **overrides: Any) -> ModelConfig:  # TOML / JSON values, checked below
     """The configuration ``name`` with its modality's recipe (``MODALITY_RECIPE``), then ``overrides``."""
     if name not in REGISTRY:
         raise ModelConfigError(f"unknown model configuration {name!r}: use one of {sorted(REGISTRY)}")

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -72,7 +73,7 @@ class Frame:
 
     @classmethod
     def from_json(cls, d: dict) -> "Frame":
-        fields = {k: d.get(k) for k in cls.__dataclass_fields__}
+        fields: dict[str, Any] = {k: d.get(k) for k in cls.__dataclass_fields__}
         fields["quat_wxyz"] = tuple(fields["quat_wxyz"]) if fields.get("quat_wxyz") else None
         fields.setdefault("kind", SCENARIO)
         if fields["kind"] is None:
@@ -126,8 +127,8 @@ def _scenario_frames(sc: Scenario, hd_map: HDMap, sampling: SamplingConfig) -> l
     for i in kept:
         ts = int(ego.timesteps[i])
         x, y = ego.position_m[i]
-        lat, lon = geo.city_to_wgs84(x, y)
-        lat, lon = float(lat), float(lon)
+        lat_a, lon_a = geo.city_to_wgs84(x, y)
+        lat, lon = float(lat_a), float(lon_a)
         heading = float(ego.heading_rad[i])
         frames.append(
             Frame(
@@ -166,8 +167,9 @@ def _log_frames(item: AV2Input, poses: PoseLog, hd_map: HDMap, sampling: Samplin
     frames = []
     for i in idx:
         x, y, z = poses.translation_m[i]
-        lat, lon = geo.city_to_wgs84(x, y)
-        lat, lon = float(lat), float(lon)
+        qw, qx, qy, qz = poses.quat_wxyz[i]
+        lat_a, lon_a = geo.city_to_wgs84(x, y)
+        lat, lon = float(lat_a), float(lon_a)
         frames.append(
             Frame(
                 frame_id=f"{item.input_id}_{int(t[i])}",
@@ -183,7 +185,7 @@ def _log_frames(item: AV2Input, poses: PoseLog, hd_map: HDMap, sampling: Samplin
                 lat_deg=lat,
                 lon_deg=lon,
                 heading_enu_rad=geo.city_heading_to_enu(float(yaw[i]), lat, lon),
-                quat_wxyz=tuple(float(q) for q in poses.quat_wxyz[i]),
+                quat_wxyz=(float(qw), float(qx), float(qy), float(qz)),
             )
         )
     return frames

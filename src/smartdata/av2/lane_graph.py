@@ -131,7 +131,9 @@ def build_chains(hd_map: HDMap, config: LaneGraphConfig) -> tuple[list[_Chain], 
 
     chains: list[_Chain] = []
     for seq in sequences:
-        parts, arcs, offset = [], [], 0.0
+        parts: list[np.ndarray] = []
+        arcs: list[tuple[float, float]] = []
+        offset = 0.0
         for i, sid in enumerate(seq):
             c = kept[sid].centerline()
             seg_len = float(cumulative_length_m(c)[-1])
@@ -167,7 +169,11 @@ def build_chains(hd_map: HDMap, config: LaneGraphConfig) -> tuple[list[_Chain], 
 
 
 def lane_graph_for_frame(
-    hd_map: HDMap, city_SE3_ego: SE3, frame_id: str, config: LaneGraphConfig | None = None, _chains=None
+    hd_map: HDMap,
+    city_SE3_ego: SE3,
+    frame_id: str,
+    config: LaneGraphConfig | None = None,
+    _chains: tuple[list[_Chain], dict[int, list[int]]] | None = None,  # build_chains(hd_map, config), when known
 ) -> LaneGraph:
     """The OpenLane-V2-style lane graph of one frame (ego frame, clipped, 11 points per lane)."""
     config = config or LaneGraphConfig()
@@ -223,10 +229,10 @@ def lane_graph_for_frame(
     n = len(lanes)
     topo = np.zeros((n, n), dtype=np.uint8)
     lane_starting = {c: j for j, c in enumerate(starts_chain) if c is not None}
-    for i, ci in enumerate(ends_chain):
-        if ci is None:
+    for i, end_ci in enumerate(ends_chain):
+        if end_ci is None:
             continue
-        for cj in chain_succ.get(ci, []):
+        for cj in chain_succ.get(end_ci, []):
             j = lane_starting.get(cj)
             if j is not None and j != i:
                 topo[i, j] = 1

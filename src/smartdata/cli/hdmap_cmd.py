@@ -79,6 +79,7 @@ def lanegraph_cmd(
         raise ConfigError("give either --lat/--lon/--heading-enu-deg or --frames, not both")
     lane_map = read_hd_map(path)
     if frames_file is None:
+        assert lat is not None and lon is not None and heading_enu_deg is not None  # all given (checked above)
         check_pose(lat, lon, heading_enu_deg, "--lat/--lon/--heading-enu-deg")
         frame = frame_at_pose(lane_map, lat, lon, math.radians(heading_enu_deg))
     else:

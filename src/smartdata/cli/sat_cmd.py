@@ -53,6 +53,7 @@ def crop_cmd(
             write_rgb_png(out / f"{fid}.png", cropper.crop(la, lo, h))
         typer.echo(f"{len(poses)} crops written to {out}", err=True)
         return
+    assert lat is not None and lon is not None and heading_enu_deg is not None  # checked above
     h = math.radians(heading_enu_deg)
     provider.prefetch(cropper.tiles_for(lat, lon, h))
     write_rgb_png(out, cropper.crop(lat, lon, h))

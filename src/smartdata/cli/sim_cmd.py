@@ -28,9 +28,18 @@ def imagery_cmd(
     ),
 ) -> None:
     """Render simulated aerial tiles for real AV2 maps."""
-    off = tuple(float(v) for v in offset_m.split(",")) if offset_m else None
+    off = _offset_pair(offset_m) if offset_m else None
     fmt = "mbtiles" if str(out).endswith(".mbtiles") else "folder"
     emit_json(render_imagery_for_maps(hdmap, city, out, seed, zoom, off, fmt))
+
+
+def _offset_pair(text: str) -> tuple[float, float]:
+    """``--offset-m 'dx,dy'`` → (dx, dy) metres; anything else is one error naming the option."""
+    try:
+        dx, dy = (float(v) for v in text.split(","))
+    except ValueError:
+        raise ConfigError(f"--offset-m {text!r}: give two numbers 'dx,dy' in metres, e.g. 0.5,-1.2") from None
+    return dx, dy
 
 
 @app.command("city")

@@ -34,9 +34,11 @@ import json
 import os
 import shutil
 import time
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from importlib import metadata
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
@@ -59,6 +61,9 @@ from .preflight import check_before_work, check_found_inputs
 from .sd_extracts import SDPlan, prepare_extracts, uses_extracts
 from .skip_summary import summary_lines, write_skipped_file
 from .task import ImageryPlan, TaskSpec
+
+if TYPE_CHECKING:  # numpy is imported where it is used
+    import numpy as np
 
 PLAN_FILE = "_progress/plan.json"
 OURS = ("shards", "_progress", "manifest.json", "preview.png", "splits.json", "skipped.jsonl")  # --overwrite deletes
@@ -138,7 +143,7 @@ def run_plan(cfg: PipelineConfig, inputs: list[BuildInput], workers: int, consol
         return plan_frames(inputs, plan_request(cfg), workers, on_chunk=lambda n: bar.advance(t, n))
 
 
-def _sim_imagery(cfg: PipelineConfig, inputs: list[BuildInput], plan: FramePlan, console: Console) -> ImageryPlan:
+def _sim_imagery(cfg: PipelineConfig, inputs: Sequence[BuildInput], plan: FramePlan, console: Console) -> ImageryPlan:
     from ..sim.imagery import render_imagery_for_maps
 
     by_city: dict[str, list[Path]] = {}
@@ -156,18 +161,22 @@ def _sim_imagery(cfg: PipelineConfig, inputs: list[BuildInput], plan: FramePlan,
         h.update(f"seed={cfg.imagery.seed};zoom={cfg.imagery.zoom};renderer=1".encode())
         name = f"{city}-{h.hexdigest()[:12]}"
         folder = Path(cfg.cache_root) / "sim_imagery" / name
+
+        def render(tmp: Path, maps: list[Path] = maps, city: str = city) -> dict:
+            return render_imagery_for_maps(sorted(maps), city, tmp, cfg.imagery.seed, cfg.imagery.zoom)
+
         render_once(
             folder,
-            lambda tmp, maps=maps, city=city: render_imagery_for_maps(
-                sorted(maps), city, tmp, cfg.imagery.seed, cfg.imagery.zoom
-            ),
+            render,
             lambda: console.print(f"rendering simulated imagery for {city} ({len(maps)} maps) → {folder}"),
         )
         specs[city] = str(folder)
         labels[city] = f"{SIMULATED_LABEL}:smart-sim-imagery:{name}"
     map_specs, map_labels = {}, {}
     for item in inputs:
-        xy = plan.local_xy_by_map.get(input_key(item)) if isinstance(item, HDMapInput) else None
+        if not isinstance(item, HDMapInput):
+            continue
+        xy = plan.local_xy_by_map.get(input_key(item))
         if xy is not None:
             folder = _hd_map_imagery(cfg, item, xy, console)
             map_specs[input_key(item)] = str(folder)
@@ -175,7 +184,7 @@ def _sim_imagery(cfg: PipelineConfig, inputs: list[BuildInput], plan: FramePlan,
     return ImageryPlan(specs, labels, simulated=True, spec_by_input=map_specs, label_by_input=map_labels)
 
 
-def _hd_map_imagery(cfg: PipelineConfig, item: HDMapInput, frames_xy_m, console: Console) -> Path:
+def _hd_map_imagery(cfg: PipelineConfig, item: HDMapInput, frames_xy_m: np.ndarray, console: Console) -> Path:
     """Tiles rendered from one HD map around its planned frames, cached by (map bytes, frames, seed, zoom)."""
     from ..hdmap.detect import read_hd_map
     from ..hdmap.sim_imagery import render_lane_map_imagery
@@ -198,7 +207,7 @@ def _hd_map_imagery(cfg: PipelineConfig, item: HDMapInput, frames_xy_m, console:
     return folder
 
 
-def render_once(folder: Path, render, announce) -> None:
+def render_once(folder: Path, render: Callable[[Path], object], announce: Callable[[], object]) -> None:
     """``folder`` of the shared cache (``imagery.json`` marks it complete), rendered by ``render(tmp)`` unless a
     build, here or on another machine, has published it already. Renderers of one folder take turns on a lock
     beside it (where the filesystem has locks; without them both render and the first rename wins)."""
@@ -530,10 +539,10 @@ def _record_ok(out: Path, task_id: int) -> bool:
 def _write_manifest(
     out: Path,
     cfg: PipelineConfig,
-    specs,
-    inputs,
+    specs: list[TaskSpec],
+    inputs: list[BuildInput],
     imagery: ImageryPlan,
-    root_errors,
+    root_errors: list[dict],
     seconds: float,
     workers: int,
     executor: str,

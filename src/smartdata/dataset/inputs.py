@@ -53,7 +53,7 @@ def is_av2_file(p: Path) -> bool:
 
 def _hd_map_files(root: Path) -> list[Path]:
     """Files with an HD-map suffix under ``root``, outside AV2 input folders, sorted."""
-    out = []
+    out: list[Path] = []
     for dirpath, dirnames, filenames in os.walk(root):
         dirnames.sort()
         dirnames[:] = [d for d in dirnames if not d.startswith(".")]

@@ -164,7 +164,7 @@ def _numbers() -> dict[tuple[str, str], str]:
     return out
 
 
-def _check_number(p: Path, section: str, key: str, value, kind: str) -> None:
+def _check_number(p: Path, section: str, key: str, value: object, kind: str) -> None:
     """A whole number where one is meant, a finite number for the others (a string, nan or inf is an error)."""
     ok = isinstance(value, int) if kind == "int" else isinstance(value, (int, float)) and math.isfinite(value)
     if isinstance(value, bool) or not ok:
@@ -260,7 +260,7 @@ def load_pipeline(path: str | Path) -> PipelineConfig:
     return cfg
 
 
-def _drive(p: Path, table) -> DriveSamplingConfig:
+def _drive(p: Path, table: object) -> DriveSamplingConfig:
     if not isinstance(table, dict):
         raise InputFileError(
             p,

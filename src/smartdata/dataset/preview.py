@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 
 import cv2
 import numpy as np
+import numpy.typing as npt
 
+from ..errors import SmartDataError
 from ..raster.bev_grid import BEVGrid
 from ..raster.satellite_crop import write_rgb_png
 
@@ -18,13 +21,15 @@ def _px(grid: BEVGrid, pts: np.ndarray, scale: float) -> np.ndarray:
     return np.stack([(c + 0.5) * scale, (r + 0.5) * scale], axis=1)
 
 
-def render_frame(row: dict, scale: float = 2.0, extra_lanes: list[np.ndarray] | None = None) -> np.ndarray:
+def render_frame(row: dict, scale: float = 2.0, extra_lanes: Sequence[npt.ArrayLike] | None = None) -> np.ndarray:
     """RGB image (H·scale, W·scale): crop, SD polylines (yellow), GT lanes (cyan, arrows), predictions (magenta).
 
     Predictions are drawn when ``extra_lanes`` is given.
     """
-    img = cv2.imdecode(np.frombuffer(row["sat_jpeg"], np.uint8), cv2.IMREAD_COLOR)
-    img = cv2.cvtColor(img, cv2.COLOR_BGR2RGB)
+    bgr = cv2.imdecode(np.frombuffer(row["sat_jpeg"], np.uint8), cv2.IMREAD_COLOR)
+    if bgr is None:
+        raise SmartDataError(f"frame {row.get('frame_id')}: sat_jpeg is empty or does not decode as a JPEG")
+    img = cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB)
     grid = BEVGrid(round(float(row.get("sat_res_m_per_px") or 0.2), 6))
     img = cv2.resize(img, None, fx=scale, fy=scale, interpolation=cv2.INTER_LINEAR)
     img = (img * 0.8).astype(np.uint8)
@@ -51,5 +56,7 @@ def render_frame(row: dict, scale: float = 2.0, extra_lanes: list[np.ndarray] | 
     return img
 
 
-def write_preview(row: dict, path: str | Path, **kw) -> None:
-    write_rgb_png(path, render_frame(row, **kw))
+def write_preview(
+    row: dict, path: str | Path, scale: float = 2.0, extra_lanes: Sequence[npt.ArrayLike] | None = None
+) -> None:
+    write_rgb_png(path, render_frame(row, scale, extra_lanes))

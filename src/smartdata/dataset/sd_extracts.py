@@ -10,6 +10,7 @@ of their frames' city. ``per-input``, ``derived`` and ``overpass`` sources need 
 from __future__ import annotations
 
 import hashlib
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -73,7 +74,9 @@ def extract_jobs(
 
 
 def prepare_extracts(
-    cfg: PipelineConfig, points_by_city: dict[str, tuple[np.ndarray, np.ndarray]], on_clip=None
+    cfg: PipelineConfig,
+    points_by_city: dict[str, tuple[np.ndarray, np.ndarray]],
+    on_clip: Callable[[ExtractJob], object] | None = None,
 ) -> tuple[SDPlan, list[ClipReport]]:
     """Clip what is not cached yet (one streaming pass set per city), return the plan for the tasks."""
     jobs, reasons = extract_jobs(cfg, points_by_city)

@@ -106,7 +106,7 @@ def geo_disjoint_split(
             n_test = 1
         for i, c in enumerate(cells):
             split_of_cell[(city, c)] = "val" if i < n_val else "test" if i < n_val + n_test else "train"
-    assigned = {"train": [], "val": [], "test": []}
+    assigned: dict[str, list[FrameFootprint]] = {"train": [], "val": [], "test": []}
     for f in frames:
         assigned[split_of_cell[cell_of[f.frame_id]]].append(f)
     polys = {f.frame_id: f.polygon() for f in frames}

@@ -26,6 +26,7 @@ import numpy as np
 from ..atomic import atomic_write_json
 from ..av2.frames import Frame, SamplingConfig, sample_frames
 from ..av2.hd_map import HDMap
+from ..av2.inputs import AV2Input
 from ..av2.lane_graph import LaneGraphConfig, build_chains, lane_graph_for_frame
 from ..errors import SmartDataError
 from ..geometry.region import DEFAULT_REGION
@@ -105,10 +106,12 @@ class NoSDSource(SmartDataError):
     """The frames' city has no SD source (per-city tables and folders)."""
 
 
-def _sd_index(cfg: PipelineConfig, item: BuildInput, frames, sd: SDPlan) -> RegionalSDIndex:
+def _sd_index(cfg: PipelineConfig, item: BuildInput | None, frames: list[Frame], sd: SDPlan) -> RegionalSDIndex:
+    """The SD roads around ``frames`` of ``item`` (None: a route's poses, no input folder)."""
     src = cfg.sd.source
     if src == DERIVED:
-        raise SmartDataError(f'{input_key(item)}: [sd] source = "derived" needs an HD-map input')
+        where = input_key(item) if item is not None else "route"
+        raise SmartDataError(f'{where}: [sd] source = "derived" needs an HD-map input')
     if src == PER_INPUT and isinstance(item, HDMapInput):
         raise SmartDataError(
             f'{item.path}: [sd] source = "per-input" needs an AV2 input folder; give an HD map '
@@ -119,7 +122,7 @@ def _sd_index(cfg: PipelineConfig, item: BuildInput, frames, sd: SDPlan) -> Regi
         if city not in sd.path_by_city:
             raise NoSDSource(sd.reason_by_city.get(city, f"no SD extract was prepared for city {city}"))
         key = ("file", sd.path_by_city[city])
-    elif src == "per-input":
+    elif src == "per-input" and isinstance(item, AV2Input):  # an HD map was refused above
         files = sorted(p for p in item.folder.iterdir() if p.is_file() and is_osm_file(p))
         if not files:
             raise SmartDataError(
@@ -291,16 +294,18 @@ def run_task(spec: TaskSpec) -> dict:
                 raise
             skipped.append({"input": input_key(item), "frame_id": None, "reason": str(exc)})
     rows.sort(key=lambda r: r["frame_id"])
-    shard_rel, info = None, {"rows": 0, "bytes": 0, "sha256": None}
+    shard_rel: str | None = None
+    n_rows, n_bytes, sha256 = 0, 0, None
     if rows:
         shard_rel = f"shards/part-{spec.task_id:05d}.parquet"
         info = write_shard(out / shard_rel, rows, spec.config.row_group_rows)
+        n_rows, n_bytes, sha256 = info["rows"], info["bytes"], info["sha256"]
     record = TaskRecord(
         spec.task_id,
         shard_rel,
-        info["rows"],
-        info["bytes"],
-        info["sha256"],
+        n_rows,
+        n_bytes,
+        sha256,
         sum(1 for s in skipped if s["frame_id"]),
         skipped,
         round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0, 1),

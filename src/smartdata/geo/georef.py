@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 from functools import lru_cache
 
 import numpy as np
+import numpy.typing as npt
 from pyproj import CRS, Proj, Transformer
 
 from .cities import City, city_from_any
@@ -44,7 +45,7 @@ class CityGeoref:
     def for_city(cls, city: str | City) -> "CityGeoref":
         return _georef_cached(city if isinstance(city, str) else city.code)
 
-    def city_to_wgs84(self, x_m, y_m) -> tuple[np.ndarray, np.ndarray]:
+    def city_to_wgs84(self, x_m: npt.ArrayLike, y_m: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         """City metres → (lat_deg, lon_deg); scalars or arrays."""
         lon, lat = self._to_wgs84.transform(
             np.asarray(x_m, dtype=np.float64) + self.city.origin_easting_m,
@@ -52,7 +53,7 @@ class CityGeoref:
         )
         return lat, lon
 
-    def wgs84_to_city(self, lat_deg, lon_deg) -> tuple[np.ndarray, np.ndarray]:
+    def wgs84_to_city(self, lat_deg: npt.ArrayLike, lon_deg: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         """(lat_deg, lon_deg) → city metres (x_m, y_m)."""
         e, n = self._from_wgs84.transform(np.asarray(lon_deg, dtype=np.float64), np.asarray(lat_deg, dtype=np.float64))
         return e - self.city.origin_easting_m, n - self.city.origin_northing_m

@@ -112,12 +112,12 @@ def clip_to_region_with_arcs(
     seg_len = cum[1:] - cum[:-1]
     group_starts = [i for i in idx if starts[i]]
     for gi, g in enumerate(group_starts):
-        segs = [g]
+        members = [g]
         k = g + 1
         while k < len(ok) and ok[k] and not starts[k]:
-            segs.append(k)
+            members.append(k)
             k += 1
-        segs = np.array(segs)
+        segs = np.array(members)
         first = p0[segs[0]] + d[segs[0]] * t0[segs[0]]
         ends = p0[segs] + d[segs] * t1[segs][:, None]
         piece = np.vstack([first[None, :], ends])

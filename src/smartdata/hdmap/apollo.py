@@ -13,6 +13,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from google.protobuf.message import DecodeError
@@ -25,18 +26,22 @@ from .lane_map import LaneMap, MapLane, build_lane_map, bytes_sha256
 LANE_TYPES = {"CITY_DRIVING": "VEHICLE", "BIKING": "BIKE"}
 
 
-def parse_apollo_map(data: bytes):
+# The messages are built at run time from the embedded descriptor (``apollo_proto``): their fields are unknown to a
+# type checker, hence Any for a message.
+
+
+def parse_apollo_map(data: bytes) -> Any:
     """The Map message (DecodeError when the bytes are not protobuf wire format of a Map)."""
     msg = message_classes()["Map"]()
     msg.ParseFromString(data)
     return msg
 
 
-def looks_like_apollo_map(msg) -> bool:
+def looks_like_apollo_map(msg: Any) -> bool:
     return msg.HasField("header") and len(msg.lane) > 0
 
 
-def _curve_points(curve) -> np.ndarray:
+def _curve_points(curve: Any) -> np.ndarray:
     pts = [(p.x, p.y, p.z) for seg in curve.segment for p in seg.line_segment.point]
     arr = np.array(pts, dtype=np.float64).reshape(-1, 3)
     if len(arr) > 1:

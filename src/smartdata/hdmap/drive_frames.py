@@ -127,8 +127,8 @@ def sample_drive_frames(lane_map: LaneMap, config: DriveSamplingConfig | None = 
                 continue
             kept.add(p[0], p[1], heading)
             seen_ids.add(frame_id)
-            lat, lon = georef.local_to_wgs84(p[0], p[1])
-            lat, lon = float(lat), float(lon)
+            lat_a, lon_a = georef.local_to_wgs84(p[0], p[1])
+            lat, lon = float(lat_a), float(lon_a)
             frames.append(
                 Frame(
                     frame_id=frame_id,
@@ -163,8 +163,8 @@ def frame_at_pose(
     lane_map: LaneMap, lat_deg: float, lon_deg: float, heading_enu_rad: float, frame_id: str | None = None
 ) -> Frame:
     """One frame at a WGS84 position and ENU heading (z: the map's ground height there)."""
-    x, y = lane_map.georef.wgs84_to_local(lat_deg, lon_deg)
-    x, y = float(x), float(y)
+    x_a, y_a = lane_map.georef.wgs84_to_local(lat_deg, lon_deg)
+    x, y = float(x_a), float(y_a)
     heading = lane_map.georef.enu_heading_to_local(heading_enu_rad, lat_deg, lon_deg)
     return Frame(
         frame_id=frame_id or f"{lane_map.sha8}_{lat_deg:.7f}_{lon_deg:.7f}",

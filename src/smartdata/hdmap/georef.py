@@ -16,6 +16,7 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
+import numpy.typing as npt
 from pyproj import CRS, Transformer
 from pyproj.exceptions import CRSError
 
@@ -58,14 +59,14 @@ class MapGeoref:
             f"+proj=tmerc +lat_0={lat0_deg:.9f} +lon_0={lon0_deg:.9f} +k=1 +x_0=0 +y_0=0 +ellps=WGS84 +units=m +no_defs"
         )
 
-    def local_to_wgs84(self, x_m, y_m) -> tuple[np.ndarray, np.ndarray]:
+    def local_to_wgs84(self, x_m: npt.ArrayLike, y_m: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         """Local metres → (lat_deg, lon_deg); scalars or arrays."""
         x, y = np.asarray(x_m, dtype=np.float64), np.asarray(y_m, dtype=np.float64)
         c, s = math.cos(self.offset_heading_rad), math.sin(self.offset_heading_rad)
         lon, lat = self._to_wgs84.transform(c * x - s * y + self.offset_x_m, s * x + c * y + self.offset_y_m)
         return lat, lon
 
-    def wgs84_to_local(self, lat_deg, lon_deg) -> tuple[np.ndarray, np.ndarray]:
+    def wgs84_to_local(self, lat_deg: npt.ArrayLike, lon_deg: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         """(lat_deg, lon_deg) → local metres (x_m, y_m)."""
         e, n = self._from_wgs84.transform(np.asarray(lon_deg, dtype=np.float64), np.asarray(lat_deg, dtype=np.float64))
         e, n = e - self.offset_x_m, n - self.offset_y_m

@@ -19,8 +19,10 @@ from __future__ import annotations
 import io
 import xml.etree.ElementTree as ET
 from collections import Counter
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import cast
 
 import numpy as np
 
@@ -92,7 +94,7 @@ class _Lanelet:
     turn_direction: str | None
 
 
-def _bound(osm: OsmXml, rel_id: int, members, role: str) -> list[int]:
+def _bound(osm: OsmXml, rel_id: int, members: list[tuple[str, int, str]], role: str) -> list[int]:
     refs = [ref for kind, ref, r in members if kind == "way" and r == role]
     if len(refs) != 1:
         raise ValueError(f"lanelet {rel_id} has {len(refs)} '{role}' way members; it needs exactly one")
@@ -130,7 +132,7 @@ def _signed_area(ring: np.ndarray) -> float:
     return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1)))
 
 
-def _lanelets(osm: OsmXml, xy_of) -> list[_Lanelet]:
+def _lanelets(osm: OsmXml, xy_of: Callable[[list[int]], np.ndarray]) -> list[_Lanelet]:
     """Every lanelet, its bounds oriented as Lanelet2 does: parallel, the left bound on the left."""
     out = []
     for rid, members, tags in osm.relations:
@@ -209,7 +211,7 @@ def _to_lane_map(p: Path, osm: OsmXml, sha256: str) -> LaneMap:
     lanes = [
         MapLane(
             native_id=str(ll.id),
-            lane_type=ll.lane_type,
+            lane_type=cast(str, ll.lane_type),  # _directed keeps the lanelets with a lane type only
             left_boundary=line(ll.left_nodes),
             right_boundary=line(ll.right_nodes),
             successors=tuple(str(s) for s in succ[ll.id]),

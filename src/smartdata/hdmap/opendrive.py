@@ -59,6 +59,14 @@ def _f(elem: ET.Element, name: str, default: float | None = None) -> float:
     return float(v)
 
 
+def _i(elem: ET.Element, name: str) -> int:
+    """An integer attribute that must be there (a lane id, a lane link's end)."""
+    v = elem.get(name)
+    if v is None:
+        raise ValueError(f"<{elem.tag}> lacks the attribute {name!r}")
+    return int(v)
+
+
 def _poly(elem: ET.Element, s_name: str = "s") -> Poly3:
     return Poly3(_f(elem, s_name, 0.0), _f(elem, "a", 0.0), _f(elem, "b", 0.0), _f(elem, "c", 0.0), _f(elem, "d", 0.0))
 
@@ -128,16 +136,17 @@ class _Road:
 
 
 def _link(elem: ET.Element | None) -> _Link | None:
-    if elem is None or elem.get("elementId") is None:
+    element_id = elem.get("elementId") if elem is not None else None
+    if elem is None or element_id is None:
         return None
-    return _Link(elem.get("elementType", "road"), elem.get("elementId"), elem.get("contactPoint"))
+    return _Link(elem.get("elementType", "road"), element_id, elem.get("contactPoint"))
 
 
 def _lane(elem: ET.Element) -> _Lane:
     link = elem.find("link")
-    ids = lambda tag: tuple(int(e.get("id")) for e in (link.findall(tag) if link is not None else []))  # noqa: E731
+    ids = lambda tag: tuple(_i(e, "id") for e in (link.findall(tag) if link is not None else []))  # noqa: E731
     widths = tuple(sorted((_poly(w, "sOffset") for w in elem.findall("width")), key=lambda p: p.s_m))
-    return _Lane(int(elem.get("id")), elem.get("type", "none"), widths, ids("predecessor"), ids("successor"))
+    return _Lane(_i(elem, "id"), elem.get("type", "none"), widths, ids("predecessor"), ids("successor"))
 
 
 def _road(elem: ET.Element) -> _Road:
@@ -176,7 +185,7 @@ def _road(elem: ET.Element) -> _Road:
 def _georef(root: ET.Element) -> MapGeoref:
     header = root.find("header")
     text = (header.findtext("geoReference") or "").strip() if header is not None else ""
-    if not text:
+    if not text or header is None:  # no header: no text
         raise ValueError("the header has no <geoReference>: the map cannot be placed on the earth")
     off = header.find("offset")
     if off is None:
@@ -239,9 +248,16 @@ def _lane_id(road: str, k: int, lane: int) -> str:
     return f"{road}_{k}_{lane}"
 
 
-def _contacts(roads: dict[str, _Road], junctions: dict[str, list[tuple[str, str, str, list[tuple[int, int]]]]]):
+# a junction's connection: incoming road, connecting road (None: the attribute is missing), contact point, lane links
+_Connection = tuple[str | None, str | None, str, list[tuple[int, int]]]
+_LaneEnd = tuple[str, int, int, str]  # (road, section, lane, 'start'|'end')
+
+
+def _contacts(
+    roads: dict[str, _Road], junctions: dict[str | None, list[_Connection]]
+) -> list[tuple[_LaneEnd, _LaneEnd]]:
     """Pairs of touching lane ends ((road, section, lane, 'start'|'end'), …)."""
-    out = []
+    out: list[tuple[_LaneEnd, _LaneEnd]] = []
 
     def end_of(road: _Road, cp: str | None) -> int:
         return 0 if cp == "start" else len(road.sections) - 1
@@ -266,7 +282,7 @@ def _contacts(roads: dict[str, _Road], junctions: dict[str, list[tuple[str, str,
                 out += [((r.id, k, ln.id, end), (q.id, end_of(q, cp), m, cp)) for m in ids_of(ln)]
     for jid, connections in junctions.items():
         for incoming, connecting, cp, lane_links in connections:
-            if incoming not in roads or connecting not in roads:
+            if incoming is None or connecting is None or incoming not in roads or connecting not in roads:
                 continue
             i, c = roads[incoming], roads[connecting]
             if _is_junction(i.successor, jid):
@@ -279,11 +295,11 @@ def _contacts(roads: dict[str, _Road], junctions: dict[str, list[tuple[str, str,
     return out
 
 
-def _is_junction(link: _Link | None, junction_id: str) -> bool:
+def _is_junction(link: _Link | None, junction_id: str | None) -> bool:
     return link is not None and link.element_type == "junction" and link.element_id == junction_id
 
 
-def _successors(roads: dict[str, _Road], contacts) -> dict[str, set[str]]:
+def _successors(roads: dict[str, _Road], contacts: list[tuple[_LaneEnd, _LaneEnd]]) -> dict[str, set[str]]:
     succ: dict[str, set[str]] = {}
     for a, b in contacts:
         for (ra, ka, la, ea), (rb, kb, lb, eb) in ((a, b), (b, a)):
@@ -314,7 +330,7 @@ def read_opendrive(path: str | Path, data: bytes | None = None) -> LaneMap:
                     c.get("incomingRoad"),
                     c.get("connectingRoad"),
                     c.get("contactPoint", "start"),
-                    [(int(ll.get("from")), int(ll.get("to"))) for ll in c.findall("laneLink")],
+                    [(_i(ll, "from"), _i(ll, "to")) for ll in c.findall("laneLink")],
                 )
                 for c in j.findall("connection")
             ]

@@ -20,13 +20,18 @@ For the two polynomial curves ds is arc length: the parameter at ds is found by 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+import numpy.typing as npt
 from scipy.special import fresnel
 
 _STRAIGHT_EPS = 1e-12  # curvature (rate) below this is treated as 0
 _PARAM_GRID_M = 0.05
+
+Curve = tuple[np.ndarray, np.ndarray, np.ndarray]  # (u, v, heading) or (x, y, heading) at each ds
+UV = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]  # a parametric curve (or its derivative) at p
 
 
 @dataclass(frozen=True)
@@ -39,11 +44,11 @@ class Poly3:
     c: float = 0.0
     d: float = 0.0
 
-    def value(self, ds):
+    def value(self, ds: np.ndarray) -> np.ndarray:
         return self.a + ds * (self.b + ds * (self.c + ds * self.d))
 
 
-def piecewise_poly3(records: list[Poly3], s_m, default: float = 0.0) -> np.ndarray:
+def piecewise_poly3(records: list[Poly3], s_m: npt.ArrayLike, default: float = 0.0) -> np.ndarray:
     """The record that starts last at or before each s, evaluated there (``default`` before the first)."""
     s = np.asarray(s_m, dtype=np.float64)
     if not records:
@@ -59,23 +64,23 @@ def piecewise_poly3(records: list[Poly3], s_m, default: float = 0.0) -> np.ndarr
     return out
 
 
-def _line(ds):
+def _line(ds: np.ndarray) -> Curve:
     return ds, np.zeros_like(ds), np.zeros_like(ds)
 
 
-def _arc(k: float, ds):
+def _arc(k: float, ds: np.ndarray) -> Curve:
     if abs(k) < _STRAIGHT_EPS:
         return _line(ds)
     return np.sin(k * ds) / k, (1.0 - np.cos(k * ds)) / k, k * ds
 
 
-def _clothoid(t, c: float):
+def _clothoid(t: np.ndarray, c: float) -> Curve:
     a = math.sqrt(math.pi / abs(c))
     s_f, c_f = fresnel(t / a)
     return a * c_f, math.copysign(a, c) * s_f, 0.5 * c * t * t
 
 
-def _spiral(k0: float, k1: float, length_m: float, ds):
+def _spiral(k0: float, k1: float, length_m: float, ds: np.ndarray) -> Curve:
     c = (k1 - k0) / length_m if length_m > 0 else 0.0
     if abs(c) < _STRAIGHT_EPS:
         return _arc(k0, ds)
@@ -87,7 +92,7 @@ def _spiral(k0: float, k1: float, length_m: float, ds):
     return co * dx - si * dy, si * dx + co * dy, h - h0
 
 
-def _by_arc_length(p_max: float, length_m: float, ds, uv, duv):
+def _by_arc_length(p_max: float, length_m: float, ds: np.ndarray, uv: UV, duv: UV) -> Curve:
     """Evaluate a parametric curve at arc lengths ``ds`` (p ∈ [0, p_max], total arc ≈ length_m)."""
     n = max(64, int(math.ceil(max(length_m, 1e-3) / _PARAM_GRID_M))) + 1
     p = np.linspace(0.0, p_max, n)
@@ -100,7 +105,7 @@ def _by_arc_length(p_max: float, length_m: float, ds, uv, duv):
     return u, v, np.arctan2(dv, du)
 
 
-def _poly3(a: float, b: float, c: float, d: float, length_m: float, ds):
+def _poly3(a: float, b: float, c: float, d: float, length_m: float, ds: np.ndarray) -> Curve:
     return _by_arc_length(
         length_m,
         length_m,
@@ -110,7 +115,7 @@ def _poly3(a: float, b: float, c: float, d: float, length_m: float, ds):
     )
 
 
-def _param_poly3(coeffs: tuple[float, ...], normalized: bool, length_m: float, ds):
+def _param_poly3(coeffs: tuple[float, ...], normalized: bool, length_m: float, ds: np.ndarray) -> Curve:
     au, bu, cu, du_, av, bv, cv, dv_ = coeffs
     return _by_arc_length(
         1.0 if normalized else length_m,
@@ -143,20 +148,21 @@ class PlanGeometry:
         if not (self.length_m >= 0 and math.isfinite(self.length_m)):
             raise ValueError(f"geometry at s={self.s_m} has length {self.length_m}")
 
-    def local(self, ds):
+    def local(self, ds: npt.ArrayLike) -> Curve:
         """(u, v, heading) in the geometry's own frame at arc lengths ``ds`` from its start."""
-        ds = np.asarray(ds, dtype=np.float64)
+        s = np.asarray(ds, dtype=np.float64)
         if self.kind == "line":
-            return _line(ds)
+            return _line(s)
         if self.kind == "arc":
-            return _arc(self.params[0], ds)
+            return _arc(self.params[0], s)
         if self.kind == "spiral":
-            return _spiral(self.params[0], self.params[1], self.length_m, ds)
+            return _spiral(self.params[0], self.params[1], self.length_m, s)
         if self.kind == "poly3":
-            return _poly3(*self.params[:4], self.length_m, ds)
-        return _param_poly3(tuple(self.params[:8]), bool(self.params[8]), self.length_m, ds)
+            a, b, c, d = self.params[:4]
+            return _poly3(a, b, c, d, self.length_m, s)
+        return _param_poly3(tuple(self.params[:8]), bool(self.params[8]), self.length_m, s)
 
-    def evaluate(self, ds) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def evaluate(self, ds: npt.ArrayLike) -> Curve:
         """(x, y, heading) in the map frame at arc lengths ``ds`` from the start of this geometry."""
         u, v, h = self.local(ds)
         c, s = math.cos(self.hdg_rad), math.sin(self.hdg_rad)
@@ -173,7 +179,7 @@ class ReferenceLine:
         if not self.geometries:
             raise ValueError("the planView has no geometry")
 
-    def evaluate(self, s_m) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def evaluate(self, s_m: npt.ArrayLike) -> Curve:
         s = np.atleast_1d(np.asarray(s_m, dtype=np.float64))
         starts = np.array([g.s_m for g in self.geometries])
         idx = np.clip(np.searchsorted(starts, s, side="right") - 1, 0, len(starts) - 1)

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+import numpy.typing as npt
 from scipy.spatial import cKDTree
 
 from ..atomic import atomic_write_json
@@ -32,10 +33,10 @@ class LocalFrameGeoref:
 
     lane_map: LaneMap
 
-    def city_to_wgs84(self, x_m, y_m):
+    def city_to_wgs84(self, x_m: npt.ArrayLike, y_m: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         return self.lane_map.georef.local_to_wgs84(x_m, y_m)
 
-    def wgs84_to_city(self, lat_deg, lon_deg):
+    def wgs84_to_city(self, lat_deg: npt.ArrayLike, lon_deg: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         return self.lane_map.georef.wgs84_to_local(lat_deg, lon_deg)
 
 

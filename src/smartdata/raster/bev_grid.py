@@ -9,6 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import numpy.typing as npt
 
 from ..errors import ConfigError
 from ..geometry.region import DEFAULT_REGION, EgoRegion
@@ -34,14 +35,18 @@ class BEVGrid:
     def width_px(self) -> int:
         return int(round(self.region.width_m / self.res_m_per_px))
 
-    def pixel_to_ego(self, r, c) -> tuple[np.ndarray, np.ndarray]:
+    def pixel_to_ego(self, r: npt.ArrayLike, c: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         """Ego (x, y) of pixel index (r, c); integer indices give pixel centres."""
-        r = np.asarray(r, dtype=np.float64)
-        c = np.asarray(c, dtype=np.float64)
-        return self.region.x_max_m - (r + 0.5) * self.res_m_per_px, self.region.y_max_m - (c + 0.5) * self.res_m_per_px
+        ra = np.asarray(r, dtype=np.float64)
+        ca = np.asarray(c, dtype=np.float64)
+        return self.region.x_max_m - (ra + 0.5) * self.res_m_per_px, self.region.y_max_m - (
+            ca + 0.5
+        ) * self.res_m_per_px
 
-    def ego_to_pixel(self, x, y) -> tuple[np.ndarray, np.ndarray]:
+    def ego_to_pixel(self, x: npt.ArrayLike, y: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         """Continuous pixel index (r, c) of ego (x, y): the pixel containing it is (floor(r + ½), floor(c + ½))."""
-        x = np.asarray(x, dtype=np.float64)
-        y = np.asarray(y, dtype=np.float64)
-        return (self.region.x_max_m - x) / self.res_m_per_px - 0.5, (self.region.y_max_m - y) / self.res_m_per_px - 0.5
+        xa = np.asarray(x, dtype=np.float64)
+        ya = np.asarray(y, dtype=np.float64)
+        return (self.region.x_max_m - xa) / self.res_m_per_px - 0.5, (
+            self.region.y_max_m - ya
+        ) / self.res_m_per_px - 0.5

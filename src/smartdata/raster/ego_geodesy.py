@@ -9,12 +9,15 @@ local tangent plane to far below a millimetre, and needs no per-frame projection
 from __future__ import annotations
 
 import numpy as np
+import numpy.typing as npt
 from pyproj import Geod
 
 _GEOD = Geod(ellps="WGS84")
 
 
-def ego_to_lonlat(x_m, y_m, lat_deg: float, lon_deg: float, heading_enu_rad: float) -> tuple[np.ndarray, np.ndarray]:
+def ego_to_lonlat(
+    x_m: npt.ArrayLike, y_m: npt.ArrayLike, lat_deg: float, lon_deg: float, heading_enu_rad: float
+) -> tuple[np.ndarray, np.ndarray]:
     x = np.atleast_1d(np.asarray(x_m, dtype=np.float64))
     y = np.atleast_1d(np.asarray(y_m, dtype=np.float64))
     c, s = np.cos(heading_enu_rad), np.sin(heading_enu_rad)
@@ -26,7 +29,7 @@ def ego_to_lonlat(x_m, y_m, lat_deg: float, lon_deg: float, heading_enu_rad: flo
 
 
 def lonlat_to_ego(
-    lon_deg, lat_deg, ego_lat_deg: float, ego_lon_deg: float, heading_enu_rad: float
+    lon_deg: npt.ArrayLike, lat_deg: npt.ArrayLike, ego_lat_deg: float, ego_lon_deg: float, heading_enu_rad: float
 ) -> tuple[np.ndarray, np.ndarray]:
     lon = np.atleast_1d(np.asarray(lon_deg, dtype=np.float64))
     lat = np.atleast_1d(np.asarray(lat_deg, dtype=np.float64))

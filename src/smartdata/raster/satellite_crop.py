@@ -17,9 +17,12 @@ sample coordinate i in the mosaic.
 from __future__ import annotations
 
 from collections import OrderedDict
+from collections.abc import Callable
+from pathlib import Path
 
 import cv2
 import numpy as np
+import numpy.typing as npt
 
 from ..errors import SourceError
 from ..tiles.image_check import decode_tile
@@ -36,7 +39,7 @@ class DecodedTileLRU:
         self.hits = 0
         self.misses = 0
 
-    def get(self, tile: TileId, load) -> np.ndarray:
+    def get(self, tile: TileId, load: Callable[[TileId], np.ndarray]) -> np.ndarray:
         img = self._items.get(tile)
         if img is not None:
             self._items.move_to_end(tile)
@@ -80,7 +83,9 @@ class SatelliteCropper:
             )
         return img
 
-    def _global_px(self, x, y, lat, lon, heading):
+    def _global_px(
+        self, x: npt.ArrayLike, y: npt.ArrayLike, lat: float, lon: float, heading: float
+    ) -> tuple[np.ndarray, np.ndarray]:
         lo, la = ego_to_lonlat(x, y, lat, lon, heading)
         return lonlat_to_global_px(lo, la, self.zoom, self.provider.tile_size_px)
 
@@ -120,7 +125,7 @@ class SatelliteCropper:
         )
 
 
-def write_rgb_png(path, rgb: np.ndarray) -> None:
+def write_rgb_png(path: str | Path, rgb: np.ndarray) -> None:
     from ..atomic import atomic_write_bytes
 
     ok, buf = cv2.imencode(".png", cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR))

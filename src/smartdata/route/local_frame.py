@@ -12,6 +12,7 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
+import numpy.typing as npt
 from pyproj import CRS, Proj, Transformer
 
 
@@ -37,11 +38,11 @@ class LocalFrame:
         """Centred on the middle of the points' bounding box."""
         return cls(float((np.min(lat_deg) + np.max(lat_deg)) / 2), float((np.min(lon_deg) + np.max(lon_deg)) / 2))
 
-    def to_local(self, lat_deg, lon_deg) -> tuple[np.ndarray, np.ndarray]:
+    def to_local(self, lat_deg: npt.ArrayLike, lon_deg: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         """(lat, lon) degrees → (x_m, y_m); scalars or arrays."""
         return self._fwd.transform(np.asarray(lon_deg, np.float64), np.asarray(lat_deg, np.float64))
 
-    def to_wgs84(self, x_m, y_m) -> tuple[np.ndarray, np.ndarray]:
+    def to_wgs84(self, x_m: npt.ArrayLike, y_m: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         """(x_m, y_m) → (lat_deg, lon_deg)."""
         lon, lat = self._inv.transform(np.asarray(x_m, np.float64), np.asarray(y_m, np.float64))
         return lat, lon

@@ -103,10 +103,10 @@ def validated_route(path: Path, lat: list[float], lon: list[float], offset: list
     crossing = _first_crossing(xy)
     if crossing is not None:
         i, j, (x, y) = crossing
-        la, lo = frame.to_wgs84(x, y)
+        lat_x, lon_x = frame.to_wgs84(x, y)
         raise RouteError(
             path,
-            f"the route crosses itself near lat {float(la):.6f}, lon {float(lo):.6f} (segments {i} and {j}); "
+            f"the route crosses itself near lat {float(lat_x):.6f}, lon {float(lon_x):.6f} (segments {i} and {j}); "
             "split it into two routes at the crossing",
         )
     return Route(path.name, lat_a[keep], lon_a[keep], off_a[keep])

@@ -16,7 +16,7 @@ from __future__ import annotations
 import hashlib
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Iterable, Iterator
+from typing import Any, Iterable, Iterator
 
 from rich.console import Console
 
@@ -36,11 +36,13 @@ from ..geo.sim_world import ensure_sim_city, find_world_file
 from ..raster.bev_grid import BEVGrid
 from ..raster.satellite_crop import SatelliteCropper
 from ..sd.osm_file import is_osm_file
+from ..sd.regional_index import RegionalSDIndex
 from ..sd.source import is_overpass
 from ..shards.schema import SCHEMA_VERSION
 from ..shards.writer import file_sha256, write_shard
 from ..sim.imagery import merge_maps
 from ..tiles.provider import TileProvider
+from ..tiles.tile_math import TileId
 from .poses import RoutePoses
 
 ROUTE_KIND = "route"
@@ -90,7 +92,7 @@ class RouteRows:
     hd_map: HDMap
     map_source: str
     imagery: ImageryPlan
-    index: object  # RegionalSDIndex
+    index: RegionalSDIndex
     skipped: list[dict] = field(default_factory=list)
 
     @property
@@ -172,7 +174,7 @@ def prepare_route_rows(
     return RouteRows(route_id, frames, cfg, hd_map, map_source, imagery, index)
 
 
-def _no_read(tile) -> bytes:
+def _no_read(tile: TileId) -> bytes:
     raise ConfigError(f"planning reads no tiles (asked for {tile})")
 
 
@@ -235,7 +237,7 @@ def write_pose_dataset(out: str | Path, blocks: Iterable[list[dict]], name: str,
     """A dataset folder of the rows (one shard per block, written atomically, ``manifest.json`` last)."""
     out = Path(out)
     (out / "shards").mkdir(parents=True, exist_ok=True)
-    shards = []
+    shards: list[dict[str, Any]] = []
     for k, rows in enumerate(blocks):
         if rows:
             rel = f"shards/part-{k:05d}.parquet"

@@ -129,14 +129,14 @@ def _junctions(lines: list[LineString], touch_m: float) -> list[Point]:
     return [MultiPoint(c).centroid for c in clusters]
 
 
-def _bezier(p0, t0, p1, t1, n: int = 11) -> np.ndarray:
+def _bezier(p0: np.ndarray, t0: np.ndarray, p1: np.ndarray, t1: np.ndarray, n: int = 11) -> np.ndarray:
     d = float(np.linalg.norm(p1 - p0)) / 3.0
     c0, c1 = p0 + t0 * d, p1 - t1 * d
     s = np.linspace(0, 1, n)[:, None]
     return (1 - s) ** 3 * p0 + 3 * (1 - s) ** 2 * s * c0 + 3 * (1 - s) * s**2 * c1 + s**3 * p1
 
 
-def _unit(v):
+def _unit(v: np.ndarray) -> np.ndarray:
     n = np.linalg.norm(v)
     return v / n if n > 1e-9 else v
 
@@ -154,7 +154,7 @@ def sd_baseline_lanes(
     for line, (hw, n_lanes, oneway) in zip(lines, attrs):
         cuts = sorted((line.project(j), k) for k, j in enumerate(junctions) if line.distance(j) < cfg.touch_m + 1.0)
         # pieces between junction zones, remembering which junction bounds each end
-        bounds = [(0.0, None)]
+        bounds: list[tuple[float, int | None]] = [(0.0, None)]
         for s, k in cuts:
             bounds.append((s - cfg.junction_radius_m, k))
             bounds.append((s + cfg.junction_radius_m, k))

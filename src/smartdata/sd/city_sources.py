@@ -43,7 +43,7 @@ def header_box_lonlat(path: str | Path) -> tuple[float, float, float, float] | N
     return (box.bottom_left.lon, box.bottom_left.lat, box.top_right.lon, box.top_right.lat)
 
 
-def _in_box(box, lat: np.ndarray, lon: np.ndarray) -> int:
+def _in_box(box: tuple[float, float, float, float], lat: np.ndarray, lon: np.ndarray) -> int:
     w, s, e, n = box
     return int(np.count_nonzero((lon >= w) & (lon <= e) & (lat >= s) & (lat <= n)))
 

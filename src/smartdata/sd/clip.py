@@ -18,8 +18,10 @@ from __future__ import annotations
 import math
 import os
 import time
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
+from typing import cast
 
 import osmium
 
@@ -63,14 +65,13 @@ def clip_osm_file(
     tmp: Path | None = None
     try:
         box = _header_box(src)
-        for n in osmium.FileProcessor(str(src), osmium.osm.NODE):  # pass 1
+        for n in _nodes(src):  # pass 1
             loc = n.location
             if loc.valid() and floor(loc.lat / CELL_DEG) * _LON_SPAN + floor(loc.lon / CELL_DEG) % _LON_SPAN in codes:
                 inside.add(n.id)
         keep_ways: set[int] = set()
         needed: set[int] = set()
-        ways = osmium.FileProcessor(str(src), osmium.osm.WAY).with_filter(osmium.filter.KeyFilter("highway"))
-        for w in ways:  # pass 2
+        for w in _highways(src):  # pass 2
             if highway_values is not None and w.tags.get("highway") not in highway_values:
                 continue
             refs = [nr.ref for nr in w.nodes]
@@ -88,11 +89,11 @@ def clip_osm_file(
         written = 0
         writer = osmium.SimpleWriter(str(tmp), header=header)
         try:  # pass 3: nodes first, then ways (the order readers with a location table need)
-            for n in osmium.FileProcessor(str(src), osmium.osm.NODE):
+            for n in _nodes(src):
                 if n.id in needed:
                     writer.add_node(n)
                     written += 1
-            for w in osmium.FileProcessor(str(src), osmium.osm.WAY).with_filter(osmium.filter.KeyFilter("highway")):
+            for w in _highways(src):
                 if w.id in keep_ways:
                     writer.add_way(w)
             writer.close()
@@ -111,7 +112,18 @@ def clip_osm_file(
     return ClipReport(str(src), str(out), n_inside, len(keep_ways), written, time.perf_counter() - t0)
 
 
-def _close_quietly(writer) -> None:
+def _nodes(src: Path) -> Iterator[osmium.osm.Node]:
+    """The nodes of ``src`` (a processor of nodes yields nothing else)."""
+    return cast(Iterator[osmium.osm.Node], osmium.FileProcessor(str(src), osmium.osm.NODE))
+
+
+def _highways(src: Path) -> Iterator[osmium.osm.Way]:
+    """The ways of ``src`` with a ``highway`` tag."""
+    ways = osmium.FileProcessor(str(src), osmium.osm.WAY).with_filter(osmium.filter.KeyFilter("highway"))
+    return cast(Iterator[osmium.osm.Way], ways)
+
+
+def _close_quietly(writer: osmium.SimpleWriter) -> None:
     """Close a writer that failed (a full disk). libosmium's writer then stays in its error state and its C++
     destructor would throw again, which aborts the process (``terminate``) instead of reporting one line; so a
     failed writer is kept alive for the rest of the process (one small object, on a path that ends the command)."""

@@ -7,7 +7,9 @@ silently truncated. The header's bounding box, when the file declares one, is th
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from pathlib import Path
+from typing import cast
 
 import numpy as np
 import osmium
@@ -45,7 +47,7 @@ def read_osm_file(path: str | Path, highway_values: frozenset[str] | None = None
             .with_filter(osmium.filter.EntityFilter(osmium.osm.WAY))
             .with_filter(osmium.filter.KeyFilter("highway"))
         )
-        for way in fp:
+        for way in cast(Iterator[osmium.osm.Way], fp):  # the entity filter passes ways only
             tags = {t.k: t.v for t in way.tags}
             if highway_values is not None and tags.get("highway") not in highway_values:
                 continue

@@ -76,6 +76,7 @@ class RegionalSDIndex:
             for r, a, b in zip(records, offsets[:-1], offsets[1:]):
                 self.roads.append(_Road(r.way_id, xy[a:b], RoadAttributes.from_tags(r.tags)))
         self._tree = shapely.STRtree([shapely.LineString(r.xy_m) for r in self.roads])
+        self.extent_lonlat: tuple[float, float, float, float] | None  # WGS84 (lon0, lat0, lon1, lat1)
         if isinstance(roads, RoadSet) and roads.bounds_lonlat is not None:
             self.extent_lonlat = roads.bounds_lonlat
         elif records:

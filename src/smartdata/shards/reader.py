@@ -6,6 +6,7 @@ import json
 from pathlib import Path
 from typing import Iterator
 
+import pyarrow as pa
 import pyarrow.parquet as pq
 
 from ..errors import InputFileError
@@ -45,7 +46,7 @@ class DatasetReader:
         return [r["frame_id"] for r in self.iter_rows(columns=["frame_id"])]
 
 
-def _row_groups(shard: Path, columns: list[str] | None):
+def _row_groups(shard: Path, columns: list[str] | None) -> Iterator[tuple[int, pa.Table]]:
     """(group number, table) for every row group of ``shard``; a missing, truncated or foreign file is one error
     naming the shard (pyarrow's own errors name neither the file nor what to do)."""
     if not shard.is_file():

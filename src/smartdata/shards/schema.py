@@ -26,7 +26,7 @@ SCHEMA_VERSION = 1
 PT2 = pa.list_(pa.float32(), 2)
 PT3 = pa.list_(pa.float32(), 3)
 
-CORE_FIELDS = [
+CORE_FIELDS: list[pa.Field] = [
     pa.field("frame_id", pa.string(), nullable=False),
     pa.field("scenario_id", pa.string()),
     pa.field("city", pa.string()),
@@ -48,7 +48,7 @@ CORE_FIELDS = [
     pa.field("lane_is_intersection", pa.list_(pa.bool_())),
     pa.field("lane_succ", pa.list_(pa.list_(pa.int32()))),
 ]
-EXTRA_FIELDS = [
+EXTRA_FIELDS: list[pa.Field] = [
     pa.field("timestep", pa.int16()),
     pa.field("sat_res_m_per_px", pa.float32()),
     pa.field("sd_way_id", pa.list_(pa.int64())),

@@ -6,6 +6,7 @@ from __future__ import annotations
 import hashlib
 import os
 from pathlib import Path
+from typing import TypedDict
 
 import pyarrow as pa
 import pyarrow.parquet as pq
@@ -14,7 +15,15 @@ from ..atomic import default_file_mode, make_temp, raise_if_disk_full
 from .schema import SCHEMA
 
 
-def write_shard(path: str | Path, rows: list[dict], row_group_rows: int = 64) -> dict:
+class ShardInfo(TypedDict):
+    """What ``write_shard`` wrote: its row count, size and sha256 (hex)."""
+
+    rows: int
+    bytes: int
+    sha256: str
+
+
+def write_shard(path: str | Path, rows: list[dict], row_group_rows: int = 64) -> ShardInfo:
     """Write rows (schema v1 dicts) to ``path`` via a temporary file + rename; returns {rows, bytes, sha256}."""
     path = Path(path)
     table = pa.Table.from_pylist(rows, schema=SCHEMA)

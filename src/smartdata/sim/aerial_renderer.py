@@ -10,21 +10,33 @@ shadows (some over the lanes); then a slight optical blur and JPEG compression p
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Protocol
 
 import cv2
 import numpy as np
+import numpy.typing as npt
 import shapely
 import shapely.prepared
+from shapely.geometry.base import BaseGeometry
 from shapely.ops import unary_union
 
 from ..atomic import atomic_write_bytes
-from ..geo.georef import CityGeoref
 from ..tiles.sources import write_mbtiles
 from ..tiles.tile_math import TileId, global_px_to_lonlat, lonlat_to_global_px
 from .noise import fractal_noise, value_noise
 from .scene import Scene
+
+
+class Georef(Protocol):
+    """What the renderer needs of a georeference: ``CityGeoref``, or a map's local frame (``LocalFrameGeoref``)."""
+
+    def city_to_wgs84(self, x_m: npt.ArrayLike, y_m: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]: ...
+
+    def wgs84_to_city(self, lat_deg: npt.ArrayLike, lon_deg: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]: ...
+
 
 SHIFT = 4  # sub-pixel precision of cv2 drawing (1/16 px)
 SUN_DIR = np.array([0.55, -0.45])  # shadow direction per metre of height (towards south-east)
@@ -45,7 +57,7 @@ class RenderConfig:
 
 
 class _Block:
-    def __init__(self, georef: CityGeoref, cfg: RenderConfig, gx0: int, gy0: int, size: int) -> None:
+    def __init__(self, georef: Georef, cfg: RenderConfig, gx0: int, gy0: int, size: int) -> None:
         self.gx0, self.gy0, self.size = gx0, gy0, size
         u = np.array([0.0, size / 2, size, 0, size / 2, size, 0, size / 2, size])
         v = np.array([0.0, 0, 0, size / 2, size / 2, size / 2, size, size, size])
@@ -64,7 +76,7 @@ class _Block:
         p = np.asarray(xy)[:, :2] @ self.affine[:, :2].T + self.affine[:, 2]
         return np.round(p * (1 << SHIFT)).astype(np.int32)
 
-    def rings(self, geom) -> list[np.ndarray]:
+    def rings(self, geom: BaseGeometry) -> list[np.ndarray]:
         out = []
         for g in getattr(geom, "geoms", [geom]):
             if g.is_empty or g.geom_type != "Polygon":
@@ -75,7 +87,7 @@ class _Block:
             out.extend(self.px(np.asarray(r.coords)) for r in g.interiors)
         return out
 
-    def mask(self, geoms) -> np.ndarray:
+    def mask(self, geoms: Iterable[BaseGeometry]) -> np.ndarray:
         m = np.zeros((self.size, self.size), dtype=np.uint8)
         rings = [r for g in geoms for r in self.rings(g)]
         if rings:
@@ -83,7 +95,7 @@ class _Block:
         return m
 
 
-def _bbox(mask: np.ndarray):
+def _bbox(mask: np.ndarray) -> tuple[slice, slice] | None:
     x, y, w, h = cv2.boundingRect(mask)
     return (slice(y, y + h), slice(x, x + w)) if w and h else None
 
@@ -104,13 +116,20 @@ def _darken(img: np.ndarray, mask: np.ndarray, amount: float) -> None:
         img[box] *= 1 - amount * (mask[box].astype(np.float32) / 255.0)[..., None]
 
 
-def _tex(block: _Block, base_rgb, amp: float, seed: int, cells=(64, 16, 4), gains=(0.5, 0.3, 0.2)) -> np.ndarray:
+def _tex(
+    block: _Block,
+    base_rgb: tuple[float, float, float],
+    amp: float,
+    seed: int,
+    cells: tuple[int, ...] = (64, 16, 4),
+    gains: tuple[float, ...] = (0.5, 0.3, 0.2),
+) -> np.ndarray:
     n = fractal_noise(block.gx0, block.gy0, block.size, block.size, seed, cells, gains) - 0.5
     return np.clip(np.asarray(base_rgb, np.float32)[None, None, :] + amp * n[..., None] * 2, 0, 255)
 
 
 def render_block(
-    scene: Scene, georef: CityGeoref, cfg: RenderConfig, gx0: int, gy0: int, size: int, trees_index=None
+    scene: Scene, georef: Georef, cfg: RenderConfig, gx0: int, gy0: int, size: int, trees_index: object = None
 ) -> np.ndarray:
     b = _Block(georef, cfg, gx0, gy0, size)
     s = cfg.seed
@@ -152,7 +171,7 @@ def render_block(
             img,
             b.mask(
                 [area.exterior.buffer(0.12)]
-                if area.geom_type == "Polygon"
+                if isinstance(area, shapely.Polygon)  # geom_type "Polygon"
                 else [g.exterior.buffer(0.12) for g in getattr(area, "geoms", [])]
             ),
             np.array([200, 198, 192], np.float32),
@@ -213,7 +232,7 @@ def render_block(
 
 
 def tiles_covering_city_bounds(
-    georef: CityGeoref, bounds_m, zoom: int, tile_size_px: int = 256
+    georef: Georef, bounds_m: tuple[float, float, float, float], zoom: int, tile_size_px: int = 256
 ) -> tuple[int, int, int, int]:
     """(tx0, ty0, tx1, ty1) inclusive tile range covering a city-frame box."""
     x0, y0, x1, y1 = bounds_m
@@ -227,7 +246,7 @@ def tiles_covering_city_bounds(
     )
 
 
-def needed_tiles(scene: Scene, georef: CityGeoref, cfg: RenderConfig) -> set[tuple[int, int]]:
+def needed_tiles(scene: Scene, georef: Georef, cfg: RenderConfig) -> set[tuple[int, int]]:
     """(x, y) of the tiles that touch the scene's zone (the roads and their surroundings)."""
     t = cfg.tile_size_px
     tx0, ty0, tx1, ty1 = tiles_covering_city_bounds(georef, scene.bounds_m, cfg.zoom, t)
@@ -251,7 +270,7 @@ def needed_tiles(scene: Scene, georef: CityGeoref, cfg: RenderConfig) -> set[tup
     return out
 
 
-def render_tiles(scene: Scene, georef: CityGeoref, cfg: RenderConfig, out: str | Path, fmt: str = "folder") -> int:
+def render_tiles(scene: Scene, georef: Georef, cfg: RenderConfig, out: str | Path, fmt: str = "folder") -> int:
     """Render every tile over the scene's bounds to ``out`` (folder ``<z>/<x>/<y>.jpg`` or an .mbtiles file)."""
     t = cfg.tile_size_px
     tx0, ty0, tx1, ty1 = tiles_covering_city_bounds(georef, scene.bounds_m, cfg.zoom, t)

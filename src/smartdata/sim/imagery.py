@@ -8,6 +8,7 @@ label ``simulated``, the seed, the zoom and the georegistration offset that was 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -44,7 +45,7 @@ def offset_for_seed(seed: int, max_offset_m: float = 2.0) -> tuple[float, float]
 
 
 def render_imagery_for_maps(
-    map_paths: list[str | Path],
+    map_paths: Sequence[str | Path],
     city: str,
     out: str | Path,
     seed: int = 0,

@@ -49,7 +49,13 @@ def value_noise(x0: int, y0: int, width: int, height: int, cell_px: int, seed: i
 
 
 def fractal_noise(
-    x0: int, y0: int, width: int, height: int, seed: int, cells=(256, 64, 16, 4), gains=(0.45, 0.3, 0.15, 0.1)
+    x0: int,
+    y0: int,
+    width: int,
+    height: int,
+    seed: int,
+    cells: tuple[int, ...] = (256, 64, 16, 4),
+    gains: tuple[float, ...] = (0.45, 0.3, 0.15, 0.1),
 ) -> np.ndarray:
     """A sum of octaves, roughly in [0, 1)."""
     out = np.zeros((height, width), dtype=np.float32)

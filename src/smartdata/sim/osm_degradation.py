@@ -5,7 +5,7 @@
 wrong count (±1).
 
 ``real_sample``: ``light``'s geometry, with the two things the real sample's OSM has and ``light`` lacks, measured
-by ``experiments/osm_fidelity.py`` on ``out/sample`` (176 frames of real AV2 HD maps beside real OSM):
+by ``experiments/diagnostics/osm_fidelity.py`` on ``out/sample`` (176 frames of real AV2 HD maps beside real OSM):
 
 - **service ways that no HD lane follows.** In the real sample 38 % of the SD polylines in a frame are
   ``highway=service`` (driveways, parking aisles; 1.8 a frame) and 82 % of those have no HD lane within 8 m: AV2

@@ -10,14 +10,17 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Any, cast
 
 import numpy as np
 import shapely
 import shapely.prepared
 from shapely.geometry import LineString, Polygon, box
+from shapely.geometry.base import BaseGeometry
 from shapely.ops import substring, unary_union
 
 from ..av2.hd_map import HDMap
+from ..av2.lane_segment import LaneSegment
 
 ZONE_M = 70.0  # imagery is rendered this far around the roads (a crop reaches 56 m from its ego)
 MARK_WIDTH_M = 0.15
@@ -54,22 +57,22 @@ class Car:
 
 @dataclass
 class Scene:
-    asphalt: shapely.Geometry
-    sidewalk: shapely.Geometry
-    bike_paint: shapely.Geometry
+    asphalt: BaseGeometry
+    sidewalk: BaseGeometry
+    bike_paint: BaseGeometry
     markings: list[Marking] = field(default_factory=list)
     crosswalks: list[Polygon] = field(default_factory=list)
     buildings: list[Building] = field(default_factory=list)
     trees: list[Tree] = field(default_factory=list)
     cars: list[Car] = field(default_factory=list)
     bounds_m: tuple[float, float, float, float] = (0, 0, 0, 0)
-    zone: shapely.Geometry = None  # where anything is drawn: the roads and ZONE_M around them
+    zone: BaseGeometry | None = None  # where anything is drawn: the roads and ZONE_M around them
     index: dict = field(default_factory=dict)  # layer → (STRtree, items), for per-block queries
 
     def build_index(self, cell_m: float = 150.0) -> None:
         """Cut the big area layers into cells and index every layer, so a render block touches only its part."""
 
-        def cells(geom):
+        def cells(geom: BaseGeometry | None) -> list[BaseGeometry]:
             if geom is None or geom.is_empty:
                 return []
             x0, y0, x1, y1 = geom.bounds
@@ -81,7 +84,7 @@ class Scene:
                         out.append(part)
             return out
 
-        layers = {
+        layers: dict[str, list[Any]] = {  # geometries, or items with a .polygon / a tree's position
             "asphalt": cells(self.asphalt),
             "sidewalk": cells(self.sidewalk),
             "bike": cells(self.bike_paint),
@@ -99,7 +102,7 @@ class Scene:
             ]
             self.index[name] = (shapely.STRtree(geoms) if geoms else None, items)
 
-    def query(self, name: str, area) -> list:
+    def query(self, name: str, area: BaseGeometry) -> list:
         tree, items = self.index.get(name, (None, []))
         if tree is None:
             return []
@@ -130,7 +133,7 @@ def _dashes(line: LineString, phase_m: float) -> list[LineString]:
     while s < line.length:
         a, b = max(s, 0.0), min(s + DASH_M, line.length)
         if b - a > 0.2:
-            out.append(substring(line, a, b))
+            out.append(cast(LineString, substring(line, a, b)))  # b − a > 0.2: a line, never a point
         s += DASH_M + GAP_M
     return out
 
@@ -158,7 +161,7 @@ def build_markings(hd_map: HDMap) -> list[Marking]:
     return out
 
 
-def lane_polygon(ls) -> Polygon:
+def lane_polygon(ls: LaneSegment) -> Polygon:
     ring = np.concatenate([ls.left_boundary[:, :2], ls.right_boundary[::-1, :2]])
     poly = Polygon(ring)
     return poly if poly.is_valid else poly.buffer(0)
@@ -181,14 +184,14 @@ def build_scene(hd_map: HDMap, seed: int, density: float = 1.0) -> Scene:
         scene.crosswalks.extend(_crosswalk_stripes(pc.edge1[:, :2], pc.edge2[:, :2]))
     keepout = shapely.prepared.prep(asphalt.buffer(5.0))
     near_road = shapely.prepared.prep(asphalt.buffer(1.0))
-    scene.zone = asphalt.buffer(ZONE_M).simplify(2.0)
+    scene.zone = zone = asphalt.buffer(ZONE_M).simplify(2.0)
     tree_zone = asphalt.buffer(4.5).difference(asphalt.buffer(2.0))
     segments = list(hd_map.lane_segments.values())
     # buildings: rejection sampling in the free space near the roads, aligned with the nearest lane
     placed: list[Polygon] = []
     placed_grid: dict[tuple[int, int], list[Polygon]] = {}  # 50 m buckets: only nearby buildings are compared
     lane_tree = shapely.STRtree(lanes) if lanes else None
-    for cx, cy in _points_in(scene.zone, rng, per_m2=density / 600):
+    for cx, cy in _points_in(zone, rng, per_m2=density / 600):
         w, l = rng.uniform(8, 26), rng.uniform(8, 30)
         ang = _nearest_lane_angle(segments, lane_tree, cx, cy, rng)
         poly = shapely.affinity.rotate(box(cx - l / 2, cy - w / 2, cx + l / 2, cy + w / 2), ang, use_radians=True)
@@ -203,15 +206,15 @@ def build_scene(hd_map: HDMap, seed: int, density: float = 1.0) -> Scene:
         tone = rng.choice(
             [[150, 150, 150], [170, 160, 150], [140, 100, 90], [190, 190, 185], [110, 110, 120], [160, 130, 100]]
         )
-        scene.buildings.append(
-            Building(poly, float(rng.uniform(4, 25)), tuple(int(v) for v in tone + rng.integers(-12, 12, 3)))
-        )
+        height_m = float(rng.uniform(4, 25))  # drawn before the colour, as always (the seeded worlds depend on it)
+        rgb = tone + rng.integers(-12, 12, 3)
+        scene.buildings.append(Building(poly, height_m, (int(rgb[0]), int(rgb[1]), int(rgb[2]))))
     occupied = shapely.STRtree(placed) if placed else None
 
-    def free(pt, r: float) -> bool:
+    def free(pt: shapely.Point, r: float) -> bool:
         return occupied is None or not len(occupied.query(pt.buffer(r), predicate="intersects"))
 
-    for cx, cy in _points_in(scene.zone, rng, per_m2=density / 250):
+    for cx, cy in _points_in(zone, rng, per_m2=density / 250):
         r = float(rng.uniform(1.8, 5.0))
         pt = shapely.Point(cx, cy)
         if near_road.contains(pt) or not free(pt, r * 0.6):
@@ -227,7 +230,7 @@ def build_scene(hd_map: HDMap, seed: int, density: float = 1.0) -> Scene:
     return scene
 
 
-def _points_in(zone, rng, per_m2: float):
+def _points_in(zone: BaseGeometry, rng: np.random.Generator, per_m2: float) -> list[tuple[float, float]]:
     """Uniform random points inside a (multi)polygon, about ``per_m2`` per square metre."""
     out = []
     for g in getattr(zone, "geoms", [zone]):
@@ -246,7 +249,9 @@ def _points_in(zone, rng, per_m2: float):
     return out
 
 
-def _nearest_lane_angle(segments, tree, cx, cy, rng) -> float:
+def _nearest_lane_angle(
+    segments: list[LaneSegment], tree: shapely.STRtree | None, cx: float, cy: float, rng: np.random.Generator
+) -> float:
     if tree is None:
         return float(rng.uniform(0, math.pi))
     ls = segments[int(tree.nearest(shapely.Point(cx, cy)))]
@@ -285,7 +290,7 @@ CAR_COLORS = [
 ]
 
 
-def _cars(hd_map: HDMap, rng, density: float) -> list[Car]:
+def _cars(hd_map: HDMap, rng: np.random.Generator, density: float) -> list[Car]:
     cars = []
     for ls in hd_map.lane_segments.values():
         if ls.lane_type != "VEHICLE":

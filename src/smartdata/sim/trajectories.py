@@ -15,7 +15,7 @@ STEPS = 110
 DT_S = 0.1
 
 
-def random_path(hd_map: HDMap, rng, start: int, min_length_m: float) -> np.ndarray:
+def random_path(hd_map: HDMap, rng: np.random.Generator, start: int, min_length_m: float) -> np.ndarray:
     pts = [hd_map.lane_segments[start].centerline()[:, :2]]
     seg = hd_map.lane_segments[start]
     total = float(cumulative_length_m(pts[0])[-1])
@@ -27,7 +27,7 @@ def random_path(hd_map: HDMap, rng, start: int, min_length_m: float) -> np.ndarr
     return np.concatenate(pts)
 
 
-def speed_profile(rng, stop: bool) -> np.ndarray:
+def speed_profile(rng: np.random.Generator, stop: bool) -> np.ndarray:
     """Speeds [110] in m/s: cruise, or cruise → brake → wait → accelerate back to cruise."""
     v_cruise = float(rng.uniform(6.0, 14.0))
     t_brake, wait = int(rng.integers(10, 50)), int(rng.integers(20, 40))
@@ -47,7 +47,9 @@ def speed_profile(rng, stop: bool) -> np.ndarray:
     return np.array(out)
 
 
-def trajectory(hd_map: HDMap, rng, start: int, stop: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def trajectory(
+    hd_map: HDMap, rng: np.random.Generator, start: int, stop: bool
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(positions [110, 2], headings [110], velocities [110, 2]) in the city frame."""
     v = speed_profile(rng, stop)
     s = np.concatenate([[0.0], np.cumsum(v[:-1] * DT_S)])

@@ -25,6 +25,7 @@ import shutil
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import osmium
@@ -43,7 +44,7 @@ from . import SIMULATED_LABEL
 from .aerial_renderer import RenderConfig, render_tiles
 from .imagery import offset_for_seed
 from .osm_degradation import PROFILES, OsmDegradation, insert_vertices, profile, service_spurs
-from .road_network import generate_network
+from .road_network import RoadNetwork, generate_network
 from .scene import build_scene
 from .trajectories import STEPS, trajectory
 from .world_map import build_world_map
@@ -69,7 +70,13 @@ def _utm_zone(lon: float) -> int:
     return int((lon + 180) // 6) + 1
 
 
-def write_osm(net, georef: CityGeoref, rng, path: Path, degradation: OsmDegradation = PROFILES["light"]) -> int:
+def write_osm(
+    net: RoadNetwork,
+    georef: CityGeoref,
+    rng: np.random.Generator,
+    path: Path,
+    degradation: OsmDegradation = PROFILES["light"],
+) -> int:
     """The roads as OSM ways (``osm_degradation`` says how they differ from the HD map); the number of ways."""
     half = max(np.abs(np.array(list(net.nodes.values()))).max(), 1.0) + 300.0
     la, lo = georef.city_to_wgs84(np.array([-half, half]), np.array([-half, half]))
@@ -166,7 +173,7 @@ def write_osm(net, georef: CityGeoref, rng, path: Path, degradation: OsmDegradat
 
 
 def _scenario_table(sid: str, tracks: list[tuple[str, np.ndarray, np.ndarray, np.ndarray]], t0_ns: int) -> pa.Table:
-    rows = {
+    rows: dict[str, list[Any]] = {
         k: []
         for k in (
             "observed",
@@ -255,7 +262,7 @@ def make_world(params: WorldParams, out: str | Path) -> dict:
         "EPSG:4326", f"+proj=utm +zone={zone} +north +ellps=WGS84 +units=m", always_xy=True
     ).transform(params.lon0_deg, params.lat0_deg)
     offset = offset_for_seed(params.seed, params.max_offset_m)
-    world = {
+    world: dict[str, Any] = {  # world.json
         "label": SIMULATED_LABEL,
         "simulated": True,
         "generator": "smart sim city",

@@ -12,8 +12,10 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 from shapely.geometry import MultiPoint, Polygon
 
 from ..geometry.polyline import cumulative_length_m, interpolate_at_fractions
@@ -24,7 +26,7 @@ BIKE_W = 1.8
 POCKET_M = 35.0
 
 
-def offset_polyline(poly: np.ndarray, d) -> np.ndarray:
+def offset_polyline(poly: np.ndarray, d: npt.ArrayLike) -> np.ndarray:
     """Shift a polyline by d metres to its left (d may vary per vertex)."""
     t = np.gradient(poly, axis=0)
     t /= np.maximum(np.linalg.norm(t, axis=1, keepdims=True), 1e-9)
@@ -127,7 +129,7 @@ class _Builder:
             k = max(1, int(math.ceil((b - a) / SEGMENT_M)))
             pieces.extend(np.linspace(a, b, k + 1)[:-1].tolist())
         pieces.append(total)
-        segs = []
+        segs: list[Seg] = []
         for a, b in zip(pieces[:-1], pieces[1:]):
             seg = Seg(self._id(), sub_polyline(center, a, b), width, lane_type, False, left, right)
             if segs:
@@ -191,7 +193,16 @@ class _Builder:
                     (np.stack([p1 - nrm * half, p1 + nrm * half]), np.stack([p2 - nrm * half, p2 + nrm * half]))
                 )
 
-    def _pocket(self, base, inner_off, length, w, inner_segs, to_node, from_node) -> None:
+    def _pocket(
+        self,
+        base: np.ndarray,
+        inner_off: float,
+        length: float,
+        w: float,
+        inner_segs: list[Seg],
+        to_node: int,
+        from_node: int,
+    ) -> None:
         s0 = length - POCKET_M
         part = sub_polyline(base, s0, length, 18)
         frac = np.clip(np.linspace(0, POCKET_M, 18) / 10.0, 0, 1)
@@ -263,7 +274,7 @@ class _Builder:
             self.areas.append(MultiPoint(pts).convex_hull.buffer(0.5))
 
 
-def _unit(v):
+def _unit(v: np.ndarray) -> np.ndarray:
     n = np.linalg.norm(v)
     return v / n if n > 1e-9 else v
 
@@ -277,7 +288,7 @@ def _wrap(a: float) -> float:
     return (a + math.pi) % (2 * math.pi) - math.pi
 
 
-def _bezier(p0, h0, p1, h1, n: int = 14) -> np.ndarray:
+def _bezier(p0: np.ndarray, h0: float, p1: np.ndarray, h1: float, n: int = 14) -> np.ndarray:
     d = float(np.linalg.norm(p1 - p0)) * 0.4
     c0 = p0 + d * np.array([math.cos(h0), math.sin(h0)])
     c1 = p1 - d * np.array([math.cos(h1), math.sin(h1)])
@@ -293,7 +304,7 @@ def build_world_map(net: RoadNetwork) -> dict:
     for n in net.nodes:
         b.build_node(n)
     pt = lambda a: [{"x": round(float(x), 3), "y": round(float(y), 3), "z": 0.0} for x, y in a]  # noqa: E731
-    areas = {}
+    areas: dict[str, dict[str, Any]] = {}
     for k, poly in enumerate(p for p in b.areas if not p.is_empty):
         for g in getattr(poly, "geoms", [poly]):
             areas[str(len(areas) + 1)] = {"id": len(areas) + 1, "area_boundary": pt(np.asarray(g.exterior.coords)[:-1])}

@@ -213,9 +213,9 @@ class TileFetcher:
                 self.limiter.slow_down(delay)  # the next acquire() of every thread waits out the pause
             else:
                 self.sleep(delay)
-        exc = NetworkError(f"{shown}: gave up after {self.policy.max_attempts} attempts ({last})")
-        exc.answer = last  # what the server answered, for the prefetch's fail-fast summary
-        raise exc
+        err = NetworkError(f"{shown}: gave up after {self.policy.max_attempts} attempts ({last})")
+        err.answer = last  # what the server answered, for the prefetch's fail-fast summary
+        raise err
 
     # -- many tiles -----------------------------------------------------------------------------
     def prefetch(
@@ -282,8 +282,8 @@ class TileFetcher:
             futures = [pool.submit(one, t) for t in todo]
             done, pending = wait(futures, return_when=FIRST_EXCEPTION)
             for f in done:
-                if f.exception() is not None:
+                if (err := f.exception()) is not None:
                     for p in pending:
                         p.cancel()
-                    raise f.exception()
+                    raise err
         return self.report

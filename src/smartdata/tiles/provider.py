@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable, Iterable
+from typing import Any, Callable, Iterable
 
 from ..errors import ConfigError, InputFileError
 from ..retry_policy import RetryPolicy
@@ -71,7 +71,7 @@ def open_tile_provider(
     tile_size_px: int | None = None,
     policy: RetryPolicy | None = None,
     timeout_s: float = 15.0,
-    sleep=None,
+    sleep: Callable[[float], None] | None = None,
 ) -> TileProvider:
     if spec == "mapbox" or spec.startswith("mapbox:") or spec.startswith("mapbox@"):
         tileset, hires = _mapbox_parts(spec)
@@ -84,8 +84,8 @@ def open_tile_provider(
             src = MBTilesSource(p, tile_size_px or 256)
             return TileProvider(src.name, f"mbtiles:{p.name}", src.tile_size_px, src.ext, src.read)
         if p.is_dir():
-            src = FolderSource(p, tile_size_px or 256)
-            return TileProvider(src.name, f"folder:{p.name}", src.tile_size_px, src.ext, src.read)
+            folder = FolderSource(p, tile_size_px or 256)
+            return TileProvider(folder.name, f"folder:{p.name}", folder.tile_size_px, folder.ext, folder.read)
         if not p.exists() and ("{z}" not in spec):
             raise InputFileError(
                 p, "tile source not found: give mapbox, an http(s) XYZ template, an .mbtiles file or a tile folder"
@@ -94,7 +94,7 @@ def open_tile_provider(
             f"unknown tile source {spec!r}: give mapbox, an http(s) XYZ template, an .mbtiles file or a tile folder"
         )
     cache = TileCache(cache_root, source.name, source.ext)
-    kwargs = {"sleep": sleep} if sleep is not None else {}
+    kwargs: dict[str, Any] = {"sleep": sleep} if sleep is not None else {}
     fetcher = TileFetcher(
         source,
         cache,

@@ -141,7 +141,8 @@ class MBTilesSource:
             meta = dict(self._db().execute("SELECT name, value FROM metadata").fetchall())
         except sqlite3.DatabaseError as exc:
             raise InputFileError(self.path, f"not an MBTiles file ({exc})") from None
-        self.ext = {"jpeg": "jpg"}.get(meta.get("format", "jpg"), meta.get("format", "jpg"))
+        fmt: str = meta.get("format", "jpg")
+        self.ext = {"jpeg": "jpg"}.get(fmt, fmt)
         self.metadata = meta
 
     def _db(self) -> sqlite3.Connection:

@@ -13,6 +13,7 @@ from pathlib import Path
 
 import cv2
 import numpy as np
+import numpy.typing as npt
 
 from ..atomic import atomic_write_bytes
 from ..errors import InputFileError
@@ -30,12 +31,12 @@ class LonLatGrid:
     width_px: int
     height_px: int
 
-    def lonlat_to_pixel(self, lon, lat):
+    def lonlat_to_pixel(self, lon: npt.ArrayLike, lat: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         return (np.asarray(lon) - self.lon0_deg) / self.dlon_deg - 0.5, (
             self.lat0_deg - np.asarray(lat)
         ) / self.dlat_deg - 0.5
 
-    def bounds(self):
+    def bounds(self) -> tuple[float, float, float, float]:
         return (
             self.lon0_deg,
             self.lat0_deg - self.height_px * self.dlat_deg,
@@ -53,16 +54,16 @@ def geotiff_lonlat_transform(path: str | Path) -> LonLatGrid:
     e = "<" if data[:2] == b"II" else ">"
     (ifd,) = struct.unpack(e + "I", data[4:8])
     (n,) = struct.unpack(e + "H", data[ifd : ifd + 2])
-    tags = {}
+    tags: dict[int, tuple[int, int, int]] = {}  # tag → (type, count, value or offset)
     for k in range(n):
         tag, typ, count, value = struct.unpack(e + "HHII", data[ifd + 2 + 12 * k : ifd + 14 + 12 * k])
         tags[tag] = (typ, count, value)
 
-    def doubles(tag):
+    def doubles(tag: int) -> tuple[float, ...]:
         typ, count, off = tags[tag]
         return struct.unpack(e + "d" * count, data[off : off + 8 * count])
 
-    def scalar(tag):
+    def scalar(tag: int) -> int:
         typ, count, value = tags[tag]
         return value if typ == 4 else value & 0xFFFF if e == "<" else value >> 16
 

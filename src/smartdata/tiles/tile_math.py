@@ -15,6 +15,7 @@ import math
 from typing import NamedTuple
 
 import numpy as np
+import numpy.typing as npt
 
 EARTH_RADIUS_M = 6378137.0
 MAX_LAT_DEG = 85.0511287798066
@@ -28,7 +29,9 @@ class TileId(NamedTuple):
     y: int
 
 
-def lonlat_to_global_px(lon_deg, lat_deg, zoom: int, tile_size_px: int = 256):
+def lonlat_to_global_px(
+    lon_deg: npt.ArrayLike, lat_deg: npt.ArrayLike, zoom: int, tile_size_px: int = 256
+) -> tuple[np.ndarray, np.ndarray]:
     """(X, Y) global pixel coordinates (float64 arrays or scalars)."""
     lat = np.clip(np.asarray(lat_deg, dtype=np.float64), -MAX_LAT_DEG, MAX_LAT_DEG)
     scale = (2.0**zoom) * tile_size_px
@@ -38,7 +41,10 @@ def lonlat_to_global_px(lon_deg, lat_deg, zoom: int, tile_size_px: int = 256):
     return x, y
 
 
-def global_px_to_lonlat(x_px, y_px, zoom: int, tile_size_px: int = 256):
+def global_px_to_lonlat(
+    x_px: npt.ArrayLike, y_px: npt.ArrayLike, zoom: int, tile_size_px: int = 256
+) -> tuple[np.ndarray, np.ndarray]:
+    """(lon, lat) degrees of global pixel coordinates (float64 arrays or scalars)."""
     scale = (2.0**zoom) * tile_size_px
     lon = np.asarray(x_px, dtype=np.float64) / scale * 360.0 - 180.0
     n = math.pi * (1.0 - 2.0 * np.asarray(y_px, dtype=np.float64) / scale)

@@ -28,7 +28,7 @@ from ..errors import SmartModelError
 try:  # typer ≥ 0.2x bundles its own click; older releases use the click package
     from typer._click.exceptions import ClickException
 except ImportError:  # pragma: no cover
-    from click.exceptions import ClickException
+    from click.exceptions import ClickException  # type: ignore[assignment]  # same role, the other package's class
 
 INTERRUPTED = 130
 

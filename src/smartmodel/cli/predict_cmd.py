@@ -5,11 +5,21 @@ from __future__ import annotations
 import dataclasses
 import time
 from pathlib import Path
-from typing import Optional
+from typing import TYPE_CHECKING, Any, Optional
 
 import typer
 
 from .options import DEVICE, PRECISION, WORKERS
+
+if TYPE_CHECKING:  # rich, torch and the model are imported by the commands that need them
+    from collections.abc import Iterable, Iterator
+
+    import torch
+    from rich.progress import Progress
+
+    from ..data.contracts import Batch
+    from ..inference.predict_config import PredictConfig
+    from ..train.checkpoint import LoadedModel
 
 
 def predict_cmd(
@@ -71,19 +81,17 @@ def predict_cmd(
     run = load_run(ckpt, dev)
     if trace_axis is not None:
         run.model.cfg = dataclasses.replace(run.model.cfg, trace_axis=trace_axis)
-    settings = dataclasses.replace(
-        run.predict,
-        **{
-            k: v
-            for k, v in dict(
-                junction_connectors=junction_connectors,
-                border_snap_m=border_snap_m,
-                topology_threshold=topology_threshold,
-                batch_size=batch_size,
-            ).items()
-            if v is not None
-        },
-    )
+    overrides: dict[str, Any] = {
+        k: v
+        for k, v in dict(
+            junction_connectors=junction_connectors,
+            border_snap_m=border_snap_m,
+            topology_threshold=topology_threshold,
+            batch_size=batch_size,
+        ).items()
+        if v is not None
+    }
+    settings = dataclasses.replace(run.predict, **overrides)
     threshold = run_threshold(ckpt, settings)
     loader, n = inference_loader(
         data, split, splits, run.config, settings.batch_size, workers, pin_memory=dev.type == "cuda"
@@ -104,7 +112,14 @@ def predict_cmd(
     )
 
 
-def predicted_frames(run, loader, device, precision: str, settings, threshold: float):
+def predicted_frames(
+    run: LoadedModel,
+    loader: Iterable[Batch],
+    device: torch.device,
+    precision: str,
+    settings: PredictConfig,
+    threshold: float,
+) -> Iterator[tuple[str, dict]]:
     """``(frame id, frame in the evaluator's JSON form)`` for every frame of ``loader``."""
     from ..inference.model_outputs import batched_outputs
 
@@ -123,7 +138,8 @@ class _bar:
     """A rich progress bar on stderr (nothing when disabled)."""
 
     def __init__(self, total: int, enabled: bool) -> None:
-        self.total, self.enabled, self._p = total, enabled, None
+        self.total, self.enabled = total, enabled
+        self._p: Progress | None = None
 
     def __enter__(self) -> "_bar":
         if self.enabled:
@@ -151,7 +167,7 @@ class _bar:
             rate = self._done / max(time.perf_counter() - self._t0, 1e-9)
             self._p.update(self._task, advance=n, rate=rate)
 
-    def __exit__(self, *_) -> None:
+    def __exit__(self, *_: object) -> None:
         if self._p is not None:
             self._p.stop()
 

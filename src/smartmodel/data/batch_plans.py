@@ -69,11 +69,11 @@ class ShuffledPlan:
         gs, rs = [], []
         for w, start in enumerate(range(0, len(mine), self.mix_groups)):
             window = mine[start : start + self.mix_groups]
-            g = np.concatenate([np.full(counts[i], i, np.int64) for i in window])
-            r = np.concatenate([np.asarray(self.index.groups[i].rows, np.int64) for i in window])
-            order = np.random.default_rng([self.seed, epoch, self.rank, w, 29]).permutation(len(g))
-            gs.append(g[order])
-            rs.append(r[order])
+            win_groups = np.concatenate([np.full(counts[i], i, np.int64) for i in window])
+            win_rows = np.concatenate([np.asarray(self.index.groups[i].rows, np.int64) for i in window])
+            order = np.random.default_rng([self.seed, epoch, self.rank, w, 29]).permutation(len(win_groups))
+            gs.append(win_groups[order])
+            rs.append(win_rows[order])
         layout = _EpochLayout(steps, np.concatenate(gs), np.concatenate(rs))
         self._cache = {epoch: layout}  # one epoch at a time: memory stays at one rank's share of the index
         return layout

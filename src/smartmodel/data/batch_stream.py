@@ -10,9 +10,14 @@ of frames. JPEG decoding, SD encoding and the SD proposals all run in the worker
 
 from __future__ import annotations
 
+import multiprocessing.queues
 import os
+import sys
 from collections import OrderedDict
+from collections.abc import Iterator
 from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pyarrow.parquet as pq
@@ -20,9 +25,14 @@ import torch
 from torch.utils.data import DataLoader, IterableDataset, get_worker_info
 
 from ..errors import DataError
+from .contracts import StepBatch
 from .imagery_registration import offsets_by_city
 from .samples import COLUMNS, collate, encode_row, rotate_180
-from .shard_index import RowGroupIndex
+from .shard_index import RowGroupIndex, RowRef
+
+if TYPE_CHECKING:  # the plans are imported where they are made
+    from ..config import ModelConfig
+    from .batch_plans import SequentialPlan, ShuffledPlan
 
 
 @dataclass(frozen=True)
@@ -34,7 +44,7 @@ class EncodeSettings:
     image_offsets_m: tuple = ()  # ((city, east m, north m), …): crops registered to the HD map first
 
     @classmethod
-    def for_model(cls, mcfg) -> "EncodeSettings":
+    def for_model(cls, mcfg: ModelConfig) -> EncodeSettings:
         return cls(
             (mcfg.image_h, mcfg.image_w), mcfg.sd_max_polylines, mcfg.num_points, mcfg.dense_hw, mcfg.imagery_offsets_m
         )
@@ -44,7 +54,7 @@ class BatchStream(IterableDataset):
     def __init__(
         self,
         index: RowGroupIndex,
-        plan,
+        plan: ShuffledPlan | SequentialPlan,
         steps: range,
         encode: EncodeSettings,
         rot180_prob: float = 0.0,
@@ -62,7 +72,7 @@ class BatchStream(IterableDataset):
     def __len__(self) -> int:
         return len(self.steps)
 
-    def _rows(self, refs, cache: OrderedDict) -> list[dict]:
+    def _rows(self, refs: list[RowRef], cache: OrderedDict) -> list[dict]:
         out = []
         for ref in refs:
             table = cache.get(ref.group)
@@ -83,7 +93,7 @@ class BatchStream(IterableDataset):
             out.append(table.slice(ref.row, 1).to_pylist()[0])
         return out
 
-    def batch_at(self, step: int, cache: OrderedDict | None = None, encoded: OrderedDict | None = None) -> dict:
+    def batch_at(self, step: int, cache: OrderedDict | None = None, encoded: OrderedDict | None = None) -> StepBatch:
         refs = self.plan.batch(step)
         encoded = OrderedDict() if encoded is None else encoded
         todo = [r for r in refs if r not in encoded]
@@ -114,11 +124,9 @@ class BatchStream(IterableDataset):
         if self.rot180_prob > 0:
             flips = np.random.default_rng((self.seed, step, self.rank)).random(len(samples)) < self.rot180_prob
             samples = [rotate_180(s) if f else s for s, f in zip(samples, flips)]
-        batch = collate(samples)
-        batch["step"] = step
-        return batch
+        return {**collate(samples), "step": step}
 
-    def __iter__(self):
+    def __iter__(self) -> Iterator[StepBatch]:
         info = get_worker_info()
         wid, nw = (info.id, info.num_workers) if info else (0, 1)
         cache: OrderedDict = OrderedDict()
@@ -129,6 +137,17 @@ class BatchStream(IterableDataset):
 
 def _worker_init(_: int) -> None:
     torch.set_num_threads(1)  # (OpenCV is single-threaded already: see ``samples``)
+    # a batch that cannot be handed over is reported in one line, not a traceback of the queue's thread; the
+    # main process then stops with CheckedLoader's error (multiprocessing's hook for this, as concurrent.futures')
+    # (the hook is private: the stubs do not declare it)
+    multiprocessing.queues.Queue._on_queue_feeder_error = staticmethod(_feeder_error)  # type: ignore[attr-defined]
+
+
+def _feeder_error(exc: BaseException, _obj: object) -> None:
+    print(
+        f"data-loader worker {os.getpid()}: a batch cannot be handed over ({type(exc).__name__}: {exc})",
+        file=sys.stderr,
+    )
 
 
 def default_workers() -> int:
@@ -138,24 +157,58 @@ def default_workers() -> int:
     return max(0, min(8, cores - 1))
 
 
-def make_loader(stream: BatchStream, num_workers: int, prefetch: int = 2, pin_memory: bool = False) -> DataLoader:
-    """A DataLoader over whole batches (``batch_size=None``): ``prefetch`` batches in flight per worker."""
-    kwargs = {"prefetch_factor": max(1, prefetch), "worker_init_fn": _worker_init} if num_workers > 0 else {}
-    return DataLoader(stream, batch_size=None, num_workers=num_workers, pin_memory=pin_memory, **kwargs)
+class CheckedLoader:
+    """A DataLoader over a ``BatchStream`` that checks every planned step arrives, in order. A worker whose batch
+    cannot be handed over (e.g. shared memory past a file-size limit, ``ulimit -f``) only prints a traceback in its
+    queue thread, and the DataLoader would then end early: silently fewer frames, exit status 0."""
+
+    def __init__(self, loader: DataLoader, steps: range) -> None:
+        self.loader, self.steps = loader, steps
+
+    def __len__(self) -> int:
+        return len(self.steps)
+
+    def __iter__(self) -> Iterator[StepBatch]:
+        expected = iter(self.steps)
+        for batch in self.loader:
+            step = next(expected, None)
+            if batch["step"] != step:
+                raise self._lost(step)
+            yield batch
+        missing = next(expected, None)
+        if missing is not None:
+            raise self._lost(missing)
+
+    def _lost(self, step: int | None) -> DataError:
+        return DataError(
+            f"the data loader lost the batch of step {step} ({self.loader.num_workers} worker processes): a worker "
+            "could not hand it over (see the worker's line above: shared memory in /dev/shm or a file-size limit, "
+            "ulimit -f). Free /dev/shm or lift the limit, or run with 0 workers"
+        )
+
+
+def make_loader(stream: BatchStream, num_workers: int, prefetch: int = 2, pin_memory: bool = False) -> CheckedLoader:
+    """A DataLoader over whole batches (``batch_size=None``): ``prefetch`` batches in flight per worker; every
+    planned step is checked to arrive (``CheckedLoader``)."""
+    kwargs: dict[str, Any] = (
+        {"prefetch_factor": max(1, prefetch), "worker_init_fn": _worker_init} if num_workers > 0 else {}
+    )
+    loader = DataLoader(stream, batch_size=None, num_workers=num_workers, pin_memory=pin_memory, **kwargs)
+    return CheckedLoader(loader, stream.steps)
 
 
 def inference_loader(
-    data_dir,
+    data_dir: str | Path,
     split: str | None,
-    splits_file,
-    mcfg,
+    splits_file: str | Path | None,
+    mcfg: ModelConfig,
     batch_size: int = 8,
     workers: int | None = None,
     frame_ids: set[str] | None = None,
     prefetch: int = 2,
     pin_memory: bool = False,
     limit: int | None = None,
-):
+) -> tuple[CheckedLoader, int]:
     """(loader, number of frames): a split's frames in file order (the first ``limit``), batched, for predict,
     calibrate, priors and validation. The DataLoader can be iterated again (validation runs several times)."""
     from .batch_plans import SequentialPlan

@@ -7,7 +7,7 @@ region plus ``POINT_NORM_MARGIN_M`` (``smartmodel.data.point_norm``); SD points 
 
 from __future__ import annotations
 
-from typing import TypedDict
+from typing import Literal, TypedDict
 
 import torch
 
@@ -19,12 +19,26 @@ class DenseTarget(TypedDict):
     direction: torch.Tensor  # [2, H, W] unit tangents (x, y), zero outside the band
     offset: torch.Tensor  # [2, H, W] metres to the nearest centreline, zero outside the band
     band: torch.Tensor  # [H, W] bool
+    ends: torch.Tensor  # [H, W] float32 in [0, 1]: near a lane's first or last point
 
 
 class Target(TypedDict, total=False):
     points: torch.Tensor  # [G, P, 3] float32, normalised to [0, 1]
     topology: torch.Tensor  # [G, G] float32 0/1: lane i's end meets lane j's start
     dense: DenseTarget
+
+
+class ProposalSlots(TypedDict):
+    """The decoder's proposal slots of one frame (``proposal_slots``): the proposal part of a ``Sample``."""
+
+    proposals: torch.Tensor  # [K, P, 3] float32 normalised, 0.5 where masked
+    proposal_mask: torch.Tensor  # [K] bool
+    proposal_conf: torch.Tensor  # [K] float32
+    proposal_topology: torch.Tensor  # [K, K] float32
+
+
+ProposalKey = Literal["proposals", "proposal_mask", "proposal_conf", "proposal_topology"]
+PROPOSAL_KEYS: tuple[ProposalKey, ...] = ("proposals", "proposal_mask", "proposal_conf", "proposal_topology")
 
 
 class Sample(TypedDict):
@@ -59,17 +73,30 @@ class Batch(TypedDict):
     cities: list[str]
 
 
+class StepBatch(Batch):
+    """What ``batch_stream.BatchStream`` yields: a ``Batch`` and the training step it makes."""
+
+    step: int
+
+
 class ModelOutputs(TypedDict, total=False):
     """What ``SMART.forward`` returns (``aux``: the same keys for every earlier decoder layer)."""
 
     pred_logits: torch.Tensor  # [B, Q] lane score logits
     pred_points: torch.Tensor  # [B, Q, P, 3] normalised
-    pred_topology: torch.Tensor  # [B, Q, Q] link logits
+    pred_topology: torch.Tensor  # [B, Q, Q] link logits (the last decoder layer's)
+    queries: torch.Tensor  # [B, Q, D] the decoder's query features
+    base_points: torch.Tensor  # [B, Q, P, 3] normalised: the lanes the layer's offsets start from
+    query_source: torch.Tensor  # [B, Q] int64: smart.QUERY_FREE, QUERY_SD or QUERY_TRACED
     bev: torch.Tensor  # [B, D, H_bev, W_bev] the prior features
+    dense: dict[str, torch.Tensor]  # dense heads, training only: heat/ends logits, direction, offset [B, C, H, W]
     aux: list[dict]
 
 
-BATCH_TENSOR_KEYS = (
+TensorKey = Literal[
+    "image", "sd_points", "sd_attrs", "sd_mask", "proposals", "proposal_mask", "proposal_conf", "proposal_topology"
+]
+BATCH_TENSOR_KEYS: tuple[TensorKey, ...] = (  # the keys that ``collate`` stacks
     "image",
     "sd_points",
     "sd_attrs",

@@ -19,10 +19,16 @@ model nothing but its small heads.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, cast
 
 import numpy as np
 
 from smartdata.geometry.region import DEFAULT_REGION, EgoRegion
+
+if TYPE_CHECKING:  # torch is imported where it is used
+    import torch
+
+    from .contracts import DenseTarget
 
 
 @dataclass(frozen=True)
@@ -86,11 +92,12 @@ def rasterise_lanes(
     }
 
 
-def rotate_dense_180(dense: dict) -> dict:
+def rotate_dense_180(dense: DenseTarget) -> DenseTarget:
     """The targets of the scene turned half a turn (x → −x, y → −y): the grid flipped on both axes, vectors negated."""
     import torch
 
-    flip = {k: torch.flip(v, dims=(-2, -1)) for k, v in dense.items()}
+    tensors = cast("dict[str, torch.Tensor]", dense)  # every value is a tensor
+    flip = {k: torch.flip(v, dims=(-2, -1)) for k, v in tensors.items()}
     flip["direction"] = -flip["direction"]
     flip["offset"] = -flip["offset"]
-    return flip
+    return cast("DenseTarget", flip)  # the same keys

@@ -26,7 +26,10 @@ not touched.
 from __future__ import annotations
 
 import sys
+from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, overload
 
 import cv2
 import numpy as np
@@ -35,6 +38,9 @@ from smartdata.geometry.region import DEFAULT_REGION, EgoRegion
 
 from ..errors import DataError
 from .crop_jpeg import decode_jpeg
+
+if TYPE_CHECKING:
+    from ..config import ModelConfig
 
 TOPHAT_M = 1.4  # structures thinner than this and brighter than around them: lane markings
 MIN_TEMPLATE_PX = 50  # frames with fewer marking-template pixels (no lanes outside intersections) are skipped
@@ -62,15 +68,19 @@ class ImageryOffset:
         return (self.city, round(self.east_m, 3), round(self.north_m, 3))
 
 
-def ego_shift_m(east_m: float, north_m: float, city_heading_rad: float) -> tuple[float, float]:
-    """A city-frame offset in the ego frame of a crop: R(−yaw)·o (x forward, y left)."""
+@overload
+def ego_shift_m(east_m: float, north_m: float, city_heading_rad: float) -> tuple[float, float]: ...
+@overload
+def ego_shift_m(east_m: np.ndarray, north_m: np.ndarray, city_heading_rad: float) -> tuple[np.ndarray, np.ndarray]: ...
+def ego_shift_m(east_m: Any, north_m: Any, city_heading_rad: float) -> tuple[Any, Any]:
+    """A city-frame offset in the ego frame of a crop: R(−yaw)·o (x forward, y left); floats or arrays."""
     c, s = np.cos(city_heading_rad), np.sin(city_heading_rad)
     return (c * east_m + s * north_m, -s * east_m + c * north_m)
 
 
 def marking_template(
-    lanes_m: np.ndarray,
-    is_intersection,
+    lanes_m: Sequence[np.ndarray] | np.ndarray,
+    is_intersection: Sequence[bool],
     hw: tuple[int, int],
     res_m: float,
     half_width_m: float = 1.7,
@@ -121,7 +131,7 @@ def read_at_city_offsets(corr: np.ndarray, row: dict, east_m: np.ndarray, north_
 
 
 def estimate_offsets(
-    rows,
+    rows: Iterable[dict],
     max_shift_m: float = 3.0,
     grid_step_m: float = 0.05,
     half_width_m: float = 1.7,
@@ -160,19 +170,23 @@ def register_crop(img: np.ndarray, row: dict, offsets: dict[str, tuple[float, fl
     except (KeyError, TypeError) as exc:
         raise DataError(f"frame {row.get('frame_id')}: imagery registration needs {exc} in the shard row") from None
     dx, dy = ego_shift_m(o[0], o[1], yaw)
-    m = np.float32([[1, 0, -dy / res], [0, 1, -dx / res]])  # dst(r, c) = src(r − dx / res, c − dy / res)
+    m = np.array([[1, 0, -dy / res], [0, 1, -dx / res]], np.float32)  # dst(r, c) = src(r − dx / res, c − dy / res)
     flags = cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP
     return cv2.warpAffine(img, m, (img.shape[1], img.shape[0]), flags=flags, borderMode=cv2.BORDER_REPLICATE)
 
 
-def offsets_by_city(setting) -> dict[str, tuple[float, float]]:
+def offsets_by_city(setting: Iterable[Sequence[Any]]) -> dict[str, tuple[float, float]]:
     """``[model] imagery_offsets_m`` ((city, east, north), …) → {city: (east, north)}."""
     return {str(c): (float(e), float(n)) for c, e, n in setting}
 
 
 def split_rows(
-    data_dir, split: str, splits_file=None, limit: int = REGISTRATION_FRAMES, frame_ids: set[str] | None = None
-):
+    data_dir: str | Path,
+    split: str | None,
+    splits_file: str | Path | None = None,
+    limit: int = REGISTRATION_FRAMES,
+    frame_ids: set[str] | None = None,
+) -> Iterator[dict]:
     """The first ``limit`` rows of ``split`` in file order, with ``COLUMNS`` (one row group read at a time)."""
     import pyarrow.parquet as pq
 
@@ -193,7 +207,14 @@ def split_rows(
             n += 1
 
 
-def registered_config(mcfg, data_dir, split: str, splits_file=None, frame_ids=None, limit: int = REGISTRATION_FRAMES):
+def registered_config(
+    mcfg: ModelConfig,
+    data_dir: str | Path,
+    split: str | None,
+    splits_file: str | Path | None = None,
+    frame_ids: set[str] | None = None,
+    limit: int = REGISTRATION_FRAMES,
+) -> tuple[ModelConfig, dict[str, ImageryOffset]]:
     """``mcfg`` with ``imagery_offsets_m`` estimated on ``split`` when ``register_imagery`` asks for it and no
     offsets are set yet; else ``mcfg`` itself. Returns (config, {city: ImageryOffset} estimated)."""
     from dataclasses import replace

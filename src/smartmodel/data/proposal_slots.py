@@ -12,12 +12,13 @@ from __future__ import annotations
 import numpy as np
 import torch
 
+from .contracts import ProposalSlots
 from .point_norm import normalise_points
 
 
 def proposal_slots(
     points_m: np.ndarray, confidence: np.ndarray, topology: np.ndarray, k: int, num_points: int = 11
-) -> dict:
+) -> ProposalSlots:
     proposals = torch.full((k, num_points, 3), 0.5)
     mask = torch.zeros(k, dtype=torch.bool)
     conf = torch.zeros(k)

@@ -7,6 +7,8 @@ resampled and padded (``smartdata.sd.encoding``), the SD baseline's lane guesses
 
 from __future__ import annotations
 
+from typing import cast
+
 import cv2
 import numpy as np
 import torch
@@ -15,7 +17,7 @@ from smartdata.sd.attributes import road_class_index
 from smartdata.sd.baseline import sd_baseline_lanes
 from smartdata.sd.encoding import attribute_vector, encode_sd
 
-from .contracts import BATCH_TENSOR_KEYS, Batch, Sample
+from .contracts import BATCH_TENSOR_KEYS, Batch, DenseTarget, ProposalSlots, Sample, Target
 from .crop_jpeg import decode_jpeg
 from .dense_targets import rasterise_lanes, rotate_dense_180
 from .imagery_registration import register_crop
@@ -53,7 +55,7 @@ def decode_image(row: dict, image_hw: tuple[int, int], image_offsets: dict | Non
     return torch.from_numpy(img).permute(2, 0, 1).float() / 255.0
 
 
-def _proposals(row: dict, num_points: int) -> dict:
+def _proposals(row: dict, num_points: int) -> ProposalSlots:
     guess = sd_baseline_lanes(row["sd_points"], row["sd_highway"], row["sd_lanes"], row["sd_oneway"])
     return proposal_slots(guess.points, guess.confidence, guess.topology, MAX_PROPOSALS, num_points)
 
@@ -80,10 +82,10 @@ def encode_row(
     for i, succ in enumerate(row["lane_succ"]):
         for j in succ:
             topo[i, j] = 1.0
-    target = {"points": normalise_points(lanes), "topology": topo}
+    target: Target = {"points": normalise_points(lanes), "topology": topo}
     if dense_hw is not None:
         dense = rasterise_lanes(lanes.numpy(), *dense_hw)
-        target["dense"] = {k: torch.from_numpy(v) for k, v in dense.items()}
+        target["dense"] = cast(DenseTarget, {k: torch.from_numpy(v) for k, v in dense.items()})  # its keys, as tensors
     return {
         "frame_id": row["frame_id"],
         "city": row.get("city", ""),
@@ -104,7 +106,7 @@ def rotate_180(sample: Sample) -> Sample:
     pts[..., :2] = 1.0 - pts[..., :2]
     prop = sample["proposals"].clone()
     prop[..., :2] = 1.0 - prop[..., :2]
-    target = {"points": pts, "topology": sample["target"]["topology"]}
+    target: Target = {"points": pts, "topology": sample["target"]["topology"]}
     if "dense" in sample["target"]:
         target["dense"] = rotate_dense_180(sample["target"]["dense"])
     return {
@@ -117,8 +119,17 @@ def rotate_180(sample: Sample) -> Sample:
 
 
 def collate(samples: list[Sample]) -> Batch:
-    batch = {k: torch.stack([s[k] for s in samples]) for k in BATCH_TENSOR_KEYS}
-    batch["targets"] = [s["target"] for s in samples]
-    batch["frame_ids"] = [s["frame_id"] for s in samples]
-    batch["cities"] = [s["city"] for s in samples]
-    return batch
+    t = {k: torch.stack([s[k] for s in samples]) for k in BATCH_TENSOR_KEYS}
+    return {
+        "image": t["image"],
+        "sd_points": t["sd_points"],
+        "sd_attrs": t["sd_attrs"],
+        "sd_mask": t["sd_mask"],
+        "proposals": t["proposals"],
+        "proposal_mask": t["proposal_mask"],
+        "proposal_conf": t["proposal_conf"],
+        "proposal_topology": t["proposal_topology"],
+        "targets": [s["target"] for s in samples],
+        "frame_ids": [s["frame_id"] for s in samples],
+        "cities": [s["city"] for s in samples],
+    }

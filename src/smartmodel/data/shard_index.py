@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import NamedTuple
+from typing import NamedTuple, cast
 
 import pyarrow.parquet as pq
 
@@ -46,9 +46,10 @@ class RowGroupIndex:
 
     def frame_ids(self) -> list[str]:
         """Every row's frame id in file order (read again from the shards: the index keeps positions only)."""
-        out = []
+        out: list[str] = []
         for g in self.groups:
-            ids = pq.ParquetFile(g.shard).read_row_group(g.group, columns=["frame_id"]).column(0).to_pylist()
+            table = pq.ParquetFile(g.shard).read_row_group(g.group, columns=["frame_id"])
+            ids = cast("list[str]", table.column(0).to_pylist())  # frame_id: a string column without nulls
             out.extend(ids[i] for i in g.rows)
         return out
 

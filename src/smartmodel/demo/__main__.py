@@ -35,4 +35,6 @@ def main(out: str, world_ds: str, pictures: int = 3) -> None:
 
 
 if __name__ == "__main__":
-    main(*sys.argv[1:])
+    if len(sys.argv) not in (3, 4):
+        sys.exit("usage: python -m smartmodel.demo OUT WORLD_DS [PICTURES]")
+    main(sys.argv[1], sys.argv[2], *(int(a) for a in sys.argv[3:]))

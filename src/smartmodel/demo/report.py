@@ -11,7 +11,7 @@ import numpy as np
 from smartdata.atomic import atomic_write_text
 
 
-def loss_curve_png(metrics_jsonl: Path, out: Path, size=(640, 320)) -> None:
+def loss_curve_png(metrics_jsonl: Path, out: Path, size: tuple[int, int] = (640, 320)) -> None:
     rows = [json.loads(l) for l in metrics_jsonl.read_text().splitlines() if '"loss"' in l]
     w, h = size
     img = np.full((h, w, 3), 255, np.uint8)

@@ -9,6 +9,7 @@ D = inf, which changes no match and no nearest-GT choice below the threshold.
 from __future__ import annotations
 
 from collections import defaultdict
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -16,7 +17,7 @@ from .frame_data import LaneSet
 from .frechet import frechet_batch
 
 
-def _stack_by_length(points) -> dict[int, tuple[np.ndarray, np.ndarray]]:
+def _stack_by_length(points: np.ndarray | Sequence[np.ndarray]) -> dict[int, tuple[np.ndarray, np.ndarray]]:
     """Lanes grouped by point count: ``{n: (indices [K], float32 points [K, n, 3])}``."""
     if isinstance(points, np.ndarray):  # LaneSet keeps [N, P, 3] when every lane has P points
         return {points.shape[1]: (np.arange(len(points)), points)}
@@ -73,11 +74,10 @@ def _end_point_bound(ga: np.ndarray, pa: np.ndarray) -> np.ndarray:
     the bound never exceeds F. Coordinates first, so that every operation runs on contiguous ``[n, m]`` arrays."""
     g = ga[:, [0, -1], :].astype(np.float64).transpose(1, 2, 0)  # [2, 3, n]
     p = pa[:, [0, -1], :].astype(np.float64).transpose(1, 2, 0)  # [2, 3, m]
-    bound = None
+    ends = []
     for e in (0, 1):
         dx = g[e, 0][:, None] - p[e, 0][None, :]
         dy = g[e, 1][:, None] - p[e, 1][None, :]
         dz = g[e, 2][:, None] - p[e, 2][None, :]
-        d = np.sqrt(dx * dx + dy * dy + dz * dz)
-        bound = d if bound is None else np.maximum(bound, d)
-    return bound
+        ends.append(np.sqrt(dx * dx + dy * dy + dz * dz))
+    return np.maximum(ends[0], ends[1])

@@ -83,7 +83,7 @@ def evaluate(
     result.ignored_pred_frames = sum(1 for k in pred if k not in gt)
     if (det_t is None) != (top_lt is None):
         raise EvaluationInputError("OLS needs both DET_t and TOP_lt (or neither)")
-    if det_t is not None:
+    if det_t is not None and top_lt is not None:  # both or neither (checked above)
         result.OLS = ols(result.DET_l, result.TOP_ll, det_t, top_lt)
     if by:
         groups: dict[str, list[int]] = {}
@@ -105,13 +105,23 @@ def _matched_pred_of_gt(n_gt: int, matched: np.ndarray) -> np.ndarray:
     return out
 
 
+def _scores(pred: LaneSet) -> np.ndarray:
+    """The confidences ``[N]`` of a prediction frame (an empty frame may have none)."""
+    if pred.confidence is not None:
+        return pred.confidence
+    if len(pred):
+        raise EvaluationInputError(f"frame {pred.frame_key!r}: predicted lanes without confidences (ground truth?)")
+    return np.zeros(0)
+
+
 def _evaluate_pairs(pairs: list[tuple[LaneSet, LaneSet]], thresholds_m: tuple[float, ...]) -> EvaluationResult:
     dists = relaxed_distances(pairs, max_threshold_m=max(thresholds_m))
     n_gt = sum(len(g) for g, _ in pairs)
     n_pred = sum(len(p) for _, p in pairs)
-    confidence = np.concatenate([p.confidence for _, p in pairs]) if n_pred else np.zeros(0)
+    scores = [_scores(p) for _, p in pairs]
+    confidence = np.concatenate(scores) if n_pred else np.zeros(0)
     # per frame, per threshold: the matched GT index of every prediction (−1: none)
-    frame_matches = [match_thresholds(d, p.confidence, thresholds_m) for d, (_, p) in zip(dists, pairs)]
+    frame_matches = [match_thresholds(d, s, thresholds_m) for d, s in zip(dists, scores)]
     with_gt = [f for f, (g, _) in enumerate(pairs) if len(g)]  # frames without GT lanes have no vertices
     vertex_aps = vertex_aps_of_frames(
         [

@@ -9,8 +9,10 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 from ..errors import EvaluationInputError
 from .json_arrays import square_matrix, stack_lanes
@@ -25,7 +27,7 @@ class LaneSet:
     """
 
     frame_key: str
-    points: Sequence[np.ndarray]
+    points: np.ndarray | Sequence[np.ndarray]  # [N, P, 3], or N arrays [n_i, 3]
     topology_lclc: np.ndarray  # [N, N]: int8 (GT) or float (scores)
     confidence: np.ndarray | None = None  # [N] float64 (predictions only)
     meta: dict | None = None  # e.g. {"city": "ATX"} for --by city
@@ -34,13 +36,21 @@ class LaneSet:
         return len(self.points)
 
     @classmethod
-    def from_arrays(cls, frame_key: str, points, topology=None, confidence=None, meta: dict | None = None) -> "LaneSet":
+    def from_arrays(
+        cls,
+        frame_key: str,
+        points: npt.ArrayLike | Sequence[npt.ArrayLike],
+        topology: npt.ArrayLike | None = None,
+        confidence: npt.ArrayLike | None = None,
+        meta: dict | None = None,
+    ) -> LaneSet:
         """A frame from arrays: ``points [N, P, 3]`` (metres; P ≥ 2 for GT, ≥ 1 for predictions) or a list of N
         ``[n_i, 3]`` arrays, ``topology [N, N]`` (0/1 for GT, scores for predictions; None: no edges) and
         ``confidence [N]`` (None for ground truth). Accepts NumPy arrays, anything ``np.asarray`` takes, and CPU
         tensors; copies only where a dtype changes."""
         is_gt = confidence is None
         what = "ground truth" if is_gt else "prediction"
+        pts: np.ndarray | list[np.ndarray]
         if not isinstance(points, (list, tuple)):  # one array (or tensor) for the frame
             pts = np.asarray(points, dtype=np.float32)
             if pts.ndim != 3 and not (pts.ndim == 1 and len(pts) == 0):
@@ -65,7 +75,9 @@ class LaneSet:
         return cls(frame_key, pts, topo, conf, meta)
 
     @classmethod
-    def build(cls, frame_key: str, lanes: list, topology, is_gt: bool, meta: dict | None = None) -> "LaneSet":
+    def build(
+        cls, frame_key: str, lanes: list, topology: npt.ArrayLike | None, is_gt: bool, meta: dict | None = None
+    ) -> LaneSet:
         """From JSON-shaped lanes: ``[{"points": [[x, y, z], …], "confidence": c}, …]`` (GT: no confidence; a lane
         may also be its bare point list; points may be arrays, as in the OpenLane-V2 pickles)."""
         what = "ground truth" if is_gt else "prediction"
@@ -134,7 +146,7 @@ def _check_points(frame_key: str, what: str, pts: np.ndarray, is_gt: bool, first
         raise EvaluationInputError(f"frame {frame_key}: {what} lane {i} has NaN or infinite points")
 
 
-def _topology(frame_key: str, what: str, topology, n: int, is_gt: bool) -> np.ndarray:
+def _topology(frame_key: str, what: str, topology: Any, n: int, is_gt: bool) -> np.ndarray:  # array-like or None
     if n == 0:
         topo = np.zeros((0, 0))
     elif topology is None or len(topology) == 0:

@@ -16,8 +16,10 @@ from __future__ import annotations
 import gc
 import json
 import pickle
+from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
+from typing import Any
 
 from ..errors import EvaluationInputError
 from .frame_data import LaneSet
@@ -30,7 +32,7 @@ PICKLE_SUFFIXES = (".pkl", ".pickle")
 
 
 @contextmanager
-def gc_paused():
+def gc_paused() -> Iterator[None]:
     was_enabled = gc.isenabled()
     gc.disable()
     try:
@@ -40,7 +42,7 @@ def gc_paused():
             gc.enable()
 
 
-def read_json(path: Path):
+def read_json(path: Path) -> Any:
     import msgspec
 
     data = path.read_bytes()

@@ -32,7 +32,7 @@ def stack_lanes(lanes: list) -> np.ndarray | None:
     return values.astype(np.float32).reshape(len(lanes), p, 3)
 
 
-def square_matrix(rows, n: int) -> np.ndarray | None:
+def square_matrix(rows: object, n: int) -> np.ndarray | None:
     """``[n][n]`` numbers → ``[n, n]`` float64, or None when ``rows`` is not a list of n lists of n numbers."""
     if not isinstance(rows, list) or len(rows) != n or not all(isinstance(r, list) for r in rows):
         return None

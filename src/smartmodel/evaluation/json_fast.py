@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import mmap
 from pathlib import Path
+from typing import Any
 
 import msgspec
 import numpy as np
@@ -39,7 +40,12 @@ from .mapping import META_FIELDS, TOPOLOGY_MISSING
 try:
     import simdjson
 except ImportError:  # an accelerator only: without it every file takes the general path
-    simdjson = None
+    simdjson = None  # type: ignore[assignment]  # None: the accelerator is missing
+
+# simdjson's lazy proxies come in as Any: the reader checks their types itself (type(x) is Array, …). Two places
+# where pysimdjson's stub is narrower than the code are marked: len() of an array's items (a number raises the
+# TypeError that means "fall back") and Array.as_buffer (an ArrayBuffer with .size; the stub says bytes)
+Buffer = bytes | mmap.mmap
 
 __all__ = ["lane_sets_from_json", "lane_sets_from_json_file", "open_bracket_count"]
 
@@ -53,7 +59,7 @@ class _NotRegular(Exception):
     """Raised inside the reader when the fast path does not apply; never leaves this module."""
 
 
-def open_bracket_count(data) -> int:
+def open_bracket_count(data: Buffer) -> int:
     """The number of ``[`` bytes in ``data`` (in 1 MiB slices: a temporary of the file's size would cost more)."""
     view = np.frombuffer(data, dtype=np.uint8)
     return sum(int(np.count_nonzero(view[i : i + _CHUNK] == 0x5B)) for i in range(0, len(view), _CHUNK))
@@ -70,7 +76,7 @@ def lane_sets_from_json_file(path: str | Path, is_gt: bool) -> dict[str, LaneSet
         return None
 
 
-def lane_sets_from_json(data, is_gt: bool) -> dict[str, LaneSet] | None:
+def lane_sets_from_json(data: Buffer, is_gt: bool) -> dict[str, LaneSet] | None:
     """``{frame_key: LaneSet}`` from the bytes of a JSON lane-set file (any buffer), or None: read it the general
     way."""
     if simdjson is None:
@@ -88,7 +94,7 @@ class _Reader:
         self.is_gt = is_gt
         self.arrays = 0  # arrays seen (each checked to be one), to compare with the "[" bytes
 
-    def read(self, data) -> dict[str, LaneSet]:
+    def read(self, data: Buffer) -> dict[str, LaneSet]:
         frames = msgspec.json.decode(data, type=_RAW_VALUES)  # a dict, as the general path's: the last of a key
         if "results" in frames:  # the official submission's wrapper (not an object: the general path says so)
             for key, raw in frames.items():
@@ -101,7 +107,7 @@ class _Reader:
             out[key] = self._frame(key, parser.parse(raw))  # no proxy outlives its frame: the parser is reused
         return out
 
-    def _keys(self, obj) -> list[str]:
+    def _keys(self, obj: Any) -> list[str]:
         """The keys of a JSON object, each once (a duplicated key: the general path's ``dict`` keeps the last)."""
         if type(obj) is not simdjson.Object:
             raise _NotRegular
@@ -110,13 +116,13 @@ class _Reader:
             raise _NotRegular
         return keys
 
-    def _walk_others(self, obj, keys: list[str], known: tuple) -> None:
+    def _walk_others(self, obj: Any, keys: list[str], known: tuple[str, ...]) -> None:
         """Count the arrays inside the values of ``obj`` that the reader does not use."""
         for key in keys:
             if key not in known:
                 self.arrays += _arrays_in(_python(obj[key]))
 
-    def _frame(self, key: str, frame) -> LaneSet:
+    def _frame(self, key: str, frame: Any) -> LaneSet:
         keys = self._keys(frame)
         for wrapper in ("predictions", "annotation"):  # the official submission / ground-truth pickles' nesting
             if wrapper in keys:
@@ -140,7 +146,7 @@ class _Reader:
             meta[TOPOLOGY_MISSING] = True  # scored as "no links"; `smart eval` warns (or fails with --strict)
         return LaneSet.from_arrays(key, points, topology, confidence, meta)
 
-    def _lanes(self, lanes) -> tuple:
+    def _lanes(self, lanes: Any) -> tuple[np.ndarray | list[np.ndarray], np.ndarray | None]:
         """``(points, confidence)``: ``[N, P, 3]`` float32 (a list of ``[P_i, 3]`` when ragged), ``[N]`` or None."""
         if type(lanes) is not simdjson.Array:
             raise _NotRegular
@@ -161,10 +167,11 @@ class _Reader:
             if type(pts) is not simdjson.Array:
                 raise _NotRegular
             n_points = len(pts)
-            if set(map(len, pts)) != {3}:  # a number here raises TypeError; an empty lane is not {3} either
+            # a number here raises TypeError (the fallback); an empty lane is not {3} either
+            if set(map(len, pts)) != {3}:  # type: ignore[arg-type]
                 raise _NotRegular
             buffer = pts.as_buffer(of_type="d")  # TypeError for a leaf that is not a number, or an object
-            if buffer.size != 24 * n_points:
+            if buffer.size != 24 * n_points:  # type: ignore[attr-defined]  # an ArrayBuffer, not bytes
                 raise _NotRegular
             self.arrays += 1 + n_points
             buffers.append(buffer)
@@ -183,7 +190,7 @@ class _Reader:
             return flat.astype(np.float32).reshape(n, counts.pop(), 3), confidence
         return [np.frombuffer(b, dtype=np.float64).astype(np.float32).reshape(-1, 3) for b in buffers], confidence
 
-    def _topology(self, rows, n: int) -> np.ndarray | None:
+    def _topology(self, rows: Any, n: int) -> np.ndarray | None:
         if rows is None:
             return None
         if type(rows) is not simdjson.Array:
@@ -191,16 +198,16 @@ class _Reader:
         self.arrays += 1
         if len(rows) == 0:
             return None  # as the general path: no edges
-        if len(rows) != n or set(map(len, rows)) != {n}:  # a number as a row raises TypeError
+        if len(rows) != n or set(map(len, rows)) != {n}:  # type: ignore[arg-type]  # a number raises TypeError
             raise _NotRegular
         buffer = rows.as_buffer(of_type="d")
-        if buffer.size != 8 * n * n:
+        if buffer.size != 8 * n * n:  # type: ignore[attr-defined]  # an ArrayBuffer, not bytes
             raise _NotRegular
         self.arrays += n
         return np.frombuffer(buffer, dtype=np.float64).reshape(n, n)
 
 
-def _python(value):
+def _python(value: Any) -> Any:
     """A proxy as the plain value msgspec would have decoded (lists and dicts); scalars as they are."""
     if type(value) is simdjson.Array:
         return value.as_list()
@@ -209,7 +216,7 @@ def _python(value):
     return value
 
 
-def _arrays_in(value) -> int:
+def _arrays_in(value: object) -> int:
     if isinstance(value, list):
         return 1 + sum(_arrays_in(v) for v in value)
     if isinstance(value, dict):

@@ -70,7 +70,7 @@ class NpzLaneWriter(CloseOrAbort):
             for p in pts:
                 c["points"].append(p)
         c["topology"].append(lanes.topology_lclc.reshape(-1))
-        if not self.is_gt:
+        if lanes.confidence is not None:  # not self.is_gt (checked above)
             c["confidence"].append(lanes.confidence)
         self._keys.append(frame_key)
         self._meta.append(json.dumps(lanes.meta or {}))

@@ -17,7 +17,7 @@ META_FIELDS = ("city", "scenario_id")
 TOPOLOGY_MISSING = "topology_missing"  # meta flag: the frame had lanes but no topology_lclc
 
 
-def frame_key(key) -> str:
+def frame_key(key: object) -> str:
     if isinstance(key, (tuple, list)):
         return "/".join(str(k) for k in key)
     return str(key)

@@ -9,6 +9,8 @@ d* < τ that share its j*. Returns, for each prediction in list order, the match
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 
 
@@ -17,7 +19,7 @@ def match_frame(dist: np.ndarray, confidence: np.ndarray, threshold_m: float) ->
     return match_thresholds(dist, confidence, (threshold_m,))[0]
 
 
-def match_thresholds(dist: np.ndarray, confidence: np.ndarray, thresholds_m) -> list[np.ndarray]:
+def match_thresholds(dist: np.ndarray, confidence: np.ndarray, thresholds_m: Sequence[float]) -> list[np.ndarray]:
     """``match_frame`` for several thresholds: the nearest GT lanes and the confidence order are found once."""
     n, m = dist.shape
     if n == 0 or m == 0:

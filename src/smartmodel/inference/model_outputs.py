@@ -4,17 +4,22 @@ ground truth: shared by ``smart predict``, validation during training, topology 
 from __future__ import annotations
 
 from collections.abc import Iterable, Iterator
+from typing import TYPE_CHECKING
 
 import torch
 
+from ..data.contracts import Batch
 from ..data.point_norm import denormalise_points
 from ..model.postprocess.junction_connectors import ConnectorSettings
 from ..train.device import as_float32, autocast, to_device
 
+if TYPE_CHECKING:  # the evaluator is imported where it is used
+    from ..evaluation.frame_data import LaneSet
+
 
 def batched_outputs(
-    model, batches: Iterable[dict], device: torch.device | None = None, precision: str = "fp32"
-) -> Iterator[tuple[dict, dict]]:
+    model: torch.nn.Module, batches: Iterable[Batch], device: torch.device | None = None, precision: str = "fp32"
+) -> Iterator[tuple[Batch, dict]]:
     """``(batch, outputs)`` for every batch (already collated, e.g. from ``batch_stream.make_loader``); the model
     is put in eval mode for the run and given back in the mode it had. Outputs are float32."""
     if device is None:
@@ -32,7 +37,7 @@ def batched_outputs(
         model.train(was_training)
 
 
-def target_lane_sets(batch: dict) -> dict:
+def target_lane_sets(batch: Batch) -> dict[str, LaneSet]:
     """The batch's targets as the evaluator's ground truth (``LaneSet`` per frame id; metres, 11 points a lane)."""
     from ..evaluation.frame_data import LaneSet
 
@@ -48,7 +53,7 @@ def prediction_lane_sets(
     topology_threshold: float = 0.5,
     connectors: ConnectorSettings | None = None,
     border_snap_m: float = 0.0,
-) -> dict:
+) -> dict[str, LaneSet]:
     """Model outputs as the evaluator's predictions (``LaneSet`` per frame id), without the JSON form: lanes by
     descending score, topology σ(logit − logit(t)), optional junction connectors and border snap as in
     ``model.postprocess``."""

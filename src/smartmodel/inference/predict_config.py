@@ -15,8 +15,12 @@ checkpoint trained before this section existed keeps what its ``[model]`` said (
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, fields
+from typing import TYPE_CHECKING
 
 from ..errors import ModelConfigError
+
+if TYPE_CHECKING:  # torch-free here: the model's modules are imported where they are used
+    from ..model.postprocess.junction_connectors import ConnectorSettings
 
 CALIBRATION = "calibration"
 
@@ -56,7 +60,7 @@ class PredictConfig:
             raise ModelConfigError(f"unknown [predict] settings {sorted(bad)}; known: {sorted(known)}")
         return cls(**d)
 
-    def connectors(self):
+    def connectors(self) -> ConnectorSettings | None:
         """The junction-connector settings for ``model.postprocess`` (None when off)."""
         from ..model.postprocess.junction_connectors import ConnectorSettings
 

@@ -18,14 +18,19 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import torch
 from torch import nn
 
+from ..data.contracts import Batch
 from ..model.positional import bev_grid_positions, sinusoidal
 from ..train.checkpoint import load_model
 from ..train.device import resolve_device, to_device
+
+if TYPE_CHECKING:  # NumPy + pyproj only: imported where it is used
+    from .route_lookup import RoutePriors
 
 API_VERSION = 1
 
@@ -44,15 +49,15 @@ class SmartPrior(nn.Module):
     def feature_shape(self) -> tuple[int, int, int]:
         return (self.config.d_model, self.config.bev_h, self.config.bev_w)
 
-    def bev_features(self, batch: dict) -> torch.Tensor:
+    def bev_features(self, batch: Batch) -> torch.Tensor:
         dev = next(self.model.parameters()).device
         with torch.set_grad_enabled(not self.frozen):
             return self.model.bev_features(to_device(batch, dev))  # [B, D, H, W]
 
-    def bev_queries(self, batch: dict) -> torch.Tensor:
+    def bev_queries(self, batch: Batch) -> torch.Tensor:
         return self.bev_features(batch).flatten(2).transpose(1, 2)  # [B, H·W, D]
 
-    def memory(self, batch: dict) -> tuple[torch.Tensor, torch.Tensor]:
+    def memory(self, batch: Batch) -> tuple[torch.Tensor, torch.Tensor]:
         tokens = self.bev_queries(batch)
         grid = bev_grid_positions(self.config.bev_h, self.config.bev_w, tokens.device)
         pos = sinusoidal(grid * 2 - 1, tokens.shape[-1] // 4)
@@ -72,7 +77,7 @@ class SmartPrior(nn.Module):
         return torch.stack(out)
 
     @staticmethod
-    def from_route(path: str | Path, max_distance_m: float | None = None):
+    def from_route(path: str | Path, max_distance_m: float | None = None) -> RoutePriors:
         """A route-prior file opened for lookups by pose (``route_lookup.RoutePriors``)."""
         from .route_lookup import DEFAULT_MAX_DISTANCE_M, RoutePriors
 
@@ -83,7 +88,7 @@ def export_priors(
     checkpoint: str | Path,
     data_dir: str | Path,
     split: str | None,
-    splits_file,
+    splits_file: str | Path | None,
     out: str | Path,
     frames_per_part: int = 256,
     batch_size: int = 4,
@@ -100,7 +105,7 @@ def export_priors(
     loader, _ = inference_loader(data_dir, split, splits_file, prior.config, batch_size, workers)
     root = Path(out)
     root.mkdir(parents=True, exist_ok=True)
-    index = {
+    index: dict[str, Any] = {  # index.json
         "api_version": API_VERSION,
         "dtype": "float16",
         "layout": "[D, H, W]: H along x (row 0 = front), W along y (column 0 = left)",
@@ -117,7 +122,7 @@ def export_priors(
         name = f"part-{n_part:05d}.npz"
         tmp = root / f".tmp-{name}"
         with open(tmp, "wb") as fh:
-            np.savez(fh, **part)
+            np.savez(fh, **part)  # type: ignore[arg-type]  # keys are frame ids, never the allow_pickle flag
         tmp.replace(root / name)
         for fid in part:
             index["frames"][fid] = name

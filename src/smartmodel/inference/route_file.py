@@ -129,7 +129,9 @@ class RouteFileWriter:
         self._fh.write(data)
         return offset, len(data)
 
-    def add(self, pose: dict, points: np.ndarray, confidence: np.ndarray, topology: np.ndarray, features) -> None:
+    def add(
+        self, pose: dict, points: np.ndarray, confidence: np.ndarray, topology: np.ndarray, features: np.ndarray
+    ) -> None:
         """One pose (``pose``: the ``POSE_DTYPE`` fields but the offsets), its lane graph and its ``[D, H, W]``."""
         lo, ln = self._section(encode_lanes(points, confidence, topology))
         d, h, w = np.shape(features)
@@ -138,7 +140,8 @@ class RouteFileWriter:
         fo, fn = self._section(encode_features(features, self.feature_dtype, self.stride))
         row = {**pose, "n_lanes": len(points), "lanes_offset": lo, "lanes_nbytes": ln}
         row.update(features_offset=fo, features_nbytes=fn)
-        self._poses.append(tuple(row[name] for name in POSE_DTYPE.names))
+        names = POSE_DTYPE.names or ()  # never None for a structured dtype
+        self._poses.append(tuple(row[name] for name in names))
 
     def close(self, footer: dict) -> int:
         """Publish the file; returns its size in bytes."""
@@ -228,7 +231,7 @@ class RouteFile:
     def __enter__(self) -> "RouteFile":
         return self
 
-    def __exit__(self, *_) -> None:
+    def __exit__(self, *_: object) -> None:
         self.close()
 
     def _read(self, offset: int, nbytes: int) -> bytes:

@@ -20,13 +20,17 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from smartdata.route.local_frame import LocalFrame
 
 from ..errors import SmartModelError
-from .route_file import RouteFile
+from .route_file import PoseRecord, RouteFile
+
+if TYPE_CHECKING:  # the evaluator is imported where it is used
+    from ..evaluation.frame_data import LaneSet
 
 DEFAULT_MAX_DISTANCE_M = 25.0  # a quarter of the crop's length: at most a quarter of the grid falls outside
 
@@ -49,7 +53,7 @@ class RoutePrior:
     features: np.ndarray | None  # [D, H, W] float32, zeros where not valid (None: lanes only)
     valid: np.ndarray | None  # [H, W] bool: the cell's centre lies inside the pose's grid
 
-    def lane_set(self):
+    def lane_set(self) -> LaneSet:
         """The lanes as the evaluator's ``LaneSet`` (predictions)."""
         from ..evaluation.frame_data import LaneSet
 
@@ -92,14 +96,16 @@ class RoutePriors:
     def __enter__(self) -> "RoutePriors":
         return self
 
-    def __exit__(self, *_) -> None:
+    def __exit__(self, *_: object) -> None:
         self.close()
 
     def local_pose(self, lat_deg: float, lon_deg: float, heading_enu_rad: float) -> tuple[float, float, float]:
         x, y = self.frame.to_local(lat_deg, lon_deg)
         return float(x), float(y), self.frame.heading_local_rad(heading_enu_rad, lat_deg, lon_deg)
 
-    def nearest(self, lat_deg: float, lon_deg: float, heading_enu_rad: float, max_distance_m: float | None = None):
+    def nearest(
+        self, lat_deg: float, lon_deg: float, heading_enu_rad: float, max_distance_m: float | None = None
+    ) -> tuple[int, float, tuple[float, float, float]]:
         """(row, distance_m, (x, y, θ) of the query in the local frame); ``NoPriorNearby`` beyond reach."""
         reach = self.max_distance_m if max_distance_m is None else max_distance_m
         if not (math.isfinite(lat_deg) and math.isfinite(lon_deg) and math.isfinite(heading_enu_rad)):
@@ -163,7 +169,10 @@ class RoutePriors:
         dx, dy = q[0] - self._xy[k, 0], q[1] - self._xy[k, 1]
         return np.array([[c, -s], [s, c]]), np.array([cp * dx + sp * dy, -sp * dx + cp * dy])
 
-    def _warp_features(self, rec, rot: np.ndarray, t: np.ndarray, interpolation: str):
+    def _warp_features(
+        self, rec: PoseRecord, rot: np.ndarray, t: np.ndarray, interpolation: str
+    ) -> tuple[np.ndarray, np.ndarray]:
+        assert rec.features is not None, "a record read with its features"
         d, sh, sw = rec.features.shape
         h, w = self.grid_hw
         xy = rot @ self._cells + t[:, None]  # [2, H·W] in the pose's ego frame

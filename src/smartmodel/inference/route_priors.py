@@ -13,6 +13,7 @@ written as a dataset folder, so that ``smart predict`` / ``smart eval`` can chec
 from __future__ import annotations
 
 import time
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -22,7 +23,7 @@ from smartdata.errors import ConfigError
 from smartdata.geometry.region import DEFAULT_REGION
 from smartdata.route.poses import sample_poses
 from smartdata.route.route_input import read_route
-from smartdata.route.rows import RouteSourceSettings, prepare_route_rows, route_id_of, write_pose_dataset
+from smartdata.route.rows import RouteRows, RouteSourceSettings, prepare_route_rows, route_id_of, write_pose_dataset
 from smartdata.tiles.redact import redact_text
 
 from ..errors import DataError
@@ -101,7 +102,7 @@ def precompute_route_priors(
     by_id = {f.frame_id: k for k, f in enumerate(rows.frames)}
     written = 0
 
-    def run_blocks():
+    def run_blocks() -> Iterator[list[dict]]:
         nonlocal written
         for block in rows.blocks():
             for a in range(0, len(block), batch_size):
@@ -179,7 +180,7 @@ def precompute_route_priors(
     return RouteSummary(Path(out), written, len(poses), rows.skipped, poses.length_m, size, time.perf_counter() - t0)
 
 
-def _sources(rows) -> dict:
+def _sources(rows: RouteRows) -> dict:
     cfg = rows.cfg
     sd = Path(cfg.sd.source).name if Path(cfg.sd.source).is_absolute() else redact_text(cfg.sd.source)
     return {

@@ -13,14 +13,21 @@ monotone shift that keeps every ranking) and keeps the best; ``smart predict`` a
 from __future__ import annotations
 
 import json
+from collections.abc import Iterable
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from smartdata.atomic import atomic_write_json
 
 from ..errors import DataError
 from .model_outputs import batched_outputs, prediction_lane_sets, target_lane_sets
 from .predict_config import PLAIN, PredictConfig
+
+if TYPE_CHECKING:
+    import torch
+
+    from ..data.contracts import Batch
 
 CALIBRATION_FILE = "topology_calibration.json"
 THRESHOLD_GRID = (0.5, 0.4, 0.3, 0.25, 0.2, 0.15, 0.1, 0.07, 0.05)
@@ -36,10 +43,10 @@ class TopologyCalibration:
 
 
 def calibrate_topology_threshold(
-    model,
-    batches,
+    model: torch.nn.Module,
+    batches: Iterable[Batch],
     split: str,
-    device=None,
+    device: torch.device | None = None,
     precision: str = "fp32",
     grid: tuple[float, ...] = THRESHOLD_GRID,
     settings: PredictConfig = PLAIN,
@@ -67,10 +74,10 @@ def calibrate_topology_threshold(
 
 
 def calibrate_run(
-    ckpt,
-    data,
+    ckpt: str | Path,
+    data: str | Path,
     split: str,
-    splits_file,
+    splits_file: str | Path | None,
     frames: int,
     device: str = "auto",
     precision: str = "fp32",

@@ -30,6 +30,8 @@ CHUNK_TOKENS = 4096  # cells × frames per block of the inference path
 
 
 class BEVFusion(nn.Module):
+    ref: torch.Tensor  # [H·W, 2] buffer: the cell centres in [0, 1]
+
     def __init__(
         self,
         *,
@@ -55,7 +57,8 @@ class BEVFusion(nn.Module):
         self.ffn = nn.Sequential(
             nn.Linear(d_model, ffn_dim), nn.ReLU(), nn.Dropout(dropout), nn.Linear(ffn_dim, d_model)
         )
-        self._pos_cache, self._sd_query_cache = ParameterCache(), ParameterCache()
+        self._pos_cache: ParameterCache[torch.Tensor] = ParameterCache()
+        self._sd_query_cache: ParameterCache[torch.Tensor] = ParameterCache()
 
     def forward(
         self,
@@ -64,11 +67,16 @@ class BEVFusion(nn.Module):
         sat_feats: list[torch.Tensor] | None,
         sd_field: torch.Tensor | None = None,
     ) -> torch.Tensor:
-        b = (sd_tokens if sd_tokens is not None else sat_feats[0]).shape[0]
+        if sd_tokens is not None:
+            b = sd_tokens.shape[0]
+        else:
+            assert sat_feats is not None, "BEV fusion needs SD tokens or satellite features"
+            b = sat_feats[0].shape[0]
         use_sd = sd_tokens is not None and self.modality in ("both", "sd")
         use_sat = sat_feats is not None and self.modality in ("both", "sat")
         pad = None
         if use_sd:
+            assert sd_mask is not None, "SD tokens come with their mask"
             pad = ~sd_mask
             pad[pad.all(dim=1), 0] = False
         if self.fast and not self.training:
@@ -88,7 +96,14 @@ class BEVFusion(nn.Module):
     def _positions(self) -> torch.Tensor:
         return self.pos(sinusoidal(self.ref * 2 - 1, POS_FREQS))
 
-    def _in_chunks(self, b: int, sd_tokens, pad, sat_feats, sd_field) -> torch.Tensor:
+    def _in_chunks(
+        self,
+        b: int,
+        sd_tokens: torch.Tensor | None,
+        pad: torch.Tensor | None,
+        sat_feats: list[torch.Tensor] | None,
+        sd_field: torch.Tensor | None,
+    ) -> torch.Tensor:
         """The same layer, in eval mode, over blocks of cells: every step is per cell (the keys, SD tokens and
         satellite maps, are shared), so a block's activations stay in the cache from the SD attention to the FFN.
         The result is ``[B, D, H, W]`` in channels-last memory order: the decoder's bilinear samples of all D
@@ -100,6 +115,7 @@ class BEVFusion(nn.Module):
         w, bias = mha.in_proj_weight, mha.in_proj_bias
         split = lambda x: x.reshape(b, -1, heads, d // heads).transpose(1, 2)  # noqa: E731  [B, heads, L, dh]
         if sd_tokens is not None:
+            assert pad is not None, "SD tokens come with their padding mask"
             kp = split(F.linear(sd_tokens, w[d : 2 * d], bias[d : 2 * d]))
             vp = split(F.linear(sd_tokens, w[2 * d :], bias[2 * d :]))
             keep = ~pad[:, None, None, :]

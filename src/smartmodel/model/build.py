@@ -2,13 +2,15 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 from ..config import ModelConfig
 from .criterion import SetCriterion
 from .postprocess.predictions import to_predictions
 from .smart import SMART
 
 
-def build(cfg: ModelConfig):
+def build(cfg: ModelConfig) -> tuple[SMART, SetCriterion, Callable[..., dict]]:
     criterion = SetCriterion(
         w_cls=cfg.w_cls,
         w_pts=cfg.w_pts,

@@ -93,11 +93,11 @@ class SetCriterion(nn.Module):
                 continue
             cls_t[b, qi] = match_quality(points[b, qi], gts[b][gj], self.quality_scale_m) if self.quality_cls else 1.0
             l_pts = l_pts + (points[b, qi] - gts[b][gj]).abs().mean(dim=(1, 2)).sum()
-            if topo is not None:
+            if topo is not None and topo_t is not None:  # both or neither
                 adj = targets[b]["topology"].to(topo)
                 topo_t[b][qi[:, None], qi[None, :]] = adj[gj[:, None], gj[None, :]]
         l_cls = (quality_focal(logits, cls_t) if self.quality_cls else sigmoid_focal(logits, cls_t)) / n_gt
-        l_topo = sigmoid_focal(topo, topo_t) / n_gt if topo is not None else logits.new_zeros(())
+        l_topo = sigmoid_focal(topo, topo_t) / n_gt if topo is not None and topo_t is not None else logits.new_zeros(())
         loss = self.score_loss_gain * self.w_cls * l_cls + self.w_pts * l_pts / n_gt + self.w_topo * l_topo
         return {
             "loss": loss,

@@ -62,12 +62,16 @@ class MSDeformAttn(nn.Module):
             out.append(val.transpose(1, 2).reshape(b * self.h, d // self.h, hl, wl))
         return out
 
-    def attend_projected(self, query: torch.Tensor, reference: torch.Tensor, projected: list[torch.Tensor]):
+    def attend_projected(
+        self, query: torch.Tensor, reference: torch.Tensor, projected: list[torch.Tensor]
+    ) -> torch.Tensor:
         """``forward`` with values already through ``project_values`` (project, then sample)."""
         att, loc = self._weights_and_locations(query, reference, projected)
         return self._sample_projected(query, att, loc, projected)
 
-    def _weights_and_locations(self, query: torch.Tensor, reference: torch.Tensor, values: list[torch.Tensor]):
+    def _weights_and_locations(
+        self, query: torch.Tensor, reference: torch.Tensor, values: list[torch.Tensor]
+    ) -> tuple[torch.Tensor, torch.Tensor]:
         """A ``[B, Q, h, l, k]`` (softmax written out: over 12 values ``Tensor.softmax`` is 6× slower) and the
         sampling locations in ``grid_sample``'s [−1, 1]², ``[B, Q, h, l, k, 2]``, for all levels in one pass."""
         b, q, _ = query.shape
@@ -102,7 +106,9 @@ class MSDeformAttn(nn.Module):
             out = out + (sampled * w).sum(-1).view(b, self.h, dh, q)
         return self.out_proj(out.reshape(b, d, q).transpose(1, 2))
 
-    def _sample_projected(self, query, att, loc, projected: list[torch.Tensor]) -> torch.Tensor:
+    def _sample_projected(
+        self, query: torch.Tensor, att: torch.Tensor, loc: torch.Tensor, projected: list[torch.Tensor]
+    ) -> torch.Tensor:
         """The reference order with the points as the outer axis of the samples (``[·, C, k, Q]``), so that the sum
         over them adds k contiguous planes instead of reducing a stride-k axis of 4."""
         b, q, d = query.shape
@@ -118,7 +124,9 @@ class MSDeformAttn(nn.Module):
                 out.addcmul_(sampled[:, :, j], w[:, :, j])
         return self.out_proj(out.view(b, d, q).transpose(1, 2))
 
-    def _sample_then_project(self, query, att, loc, values) -> torch.Tensor:
+    def _sample_then_project(
+        self, query: torch.Tensor, att: torch.Tensor, loc: torch.Tensor, values: list[torch.Tensor]
+    ) -> torch.Tensor:
         b, q, d = query.shape
         dh = d // self.h
         acc = query.new_zeros(b, d, self.h * q)  # Σ_l Σ_k A · V_l(x): the raw D channels, per head and query

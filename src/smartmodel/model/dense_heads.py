@@ -41,6 +41,7 @@ class DenseHeads(nn.Module):
         self.direction = nn.Conv2d(hidden, 2, 1)
         self.offset = nn.Conv2d(hidden, 2, 1)
         self.ends = nn.Conv2d(hidden, 1, 1)
+        assert self.heat.bias is not None and self.ends.bias is not None  # convolutions with a bias
         nn.init.constant_(self.heat.bias, -2.0)  # lanes cover a few per cent of the cells
         nn.init.constant_(self.ends.bias, -3.0)  # lane ends even fewer
 

@@ -15,6 +15,7 @@
 from __future__ import annotations
 
 import math
+from typing import cast
 
 import torch
 from torch import nn
@@ -96,9 +97,10 @@ class LaneHeads(nn.Module):
             self.topo_gap.bias.zero_()
         prior = -math.log((1 - 0.01) / 0.01)  # focal-loss prior: start at p = 0.01 for lanes and edges
         for head in (self.cls[-1], self.topo.rest[-1], self.topo_first.rest[-1]):
-            nn.init.constant_(head.bias, prior)
-        nn.init.zeros_(self.pts[-1].weight)  # start from the base lanes exactly (an SD proposal is kept as is)
-        nn.init.zeros_(self.pts[-1].bias)
+            nn.init.constant_(cast(nn.Linear, head).bias, prior)  # each of these ends with a Linear
+        last = cast(nn.Linear, self.pts[-1])
+        nn.init.zeros_(last.weight)  # start from the base lanes exactly (an SD proposal is kept as is)
+        nn.init.zeros_(last.bias)
 
     def forward(
         self,

@@ -8,25 +8,28 @@ device, plus the autocast state. With autograd on (training) it always recompute
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import Generic, TypeVar
 
 import torch
 
+T = TypeVar("T")
 
-class ParameterCache:
+
+class ParameterCache(Generic[T]):
     def __init__(self) -> None:
-        self._key: tuple | None = None
-        self._value: torch.Tensor | None = None
+        self._entry: tuple[tuple[object, ...], T] | None = None  # (key, value)
 
-    def get(self, params: list[torch.Tensor], compute: Callable[[], torch.Tensor]) -> torch.Tensor:
+    def get(self, params: list[torch.Tensor], compute: Callable[[], T]) -> T:
         if torch.is_grad_enabled():
             return compute()
         try:
-            key = tuple((p.data_ptr(), p._version, p.dtype, p.device) for p in params)
+            key: tuple[object, ...] = tuple((p.data_ptr(), p._version, p.dtype, p.device) for p in params)
         except RuntimeError:  # inference tensors (parameters created under inference_mode) have no version counter
             return compute()
         device_type = params[0].device.type
         if torch.is_autocast_enabled(device_type):
             key += (torch.get_autocast_dtype(device_type),)
-        if key != self._key:
-            self._value, self._key = compute(), key
-        return self._value
+        entry = self._entry
+        if entry is None or key != entry[0]:
+            entry = self._entry = (key, compute())
+        return entry[1]

@@ -58,7 +58,8 @@ class DecoderLayer(nn.Module):
         a, _ = self.self_attn(q + pos, q + pos, q, need_weights=False)
         q = self.norm1(q + a)
         q = self.norm2(q + self.cross(q + pos, refs, [bev]))
-        if self.sat_cross is not None and sat is not None:  # the crop is aligned with the BEV grid: same references
+        # the crop is aligned with the BEV grid: same references (sat_cross and norm_sat exist together)
+        if self.sat_cross is not None and self.norm_sat is not None and sat is not None:
             q = self.norm_sat(q + self.sat_cross(q + pos, refs, sat))
         return self.norm3(q + self.ffn(q))
 
@@ -120,14 +121,14 @@ class LaneDecoder(nn.Module):
         pos = self.query_pos.weight.unsqueeze(0).expand(b, -1, -1)
         base = uv_to_points01(self.ref(pos).sigmoid(), self.num_lane_points)  # [B, Q, P, 3]
         if self.num_proposals and proposals is not None:
+            assert proposal_mask is not None, "proposals come with their mask"
             n = self.num_proposals
             prop, m = proposals[:, :n], proposal_mask[:, :n, None]
             conf = proposal_conf[:, :n, None] if proposal_conf is not None else m.float()
             feats = [sinusoidal(prop[..., :2] * 2 - 1, PROPOSAL_FREQS).flatten(2), conf]
             if self.num_sat:  # 0 for an SD proposal slot, 1 for a satellite one
                 feats.append((torch.arange(n, device=prop.device) >= self.num_sd).to(conf).expand(b, n)[..., None])
-            feats = torch.cat(feats, dim=-1)
-            e_q, e_pos = self.proposal_embed(feats).chunk(2, dim=-1)
+            e_q, e_pos = self.proposal_embed(torch.cat(feats, dim=-1)).chunk(2, dim=-1)
             q = torch.cat([torch.where(m, q[:, :n] + e_q, q[:, :n]), q[:, n:]], dim=1)
             pos = torch.cat([torch.where(m, pos[:, :n] + e_pos, pos[:, :n]), pos[:, n:]], dim=1)
             base = torch.cat([torch.where(m[..., None], prop, base[:, :n]), base[:, n:]], dim=1)

@@ -33,6 +33,7 @@ import torch
 
 from smartdata.geometry.region import DEFAULT_REGION, EgoRegion
 
+from ..data.contracts import PROPOSAL_KEYS
 from ..data.dense_targets import cell_centres
 from ..data.proposal_slots import proposal_slots
 
@@ -73,7 +74,9 @@ def _resample(path_m: np.ndarray, s: np.ndarray, s0: float, s1: float, num_point
 class _Fields:
     """One frame's fields on the grid, with the walk and the bookkeeping of used cells."""
 
-    def __init__(self, heat, direction, offset, settings: TraceSettings, region: EgoRegion) -> None:
+    def __init__(
+        self, heat: np.ndarray, direction: np.ndarray, offset: np.ndarray, settings: TraceSettings, region: EgoRegion
+    ) -> None:
         self.h, self.w = heat.shape
         self.s, self.region = settings, region
         self.dx, self.dy = region.length_m / self.h, region.width_m / self.w
@@ -162,7 +165,9 @@ def trace_lanes(
     """``heat``, ``ends`` [H, W] probabilities, ``direction`` [2, H, W] unit (x, y), ``offset`` [2, H, W] metres →
     the traced lanes, strongest first."""
     f = _Fields(heat, direction, offset, settings, region)
-    lanes, conf, links = [], [], []
+    lanes: list[np.ndarray] = []
+    conf: list[float] = []
+    links: list[tuple[int, int]] = []
     for flat in np.argsort(-heat, axis=None):
         start = divmod(int(flat), f.w)
         if heat[start] < settings.heat_min:
@@ -216,4 +221,4 @@ def traced_proposals(
         lanes = trace_lanes(heat[i], ends[i], direction[i], offset[i], num_points, settings)
         slots.append(proposal_slots(lanes.points_m, lanes.confidence, lanes.topology, k, num_points))
     device = dense["heat"].device
-    return {key: torch.stack([s[key] for s in slots]).to(device) for key in slots[0]}
+    return {key: torch.stack([s[key] for s in slots]).to(device) for key in PROPOSAL_KEYS}

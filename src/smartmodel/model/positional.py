@@ -17,7 +17,7 @@ def sinusoidal(u: torch.Tensor, num_freqs: int) -> torch.Tensor:
     return torch.cat([x.sin(), x.cos()], dim=-1).flatten(-2)
 
 
-def bev_grid_positions(h: int, w: int, device=None) -> torch.Tensor:
+def bev_grid_positions(h: int, w: int, device: torch.device | str | None = None) -> torch.Tensor:
     """Normalised (x, y) ∈ [0, 1]² of the BEV cell centres, ``[h·w, 2]``, image convention (x → column)."""
     ys = (torch.arange(h, device=device, dtype=torch.float32) + 0.5) / h
     xs = (torch.arange(w, device=device, dtype=torch.float32) + 0.5) / w

@@ -14,5 +14,5 @@ def use_reference(model: nn.Module, enabled: bool = True) -> nn.Module:
     """Set ``fast = not enabled`` on every submodule that has the flag; returns ``model``."""
     for m in model.modules():
         if hasattr(m, "fast"):
-            m.fast = not enabled
+            setattr(m, "fast", not enabled)  # a plain attribute (nn.Module's typed __setattr__ wants a tensor)
     return model

@@ -12,6 +12,8 @@ channels-last memory order, which oneDNN's CPU kernels prefer; one pass over eac
 
 from __future__ import annotations
 
+from typing import cast
+
 import torch
 import torch.nn.functional as F
 from torch import nn
@@ -22,7 +24,7 @@ from .inference_cache import ParameterCache
 class BasicBlock(nn.Module):
     expansion = 1
 
-    def __init__(self, inplanes: int, planes: int, stride: int = 1, downsample: nn.Module | None = None) -> None:
+    def __init__(self, inplanes: int, planes: int, stride: int = 1, downsample: nn.Sequential | None = None) -> None:
         super().__init__()
         self.conv1 = nn.Conv2d(inplanes, planes, 3, stride, 1, bias=False)
         self.bn1 = nn.BatchNorm2d(planes)
@@ -40,7 +42,7 @@ class BasicBlock(nn.Module):
 class Bottleneck(nn.Module):
     expansion = 4
 
-    def __init__(self, inplanes: int, planes: int, stride: int = 1, downsample: nn.Module | None = None) -> None:
+    def __init__(self, inplanes: int, planes: int, stride: int = 1, downsample: nn.Sequential | None = None) -> None:
         super().__init__()
         self.conv1 = nn.Conv2d(inplanes, planes, 1, bias=False)
         self.bn1 = nn.BatchNorm2d(planes)
@@ -58,7 +60,7 @@ class Bottleneck(nn.Module):
         return self.relu(self.bn3(self.conv3(out)) + idt)
 
 
-_LAYOUT = {
+_LAYOUT: dict[str, tuple[type[BasicBlock] | type[Bottleneck], tuple[int, int, int, int]]] = {
     "resnet18": (BasicBlock, (2, 2, 2, 2)),
     "resnet34": (BasicBlock, (3, 4, 6, 3)),
     "resnet50": (Bottleneck, (3, 4, 6, 3)),
@@ -80,12 +82,14 @@ class ResNet(nn.Module):
         self.layer4 = self._make_layer(block, width * 8, layers[3], 2)
         self.out_channels = [width * 2 * block.expansion, width * 4 * block.expansion, width * 8 * block.expansion]
         self.fast = True  # False: the module-by-module computation in eval mode too
-        self._folded = ParameterCache()
+        self._folded: ParameterCache[dict[nn.Conv2d, tuple[torch.Tensor, torch.Tensor]]] = ParameterCache()
         for m in self.modules():
             if isinstance(m, nn.Conv2d):
                 nn.init.kaiming_normal_(m.weight, mode="fan_out", nonlinearity="relu")
 
-    def _make_layer(self, block, planes: int, blocks: int, stride: int = 1) -> nn.Sequential:
+    def _make_layer(
+        self, block: type[BasicBlock] | type[Bottleneck], planes: int, blocks: int, stride: int = 1
+    ) -> nn.Sequential:
         down = None
         if stride != 1 or self.inplanes != planes * block.expansion:
             down = nn.Sequential(
@@ -122,18 +126,15 @@ class ResNet(nn.Module):
         """conv → (weight, bias) with its BatchNorm folded in, weights channels-last."""
         out = {}
         for conv, bn in self._conv_bn_pairs():
-            scale = bn.weight / torch.sqrt(bn.running_var + bn.eps)
+            mean, var = _running_stats(bn)
+            scale = bn.weight / torch.sqrt(var + bn.eps)
             w = (conv.weight * scale[:, None, None, None]).contiguous(memory_format=torch.channels_last)
-            out[conv] = (w, bn.bias - bn.running_mean * scale)
+            out[conv] = (w, bn.bias - mean * scale)
         return out
 
     def _folded_features(self, x: torch.Tensor) -> list[torch.Tensor]:
         # the folded weights' inputs: an optimiser step, load_state_dict or a statistics update invalidates them
-        tensors = [
-            t
-            for c, bn in self._conv_bn_pairs()
-            for t in (c.weight, bn.weight, bn.bias, bn.running_mean, bn.running_var)
-        ]
+        tensors = [t for c, bn in self._conv_bn_pairs() for t in (c.weight, bn.weight, bn.bias, *_running_stats(bn))]
         folded = self._folded.get(tensors, self._fold)
 
         def conv(c: nn.Conv2d, t: torch.Tensor, relu: bool = True) -> torch.Tensor:
@@ -144,8 +145,9 @@ class ResNet(nn.Module):
         t = self.maxpool(s0)
         stages = []
         for layer in (self.layer1, self.layer2, self.layer3, self.layer4):
-            for blk in layer:
-                idt = t if blk.downsample is None else conv(blk.downsample[0], t, relu=False)
+            for blk in cast("list[BasicBlock | Bottleneck]", layer):  # the blocks _make_layer put there
+                down = blk.downsample
+                idt = t if down is None else conv(cast(nn.Conv2d, down[0]), t, relu=False)
                 y = conv(blk.conv1, t)
                 if isinstance(blk, Bottleneck):
                     y = conv(blk.conv2, y)
@@ -155,3 +157,10 @@ class ResNet(nn.Module):
                 t = F.relu(y + idt, inplace=True)
             stages.append(t)
         return stages
+
+
+def _running_stats(bn: nn.BatchNorm2d) -> tuple[torch.Tensor, torch.Tensor]:
+    """``(running_mean, running_var)``: always tracked here (the default ``track_running_stats``)."""
+    mean, var = bn.running_mean, bn.running_var
+    assert mean is not None and var is not None, "a BatchNorm without running statistics"
+    return mean, var

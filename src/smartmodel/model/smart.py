@@ -14,6 +14,9 @@ Outputs: ``pred_logits [B, Q]``, ``pred_points [B, Q, 11, 3]`` (normalised), ``p
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+from typing import Any, cast
+
 import torch
 from torch import nn
 
@@ -25,7 +28,7 @@ from .dense_heads import DenseHeads
 from .heads import LaneHeads
 from .lane_decoder import build_lane_decoder
 from .lane_tracing import TraceSettings, traced_proposals
-from .resnet import ResNet
+from .resnet import BasicBlock, Bottleneck, ResNet
 from .sd_encoder import SDEncoder
 from .sd_field import SDField
 
@@ -60,7 +63,7 @@ class SMART(nn.Module):
                 nn.Sequential(nn.Conv2d(c, d, 1), nn.GroupNorm(min(32, d // 4), d)) for c in self.backbone.out_channels
             )
             if cfg.decoder_sat_levels:  # the finest stage too (stride 4), for the decoder's direct look at the image
-                c1 = self.backbone.layer1[-1].conv1.in_channels
+                c1 = _stage1_channels(self.backbone)
                 self.fine_proj = nn.Sequential(nn.Conv2d(c1, d, 1), nn.GroupNorm(min(32, d // 4), d))
             self.register_buffer("mean", torch.tensor(IMAGENET_MEAN).view(1, 3, 1, 1), persistent=False)
             self.register_buffer("std", torch.tensor(IMAGENET_STD).view(1, 3, 1, 1), persistent=False)
@@ -68,12 +71,12 @@ class SMART(nn.Module):
         self.decoder = build_lane_decoder(cfg, self.use_sd, self.use_sat)
         self.heads = LaneHeads(d, cfg.num_points, cfg.gcn_layers, cfg.topo_dim)
         if cfg.dense_aux:  # on the stride-4 satellite features, else on the BEV map (SD only)
-            self.dense_heads = DenseHeads(self.backbone.layer1[-1].conv1.in_channels if self.use_sat else d)
+            self.dense_heads = DenseHeads(_stage1_channels(self.backbone) if self.use_sat else d)
 
-    def bev_features(self, batch: dict) -> torch.Tensor:
+    def bev_features(self, batch: Mapping[str, Any]) -> torch.Tensor:
         return self._encode(batch)[0]
 
-    def _encode(self, batch: dict) -> tuple[torch.Tensor, list[torch.Tensor] | None, torch.Tensor | None]:
+    def _encode(self, batch: Mapping[str, Any]) -> tuple[torch.Tensor, list[torch.Tensor] | None, torch.Tensor | None]:
         """BEV features; when the decoder looks at the image directly, its finest satellite levels; with the dense
         heads on the image, their input (the stride-4 features)."""
         sd_tokens = sd_mask = sat = field = fine = dense_in = None
@@ -91,7 +94,7 @@ class SMART(nn.Module):
                 fine = ([self.fine_proj(feats[0])] + sat)[: self.cfg.decoder_sat_levels]
         return self.fusion(sd_tokens, sd_mask, sat, field), fine, dense_in  # [B, D, H_bev, W_bev], …
 
-    def forward(self, batch: dict) -> dict:
+    def forward(self, batch: Mapping[str, Any]) -> dict:  # a Batch (contracts), or a dict with its keys
         bev, fine, dense_in = self._encode(batch)
         dense = None
         if self.cfg.dense_aux and (self.training or self.decoder.num_sat):
@@ -99,6 +102,7 @@ class SMART(nn.Module):
         proposals = {k: batch.get(k) for k in ("proposals", "proposal_mask", "proposal_conf", "proposal_topology")}
         if self.decoder.num_sat:  # lanes traced in the dense fields, after the SD proposals' slots
             settings = TraceSettings(axis_walk=self.cfg.trace_axis)
+            assert dense is not None, "satellite proposals need the dense heads (dense_aux)"
             traced = traced_proposals(dense, self.decoder.num_sat, settings=settings)
             proposals = self._with_sat_proposals(proposals, traced)
         outs = self.decoder(
@@ -148,3 +152,8 @@ class SMART(nn.Module):
             "proposal_conf": torch.cat([sd["proposal_conf"][:, :n], sat["proposal_conf"]], dim=1),
             "proposal_topology": topo,
         }
+
+
+def _stage1_channels(backbone: ResNet) -> int:
+    """The channels of the backbone's stride-4 stage: the input of its last block."""
+    return cast("BasicBlock | Bottleneck", backbone.layer1[-1]).conv1.in_channels

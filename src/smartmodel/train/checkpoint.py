@@ -13,6 +13,7 @@ import warnings
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import torch
 
@@ -22,6 +23,10 @@ from smartdata.shards.writer import file_sha256
 from ..config import ModelConfig, config_from_checkpoint
 from ..errors import DataError
 from ..inference.predict_config import PredictConfig, predict_config_of
+
+if TYPE_CHECKING:  # the model is built where it is loaded
+    from ..model.smart import SMART
+    from .train_config import TrainConfig
 
 FORMAT = 1
 LAST = "last.pt"
@@ -33,8 +38,19 @@ def checkpoint_path(ckpt: str | Path) -> Path:
     return p / LAST if p.is_dir() else p
 
 
-def save_checkpoint(path: Path, *, model, opt, sched, scaler, step: int, mcfg, tcfg, elapsed_s: float = 0.0) -> None:
-    core = model.module if hasattr(model, "module") else model
+def save_checkpoint(
+    path: Path,
+    *,
+    model: torch.nn.Module,
+    opt: torch.optim.Optimizer,
+    sched: torch.optim.lr_scheduler.LRScheduler,
+    scaler: torch.amp.GradScaler,
+    step: int,
+    mcfg: ModelConfig,
+    tcfg: TrainConfig,
+    elapsed_s: float = 0.0,
+) -> None:
+    core: torch.nn.Module = getattr(model, "module", model)  # the model inside a DDP wrapper
     state = {
         "format": FORMAT,
         "model": core.state_dict(),
@@ -104,7 +120,7 @@ class LoadedModel:
     """A checkpoint ready to predict: the model in eval mode, its configuration, its postprocess function and the
     prediction settings it was trained with (``[predict]``)."""
 
-    model: torch.nn.Module
+    model: SMART
     config: ModelConfig
     postprocess: Callable
     predict: PredictConfig
@@ -124,7 +140,7 @@ def load_run(ckpt: str | Path, device: torch.device | None = None) -> LoadedMode
     return LoadedModel(model, mcfg, postprocess, predict_config_of(state))
 
 
-def load_model(ckpt: str | Path, device: torch.device | None = None):
+def load_model(ckpt: str | Path, device: torch.device | None = None) -> tuple[SMART, ModelConfig, Callable]:
     """(model in eval mode, model config, postprocess) from a checkpoint or run folder."""
     run = load_run(ckpt, device)
     return run.model, run.config, run.postprocess

@@ -9,10 +9,13 @@ from __future__ import annotations
 
 import contextlib
 import os
+from typing import Any, TypeVar, cast
 
 import torch
 
 from ..errors import ModelConfigError
+
+T = TypeVar("T")
 
 PRECISIONS = {"fp32": None, "bf16": torch.bfloat16, "fp16": torch.float16}
 
@@ -49,7 +52,7 @@ def check_precision(precision: str) -> str:
     return precision
 
 
-def autocast(device: torch.device, precision: str):
+def autocast(device: torch.device, precision: str) -> contextlib.AbstractContextManager[Any]:
     """The forward/loss context for ``precision`` (a no-op for fp32)."""
     dtype = PRECISIONS[check_precision(precision)]
     if dtype is None:
@@ -62,23 +65,25 @@ def grad_scaler(device: torch.device, precision: str) -> torch.amp.GradScaler:
     return torch.amp.GradScaler(device.type, enabled=check_precision(precision) == "fp16")
 
 
-def as_float32(obj):
-    """Floating tensors of (nested) model outputs in float32: mixed precision stops at the model's output."""
+def as_float32(obj: T) -> T:
+    """Floating tensors of (nested) model outputs in float32: mixed precision stops at the model's output. The
+    result has the structure (and so the type) of ``obj``."""
     if torch.is_tensor(obj):
-        return obj.float() if obj.is_floating_point() else obj
+        return cast(T, obj.float() if obj.is_floating_point() else obj)
     if isinstance(obj, dict):
-        return {k: as_float32(v) for k, v in obj.items()}
+        return cast(T, {k: as_float32(v) for k, v in obj.items()})
     if isinstance(obj, list):
-        return [as_float32(v) for v in obj]
+        return cast(T, [as_float32(v) for v in obj])
     return obj
 
 
-def to_device(obj, device: torch.device, non_blocking: bool = True):
-    """Tensors in nested dicts / lists moved to ``device`` (strings and numbers unchanged)."""
+def to_device(obj: T, device: torch.device, non_blocking: bool = True) -> T:
+    """Tensors in nested dicts / lists moved to ``device`` (strings and numbers unchanged); the result has the
+    structure (and so the type) of ``obj``."""
     if isinstance(obj, torch.Tensor):
-        return obj.to(device, non_blocking=non_blocking and device.type == "cuda")
+        return cast(T, obj.to(device, non_blocking=non_blocking and device.type == "cuda"))
     if isinstance(obj, dict):
-        return {k: to_device(v, device, non_blocking) for k, v in obj.items()}
+        return cast(T, {k: to_device(v, device, non_blocking) for k, v in obj.items()})
     if isinstance(obj, list):
-        return [to_device(v, device, non_blocking) for v in obj]
+        return cast(T, [to_device(v, device, non_blocking) for v in obj])
     return obj

@@ -8,22 +8,23 @@ any other randomness of step k depend on (seed, k) only, and a resumed run repea
 from __future__ import annotations
 
 import contextlib
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable, Sequence
 
 import torch
 
+from ..data.contracts import Batch
 from ..inference.model_outputs import batched_outputs, prediction_lane_sets, target_lane_sets
 from ..inference.predict_config import PLAIN, PredictConfig
 from .device import as_float32, autocast, to_device
 
 
 def train_one_step(
-    model,
-    criterion,
-    opt,
-    sched,
-    scaler,
-    micro_batches: list[dict],
+    model: torch.nn.Module,
+    criterion: torch.nn.Module,
+    opt: torch.optim.Optimizer,
+    sched: torch.optim.lr_scheduler.LRScheduler,
+    scaler: torch.amp.GradScaler,
+    micro_batches: Sequence[Batch],
     *,
     device: torch.device,
     precision: str,
@@ -38,8 +39,9 @@ def train_one_step(
     for a, batch in enumerate(micro_batches):
         torch.manual_seed(seed + step * n + a)
         batch = to_device(batch, device)
-        sync = a == n - 1 or not hasattr(model, "no_sync")
-        with contextlib.nullcontext() if sync else model.no_sync():
+        # DDP's no_sync(): no gradient all-reduce on this micro-batch
+        no_sync: Callable[[], contextlib.AbstractContextManager[object]] | None = getattr(model, "no_sync", None)
+        with no_sync() if no_sync is not None and a != n - 1 else contextlib.nullcontext():
             with autocast(device, precision):
                 outputs = model(batch)
             losses = criterion(as_float32(outputs), batch["targets"])  # matching and losses in fp32
@@ -56,7 +58,11 @@ def train_one_step(
 
 
 def evaluate(
-    model, batches: Iterable[dict], device: torch.device, precision: str = "fp32", settings: PredictConfig = PLAIN
+    model: torch.nn.Module,
+    batches: Iterable[Batch],
+    device: torch.device,
+    precision: str = "fp32",
+    settings: PredictConfig = PLAIN,
 ) -> dict:
     """DET_l / TOP_ll of the model's predictions against the batches' own targets (arrays straight into the
     evaluator: no JSON round trip), post-processed by ``settings`` (junction connectors, border snap; the

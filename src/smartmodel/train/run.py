@@ -15,14 +15,22 @@ import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import torch
 
 from smartdata.atomic import atomic_write_text
 
-from ..config import get_config
+from ..config import ModelConfig, get_config
 from ..data.batch_plans import ShuffledPlan
-from ..data.batch_stream import BatchStream, EncodeSettings, default_workers, inference_loader, make_loader
+from ..data.batch_stream import (
+    BatchStream,
+    CheckedLoader,
+    EncodeSettings,
+    default_workers,
+    inference_loader,
+    make_loader,
+)
 from ..data.imagery_registration import registered_config
 from ..data.shard_index import RowGroupIndex
 from ..errors import DataError
@@ -33,7 +41,11 @@ from .engine import evaluate, train_one_step
 from .run_lock import holds_run_lock
 from .schedule import BudgetClock, make_optimizer
 from .tensorboard_log import TB_DIR, TensorBoardLog
-from .train_config import TrainConfig, load_train_config  # noqa: F401  (re-exported for callers)
+from .train_config import TrainConfig
+from .train_config import load_train_config as load_train_config  # re-exported for callers
+
+if TYPE_CHECKING:  # rich is imported when a bar is shown
+    from rich.progress import Progress, TaskID
 
 METRICS = "metrics.jsonl"
 RUN_FILES = (LAST, METRICS, "topology_calibration.json")
@@ -98,12 +110,12 @@ class MetricsLog:
 class RunParts:
     """Everything a run trains with, on its device, restored from the checkpoint when resuming."""
 
-    mcfg: object
+    mcfg: ModelConfig
     core: torch.nn.Module  # the model itself (validation, checkpoints)
     model: torch.nn.Module  # the model, or its DDP wrapper (training steps)
     criterion: torch.nn.Module
     opt: torch.optim.Optimizer
-    sched: object
+    sched: torch.optim.lr_scheduler.LRScheduler
     scaler: torch.amp.GradScaler
     step: int  # optimiser steps already taken
     clock: BudgetClock  # training time of the run, carried over resumes
@@ -136,7 +148,7 @@ def build_run(tcfg: TrainConfig, device: torch.device, ctx: DistContext, out: Pa
         if state.get("scaler"):
             scaler.load_state_dict(state["scaler"])
         step = int(state["step"])
-    model = core
+    model: torch.nn.Module = core
     if ctx.enabled:
         model = torch.nn.parallel.DistributedDataParallel(
             core, device_ids=[device.index] if device.type == "cuda" else None
@@ -145,7 +157,7 @@ def build_run(tcfg: TrainConfig, device: torch.device, ctx: DistContext, out: Pa
     return RunParts(mcfg, core, model, criterion, opt, sched, scaler, step, clock)
 
 
-def _progress(total: int, start: int):
+def _progress(total: int, start: int) -> tuple[Progress, TaskID]:
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
 
     bar = Progress(
@@ -227,7 +239,7 @@ def train(
             frames_done += sum(len(b["frame_ids"]) for b in micro) * ctx.world_size
             elapsed = max(time.perf_counter() - t0, 1e-9)
             last = {"step": step, **res, "frames_per_s": frames_done / elapsed, "data_wait_frac": wait_s / elapsed}
-            if bar is not None:
+            if bar is not None and task is not None:
                 bar.update(task, advance=1, loss=last["loss"], rate=last["frames_per_s"])
             if step % tcfg.log_every == 0 or step == 1 or step == tcfg.max_steps:
                 log.write(last)
@@ -260,7 +272,9 @@ def train(
     return last
 
 
-def _validation_loader(tcfg: TrainConfig, data_dir, splits_file, mcfg, ctx: DistContext):
+def _validation_loader(
+    tcfg: TrainConfig, data_dir: str | Path, splits_file: str | Path | None, mcfg: ModelConfig, ctx: DistContext
+) -> CheckedLoader | None:
     """The first ``max_val_frames`` frames of the validation split (a DataLoader: iterated again at every pass)."""
     if not tcfg.val_split:
         return None

@@ -11,12 +11,17 @@ from __future__ import annotations
 import functools
 import inspect
 import os
+from collections.abc import Callable
 from pathlib import Path
+from typing import ParamSpec, TypeVar
 
 from smartdata.errors import FolderBusyError
 from smartdata.folder_lock import FolderLock
 
 from ..errors import SmartModelError
+
+P = ParamSpec("P")
+R = TypeVar("R")
 
 LOCK = "run.lock"
 
@@ -29,12 +34,12 @@ def run_lock(out: str | Path) -> FolderLock:
     return FolderLock(out, LOCK, "a training run")
 
 
-def holds_run_lock(train_fn):
+def holds_run_lock(train_fn: Callable[P, R]) -> Callable[P, R]:
     """Decorate ``train(tcfg, data_dir, out, …)``: take ``<out>/run.lock`` first, release it however train ends."""
     signature = inspect.signature(train_fn)
 
     @functools.wraps(train_fn)
-    def wrapper(*args, **kwargs):
+    def wrapper(*args: P.args, **kwargs: P.kwargs) -> R:
         if int(os.environ.get("RANK", "0")) != 0:
             return train_fn(*args, **kwargs)
         out = signature.bind(*args, **kwargs).arguments["out"]

@@ -46,14 +46,14 @@ def budget_lr_factor(step: int, warmup: int, fraction: float) -> float:
 
 
 def make_optimizer(
-    model,
+    model: torch.nn.Module,
     lr: float,
     backbone_lr_scale: float,
     weight_decay: float,
     warmup_steps: int,
     max_steps: int,
     clock: BudgetClock | None = None,
-):
+) -> tuple[torch.optim.AdamW, torch.optim.lr_scheduler.LambdaLR]:
     """AdamW with the backbone at ``lr × backbone_lr_scale``, and the warm-up + cosine schedule (over steps, or over
     the time budget when ``clock`` is given)."""
     backbone = [p for n, p in model.named_parameters() if n.startswith(("backbone.", "module.backbone."))]

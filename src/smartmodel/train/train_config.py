@@ -11,6 +11,7 @@ import tomllib
 import typing
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
+from typing import Any
 
 from ..errors import DataError, ModelConfigError
 from ..inference.predict_config import PredictConfig
@@ -85,7 +86,7 @@ class TrainConfig:
 _TYPES = typing.get_type_hints(TrainConfig)
 
 
-def _check_type(where: str, key: str, value, hint) -> object:
+def _check_type(where: str, key: str, value: object, hint: Any) -> object:  # hint: a type or a typing form
     allowed = typing.get_args(hint) or (hint,)
     if value is None and type(None) in allowed:
         return value
@@ -102,7 +103,7 @@ def _check_type(where: str, key: str, value, hint) -> object:
     raise ModelConfigError(f"{where}: [train] {key} must be {names}, got {value!r}")
 
 
-def load_train_config(path: str | Path, **cli) -> TrainConfig:
+def load_train_config(path: str | Path, **cli: Any) -> TrainConfig:  # cli: command-line settings
     p = Path(path)
     if not p.is_file():
         raise DataError(f"{p}: training pipeline not found")

@@ -93,7 +93,7 @@ def _unit(v: np.ndarray) -> np.ndarray:
     return v / np.maximum(np.linalg.norm(v, axis=-1, keepdims=True), 1e-9)
 
 
-def _bezier(p0, d0, p1, d1, handle: float, samples: int) -> np.ndarray:
+def _bezier(p0: np.ndarray, d0: np.ndarray, p1: np.ndarray, d1: np.ndarray, handle: float, samples: int) -> np.ndarray:
     """Cubic Béziers ``[M, samples, 2]`` from p0 (leaving along d0) to p1 (arriving along d1)."""
     h = handle * np.linalg.norm(p1 - p0, axis=-1, keepdims=True)
     c0, c1 = p0 + h * d0, p1 - h * d1

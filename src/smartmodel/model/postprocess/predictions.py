@@ -9,6 +9,7 @@ applies; a run's calibrated t lives in ``<run>/topology_calibration.json`` (see 
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
 
 import numpy as np
 import torch
@@ -19,7 +20,9 @@ from .junction_connectors import ConnectorSettings, complete_junctions
 
 
 @torch.no_grad()
-def prediction_arrays(outputs: dict, topology_threshold: float = 0.5):
+def prediction_arrays(
+    outputs: dict, topology_threshold: float = 0.5
+) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
     """(scores [B, Q], points [B, Q, P, 3] metres, topology [B, Q, Q]) on the CPU: σ(logit), denormalised points,
     σ(topology logit − logit(t)) so that the decision threshold t reads 0.5."""
     if not 0.0 < topology_threshold < 1.0:
@@ -65,7 +68,7 @@ def frame_arrays(
     topology_threshold: float = 0.5,
     connectors: ConnectorSettings | None = None,
     border_snap_m: float = 0.0,
-):
+) -> Iterator[tuple[np.ndarray, np.ndarray, np.ndarray]]:
     """Per frame ``(points [N, P, 3] float32 metres, scores [N], topology [N, N])`` as NumPy, lanes by descending
     score; with ``connectors``, junction connectors are added (``complete_junctions``) before the sort, then with
     ``border_snap_m`` > 0 every lane's ends within that reach of the border are moved onto it."""
