@@ -4,6 +4,7 @@ a test runs the CLI in a subprocess."""
 
 from __future__ import annotations
 
+import os
 import shutil
 import subprocess
 import sys
@@ -85,6 +86,9 @@ row_group_rows = 8
 
 
 def smart(*args, **kw):
+    """``smart ARGS`` in a subprocess; COLUMNS is set wide, so that messages are not wrapped at a terminal width that
+    depends on where the suite runs (paths under pytest-xdist's worker folders are longer)."""
+    kw.setdefault("env", {**os.environ, "COLUMNS": "200"})
     return subprocess.run(
         [sys.executable, "-m", "smartmodel.cli", *map(str, args)], capture_output=True, text=True, **kw
     )

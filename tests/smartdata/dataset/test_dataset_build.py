@@ -110,7 +110,7 @@ def test_faulty_tile_server_gives_byte_identical_imagery(tmp_path, reference, si
     # covers every ATX scenario of the sample (the most HD maps), whatever order the tests ran in
     atx = max(
         sim_cache.glob("sim_imagery/ATX-*"),
-        key=lambda f: (json.loads((f / "imagery.json").read_text())["hd_maps"], f.name),
+        key=lambda f: (len(json.loads((f / "imagery.json").read_text())["hd_maps"]), f.name),
     )
     folder_provider = open_tile_provider(str(atx))
     atx_root = tmp_path / "atx"
