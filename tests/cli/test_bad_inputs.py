@@ -9,8 +9,6 @@ from __future__ import annotations
 import hashlib
 import json
 import shutil
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
@@ -427,13 +425,7 @@ def test_bad_input(world, case):
     _, argv, status, text, usage, *limit = case
     argv = [a.replace(S, str(world)) for a in argv]
     before = _checksums(world)
-    r = subprocess.run(
-        [sys.executable, "-m", "smartmodel.cli", *argv],
-        capture_output=True,
-        text=True,
-        timeout=300,
-        preexec_fn=file_size_limit(limit[0]) if limit else None,
-    )
+    r = smart(*argv, timeout=300, preexec_fn=file_size_limit(limit[0]) if limit else None)
     assert r.returncode == status, (r.returncode, r.stderr[-1500:])
     assert "Traceback" not in r.stderr and "internal error" not in r.stderr, r.stderr[-1500:]
     assert text in r.stderr, r.stderr[-1500:]
