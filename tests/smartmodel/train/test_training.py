@@ -24,7 +24,7 @@ from smartmodel.train.engine import evaluate
 from smartmodel.train.run import TrainConfig, train
 from tests.conftest import copy_scenarios, smart, write_pipeline
 
-PAPER_STEPS = 14  # smart_paper at a reduced grid, batch 2, one CPU thread: a few seconds a step
+PAPER_STEPS = 14  # smart_paper at a reduced grid and 50 queries, batch 2, one CPU thread: under a second a step
 OVERFIT = dict(
     d_model=64,
     bev_h=50,
@@ -572,8 +572,9 @@ def test_dense_heads_alone_drive_their_loss_down_on_real_frames(small_ds, tmp_pa
 def test_smart_paper_with_its_recipe_learns_on_cpu_before_a_gpu_sees_it(small_ds, tmp_path):
     """The paper-size configuration with its recipe (ResNet-50, D 256, 200 queries, 6 decoder layers, dense heads,
     48 traced proposals) runs forward and backward at full size on a batch of 2 (every trained parameter gets a
-    finite gradient), then overfits 4 real frames at a reduced input and BEV grid (the same modules and widths;
-    one full-size step takes ≈ 8 s on 2 CPU threads): the loss at least halves within a fixed number of steps."""
+    finite gradient), then overfits 4 real frames at a reduced input, BEV grid and query count (the same modules
+    and widths; one full-size step takes ≈ 8 s on 2 CPU threads, most of it in the two [B, Q, Q, 256] pair MLPs of
+    the topology heads at Q = 200 + 48): the loss at least halves within a fixed number of steps."""
     torch.set_num_threads(1)
     from smartmodel.model.build import build
 
@@ -590,7 +591,7 @@ def test_smart_paper_with_its_recipe_learns_on_cpu_before_a_gpu_sees_it(small_ds
     grads = [p.grad for p in model.parameters() if p.requires_grad]
     assert sum(g is not None for g in grads) > 0.9 * len(grads)
     assert all(torch.isfinite(g).all() for g in grads if g is not None)
-    small = dict(image_h=128, image_w=64, bev_h=40, bev_w=20, dropout=0.0)
+    small = dict(image_h=128, image_w=64, bev_h=40, bev_w=20, dropout=0.0, num_queries=50)
     tcfg = TrainConfig(
         model="smart_paper",
         overrides={"modality": "both", **small},
