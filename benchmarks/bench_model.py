@@ -1,8 +1,8 @@
-"""Benchmark: SMART forward latency per frame on CPU, the inference path against the reference implementation,
+"""Benchmark: SMART forward latency per frame on CPU, the inference path against the slow path,
 at batch 1 and batch 8 (what `smart predict` uses); training frames per second; the same on a GPU when there is one.
 
 Baselines, measured in the same run:
-* forward: the reference implementation of the same model and weights (``model.reference.use_reference``: BEV
+* forward: the slow path of the same model and weights (``model.slow_path.use_slow_path``: BEV
   fusion over all cells at once with input-independent work redone per call, the decoder projecting the whole
   BEV map in every layer, the full ``[B, Q, Q, C]`` topology pair tensor). Both are timed alternately, best of
   ``--repeats``; wall and CPU seconds per frame, and the largest output difference (weights perturbed at random
@@ -22,7 +22,7 @@ import torch
 
 from smartmodel.config import get_config
 from smartmodel.model.build import build
-from smartmodel.model.reference import use_reference
+from smartmodel.model.slow_path import use_slow_path
 
 
 def batch_for(cfg, b: int, device):
@@ -91,15 +91,15 @@ def forward_rows(name: str, batches: list[int], repeats: int, device) -> None:
         batch = batch_for(cfg, b, device)
         times, outs = {}, {}
         with torch.inference_mode():
-            for reference in (True, False):
-                use_reference(model, reference)
-                outs[reference] = model(batch)
-                times[reference] = timed(lambda: model(batch), repeats, device)
-        use_reference(model, False)
+            for slow in (True, False):
+                use_slow_path(model, slow)
+                outs[slow] = model(batch)
+                times[slow] = timed(lambda: model(batch), repeats, device)
+        use_slow_path(model, False)
         (rw, rc), (fw, fc) = times[True], times[False]
         print(
             f"{device.type:4s} {name:12s} batch {b}: forward {fw / b:6.3f} s/frame wall, {fc / b:6.3f} CPU "
-            f"| reference {rw / b:6.3f} wall, {rc / b:6.3f} CPU -> {rw / fw:4.1f}x wall, {rc / fc:4.1f}x CPU "
+            f"| slow path {rw / b:6.3f} wall, {rc / b:6.3f} CPU -> {rw / fw:4.1f}x wall, {rc / fc:4.1f}x CPU "
             f"| max |Δ| {output_difference(outs[True], outs[False]):.1e}",
             flush=True,
         )

@@ -40,9 +40,9 @@ KNOWN_KEYS = {  # table ("": the file's top level) → its keys
 }
 WHERE_KNOWN = {  # where a reader finds a table's keys
     "": "name, modality, description, [model], [train], [predict]",
-    "model": "the fields of ModelConfig (src/smartmodel/config.py)",
-    "train": "the fields of TrainConfig (src/smartmodel/train/train_config.py) but seed and max_minutes",
-    "predict": "the fields of PredictConfig (src/smartmodel/inference/predict_config.py)",
+    "model": "the maps of ModelConfig (src/smartmodel/config.py)",
+    "train": "the maps of TrainConfig (src/smartmodel/train/train_config.py) but seed and max_minutes",
+    "predict": "the maps of PredictConfig (src/smartmodel/inference/predict_config.py)",
 }
 
 

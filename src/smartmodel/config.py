@@ -62,8 +62,8 @@ class ModelConfig:
     quality_cls: bool = True  # lane scores trained to the match quality exp(−d / quality_scale_m) (quality focal loss)
     quality_scale_m: float = 2.0  # the quality's length scale (metres); 1 m measured worse in a 20-minute budget
     dense_aux: bool = False  # dense heads (lane heatmap, direction, offset, ends) on the stride-4 satellite features
-    sat_proposals: int = 0  # query slots after the SD ones seeded with lanes traced in the dense fields (dense_aux)
-    trace_axis: bool = False  # tracing walks the direction field's axis and orients each lane by its cells' vote
+    sat_proposals: int = 0  # query slots after the SD ones seeded with lanes traced in the dense maps (dense_aux)
+    trace_axis: bool = False  # tracing walks the direction map's axis and orients each lane by its cells' vote
     register_imagery: bool = False  # training estimates each city's imagery offset to the HD map (train split)
     imagery_offsets_m: tuple = ()  # ((city, east m, north m), …): crops are registered by these first
     # loss weights
@@ -81,7 +81,7 @@ class ModelConfig:
         if self.sat_proposals < 0 or (self.sat_proposals and not self.dense_aux):
             raise ModelConfigError(
                 f"sat_proposals = {self.sat_proposals} needs dense_aux = true and a count ≥ 0: the satellite proposals "
-                "are lanes traced in the dense heads' fields"
+                "are lanes traced in the dense heads' maps"
             )
         if not self.quality_scale_m > 0:
             raise ModelConfigError(

@@ -119,6 +119,7 @@ class TileFetcher:
         self,
         source: XYZTemplateSource,
         cache: TileCache | None,
+        *,
         workers: int = 8,
         rate_limit_rps: float = 20.0,
         timeout_s: float = 15.0,

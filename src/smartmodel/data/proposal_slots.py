@@ -1,4 +1,4 @@
-"""Lane proposals (SD-baseline guesses, lanes traced in the dense fields) as the decoder's fixed-size slots.
+"""Lane proposals (SD-baseline guesses, lanes traced in the dense maps) as the decoder's fixed-size slots.
 
     proposal_slots(points_m [N, P, 3], confidence [N], topology [N, N], k, P) →
         proposals [k, P, 3] (normalised; 0.5 where empty), proposal_mask [k], proposal_conf [k],

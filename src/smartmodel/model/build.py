@@ -12,12 +12,9 @@ from .smart import SMART
 
 def build(cfg: ModelConfig) -> tuple[SMART, SetCriterion, Callable[..., dict]]:
     criterion = SetCriterion(
-        w_cls=cfg.w_cls,
-        w_pts=cfg.w_pts,
-        w_topo=cfg.w_topo,
+        {"loss_cls": cfg.w_cls, "loss_pts": cfg.w_pts, "loss_topo": cfg.w_topo, "loss_dense": cfg.w_dense},
         aux_loss=cfg.aux_loss,
         quality_cls=cfg.quality_cls,
-        w_dense=cfg.w_dense,
         quality_scale_m=cfg.quality_scale_m,
         score_loss_gain=cfg.score_loss_gain,
     )

@@ -12,16 +12,19 @@ A*_{ik} = A[m(i), m(k)] for matched pairs (0 elsewhere) and N = max(1, #GT).
 With ``aux_loss`` the same loss, matched anew, is added for every earlier decoder layer's prediction
 (``outputs["aux"]``, scores and points only), as in DETR; the reported components are those of the last layer.
 With ``dense_aux`` the dense heads' loss (``dense_heads.dense_loss``: heatmap, direction, offset) is added with
-weight ``w_dense``.
+weight ``w_dense`` (``weight_dict["loss_dense"]``).
 """
 
 from __future__ import annotations
+
+from collections.abc import Mapping
 
 import torch
 import torch.nn.functional as F
 from torch import nn
 
 from ..data.point_norm import denormalise_points
+from ..errors import ModelConfigError
 from .dense_heads import dense_loss
 from .matcher import hungarian_match
 
@@ -45,29 +48,31 @@ def sigmoid_focal(logits: torch.Tensor, targets: torch.Tensor, alpha: float = 0.
     return (a_t * (1 - p_t) ** gamma * ce).sum()
 
 
+LOSS_WEIGHT_KEYS = ("loss_cls", "loss_pts", "loss_topo", "loss_dense")  # the weighted components, as reported
+
+
 class SetCriterion(nn.Module):
+    """``weight_dict`` weighs each reported component in the total (as DETR's ``SetCriterion`` does): every key of
+    ``LOSS_WEIGHT_KEYS`` and no other; ``loss_cls`` and ``loss_pts`` also weigh the Hungarian matching cost."""
+
     def __init__(
         self,
+        weight_dict: Mapping[str, float],
         *,
-        w_cls: float,
-        w_pts: float,
-        w_topo: float,
         aux_loss: bool = True,
         quality_cls: bool = True,
-        w_dense: float = 1.0,
         quality_scale_m: float = 2.0,
         score_loss_gain: float = 1.0,
     ) -> None:
         super().__init__()
+        if set(weight_dict) != set(LOSS_WEIGHT_KEYS):
+            raise ModelConfigError(
+                f"SetCriterion's weight_dict needs exactly the keys {', '.join(LOSS_WEIGHT_KEYS)}; "
+                f"got {', '.join(sorted(weight_dict)) or 'none'}"
+            )
+        self.weight_dict = {k: float(weight_dict[k]) for k in LOSS_WEIGHT_KEYS}
         self.quality_scale_m, self.score_loss_gain = quality_scale_m, score_loss_gain
-        self.w_dense = w_dense
-        self.w_cls, self.w_pts, self.w_topo, self.aux_loss, self.quality_cls = (
-            w_cls,
-            w_pts,
-            w_topo,
-            aux_loss,
-            quality_cls,
-        )
+        self.aux_loss, self.quality_cls = aux_loss, quality_cls
 
     def forward(self, outputs: dict, targets: list[dict]) -> dict:
         losses = self.layer_loss(outputs, targets)
@@ -76,14 +81,15 @@ class SetCriterion(nn.Module):
                 losses["loss"] = losses["loss"] + self.layer_loss(aux, targets)["loss"]
         if "dense" in outputs and targets and "dense" in targets[0]:
             dense = dense_loss(outputs["dense"], targets)
-            losses["loss"] = losses["loss"] + self.w_dense * sum(dense.values())
+            losses["loss"] = losses["loss"] + self.weight_dict["loss_dense"] * sum(dense.values())
             losses.update({k: v.detach() for k, v in dense.items()})
         return losses
 
     def layer_loss(self, outputs: dict, targets: list[dict]) -> dict:
         logits, points, topo = outputs["pred_logits"], outputs["pred_points"], outputs.get("pred_topology")
         gts = [t["points"] for t in targets]
-        matches = hungarian_match(logits, points, gts, self.w_cls, self.w_pts)
+        w = self.weight_dict
+        matches = hungarian_match(logits, points, gts, w["loss_cls"], w["loss_pts"])
         n_gt = max(1, sum(len(g) for g in gts))
         cls_t = torch.zeros_like(logits)
         topo_t = torch.zeros_like(topo) if topo is not None else None
@@ -98,7 +104,7 @@ class SetCriterion(nn.Module):
                 topo_t[b][qi[:, None], qi[None, :]] = adj[gj[:, None], gj[None, :]]
         l_cls = (quality_focal(logits, cls_t) if self.quality_cls else sigmoid_focal(logits, cls_t)) / n_gt
         l_topo = sigmoid_focal(topo, topo_t) / n_gt if topo is not None and topo_t is not None else logits.new_zeros(())
-        loss = self.score_loss_gain * self.w_cls * l_cls + self.w_pts * l_pts / n_gt + self.w_topo * l_topo
+        loss = self.score_loss_gain * w["loss_cls"] * l_cls + w["loss_pts"] * l_pts / n_gt + w["loss_topo"] * l_topo
         return {
             "loss": loss,
             "loss_cls": l_cls.detach(),

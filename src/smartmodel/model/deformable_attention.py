@@ -9,7 +9,7 @@ Shapes: query ``[B, Q, D]``, reference ``[B, Q, 2]`` (or ``[B, Q, k, 2]``: one r
 point, e.g. spread along a lane), values ``[B, D, H_l, W_l]`` → ``[B, Q, D]``.
 
 Two orders of the same sum (``fast``, the default, picks per call; ``fast = False`` is the original implementation):
-* **project, then sample** (the reference): W_v over every value cell, then ``grid_sample`` per head — the cheaper
+* **project, then sample** (the slow path): W_v over every value cell, then ``grid_sample`` per head — the cheaper
   one when the maps are small and the queries many (BEV fusion: 20,000 queries into a 2,600-cell pyramid);
 * **sample, then project**: sampling is linear, so (W_v V + b_v)(x) = W_v V(x) + b_v · 1(x), with 1(x) the bilinear
   weight that falls inside the map; the D-channel map is sampled at the h·Q·k points and W_v applied to the
@@ -28,7 +28,7 @@ class MSDeformAttn(nn.Module):
     def __init__(self, d_model: int, n_heads: int, n_levels: int, n_points: int) -> None:
         super().__init__()
         self.h, self.l, self.k = n_heads, n_levels, n_points
-        self.fast = True  # False: always project, then sample (the reference order)
+        self.fast = True  # False: always project, then sample (the slow path's order)
         self.offsets = nn.Linear(d_model, n_heads * n_levels * n_points * 2)
         self.weights = nn.Linear(d_model, n_heads * n_levels * n_points)
         self.value_proj = nn.Linear(d_model, d_model)
@@ -44,7 +44,7 @@ class MSDeformAttn(nn.Module):
 
     def forward(self, query: torch.Tensor, reference: torch.Tensor, values: list[torch.Tensor]) -> torch.Tensor:
         if not self.fast:
-            return self._reference(query, reference, values)
+            return self._slow_path(query, reference, values)
         b, q, _ = query.shape
         cells = sum(v.shape[-2] * v.shape[-1] for v in values)
         att, loc = self._weights_and_locations(query, reference, values)
@@ -85,7 +85,7 @@ class MSDeformAttn(nn.Module):
         r = reference[:, :, None, None, None, :] if reference.dim() == 3 else reference[:, :, None, None, :, :]
         return att, (2 * r - 1) + off * two_over_size
 
-    def _reference(self, query: torch.Tensor, reference: torch.Tensor, values: list[torch.Tensor]) -> torch.Tensor:
+    def _slow_path(self, query: torch.Tensor, reference: torch.Tensor, values: list[torch.Tensor]) -> torch.Tensor:
         """Project, then sample, with the points as the innermost axis (the original implementation)."""
         b, q, d = query.shape
         dh = d // self.h
@@ -109,7 +109,7 @@ class MSDeformAttn(nn.Module):
     def _sample_projected(
         self, query: torch.Tensor, att: torch.Tensor, loc: torch.Tensor, projected: list[torch.Tensor]
     ) -> torch.Tensor:
-        """The reference order with the points as the outer axis of the samples (``[·, C, k, Q]``), so that the sum
+        """The slow path's order with the points as the outer axis of the samples (``[·, C, k, Q]``), so that the sum
         over them adds k contiguous planes instead of reducing a stride-k axis of 4."""
         b, q, d = query.shape
         dh = d // self.h

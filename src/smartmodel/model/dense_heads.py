@@ -1,4 +1,4 @@
-"""Dense auxiliary heads and their loss: lane heatmap, direction and offset fields (``dense_targets``), as MapTRv2
+"""Dense auxiliary heads and their loss: lane heatmap, direction and offset maps (``dense_targets``), as MapTRv2
 adds segmentation heads beside its vector decoder. They only train (their outputs are not part of the prediction)
 and give the features they read a dense gradient from the first step:
 
@@ -13,7 +13,7 @@ Loss (``dense_loss``), with targets from ``dense_targets.rasterise_lanes`` on th
 
     L = BCE_pos-weighted(heat, y) + mean_band |d̂ − d|₁ + mean_band |o − o*|₁ / band_m + BCE_pos-weighted(ends, e)
 
-With ``[model] sat_proposals`` the fields are also computed at inference: ``lane_tracing`` traces lanes in them,
+With ``[model] sat_proposals`` the maps are also computed at inference: ``lane_tracing`` traces lanes in them,
 which seed decoder queries (the satellite branch's own proposals).
 """
 
@@ -46,7 +46,7 @@ class DenseHeads(nn.Module):
         nn.init.constant_(self.ends.bias, -3.0)  # lane ends even fewer
 
     def forward(self, feats: torch.Tensor, out_hw: tuple[int, int]) -> dict:
-        """``feats`` [B, C, h, w] → the three fields on the target grid ``out_hw`` (bilinear when h, w differ)."""
+        """``feats`` [B, C, h, w] → the three maps on the target grid ``out_hw`` (bilinear when h, w differ)."""
         if tuple(feats.shape[-2:]) != tuple(out_hw):
             feats = F.interpolate(feats, size=out_hw, mode="bilinear", align_corners=False)
         x = self.trunk(feats)

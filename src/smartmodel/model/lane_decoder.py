@@ -9,7 +9,7 @@ Initially the base lane is
   guessed from the OSM roads by the SD baseline (``baselines.sd_baseline``), embedded into the query's
   content and position;
 * for a **satellite proposal query** (up to ``sat_proposals`` slots after the SD ones, within the ``num_queries``,
-  when the image is seen): a lane traced in the dense heads' fields (``lane_tracing``), embedded the same way
+  when the image is seen): a lane traced in the dense heads' maps (``lane_tracing``), embedded the same way
   with a source flag.
 Slots without a proposal in a frame stay free queries.
 After each layer the base lane becomes that layer's prediction (detached, as in Deformable DETR's box

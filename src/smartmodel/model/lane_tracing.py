@@ -1,27 +1,27 @@
-"""Lanes traced in the dense fields: the satellite branch's own lane proposals (``[model] sat_proposals``).
+"""Lanes traced in the dense maps: the satellite branch's own lane proposals (``[model] sat_proposals``).
 
 The dense heads (``dense_heads``) say for every stride-4 cell of the crop how likely a centreline passes (heat),
 which way it runs (direction), where it is (offset, metres) and how likely a lane starts or ends there (ends).
-``trace_lanes`` turns one frame's fields into lane polylines in ego metres:
+``trace_lanes`` turns one frame's maps into lane polylines in ego metres:
 
 1. every cell with heat ≥ ``heat_min`` has a centreline point p = cell centre + offset and a direction;
-2. from the strongest unused cell, walk forward and backward along the direction field one cell length at a time,
+2. from the strongest unused cell, walk forward and backward along the direction map one cell length at a time,
    snapping to the next cell's centreline point, while the heat stays ≥ ``heat_min``, the direction turns by less
    than ``acos(min_turn_cos)`` per step, and the cell is unused and inside the grid;
 3. the cells whose centreline points lie within ``consume_m`` of the path are used up, so a lane is traced once and
    the lane beside it (≈ 3.5 m away) is not;
-4. the path is cut where the ends field peaks (≥ ``end_min``, refined between cells by a parabola): lanes start and
+4. the path is cut where the ends map peaks (≥ ``end_min``, refined between cells by a parabola): lanes start and
    end at junction borders, and a path overshoots a lane's end by up to a cell. Every piece of at least
    ``min_length_m`` becomes a lane of ``num_points`` points resampled by arc length; its confidence is the mean
    heat along it; consecutive pieces of one path are linked (predecessor → successor).
 
-With ``axis_walk`` (``[model] trace_axis``) step 2 follows the direction field's axis and ignores its sign, and the
+With ``axis_walk`` (``[model] trace_axis``) step 2 follows the direction map's axis and ignores its sign, and the
 whole path is then oriented by the vote of its cells (the sum of their directions along the path's tangent). The
 image shows where a lane runs better than which way: on world 11's val frames 10.6 % of the lane cells of a trained
 satellite-only model point backwards, and each such cell used to stop the walk (a break every few cells, or a lane
 traced backwards); the vote gives the whole lane the sign most of its cells agree on.
 
-Pure NumPy on the fields (no gradient): a few milliseconds per frame at ``smart_small``'s 62 × 31 grid.
+Pure NumPy on the maps (no gradient): a few milliseconds per frame at ``smart_small``'s 62 × 31 grid.
 """
 
 from __future__ import annotations
@@ -41,11 +41,11 @@ from ..data.proposal_slots import proposal_slots
 @dataclass(frozen=True)
 class TraceSettings:
     heat_min: float = 0.5  # a cell is on a lane above this heat
-    end_min: float = 0.4  # a path is cut where the ends field peaks above this
+    end_min: float = 0.4  # a path is cut where the ends map peaks above this
     consume_m: float = 1.5  # cells whose centreline points lie this close to a traced path are used up
     min_length_m: float = 4.0  # shorter pieces are dropped
     min_turn_cos: float = 0.5  # the walk stops where the direction turns more than 60° in one step
-    axis_walk: bool = False  # walk the field's axis (a flipped sign does not stop it), orient each path by vote
+    axis_walk: bool = False  # walk the map's axis (a flipped sign does not stop it), orient each path by vote
 
 
 @dataclass(frozen=True)
@@ -72,7 +72,7 @@ def _resample(path_m: np.ndarray, s: np.ndarray, s0: float, s1: float, num_point
 
 
 class _Fields:
-    """One frame's fields on the grid, with the walk and the bookkeeping of used cells."""
+    """One frame's maps on the grid, with the walk and the bookkeeping of used cells."""
 
     def __init__(
         self, heat: np.ndarray, direction: np.ndarray, offset: np.ndarray, settings: TraceSettings, region: EgoRegion
@@ -105,7 +105,7 @@ class _Fields:
                 break
             nd = self.dirs[nxt] * sign
             if self.s.axis_walk and float(nd @ d) < 0.0:
-                nd = -nd  # the axis, whichever way the field points here: the path is oriented afterwards
+                nd = -nd  # the axis, whichever way the map points here: the path is oriented afterwards
             q = self.points[nxt]
             if float(nd @ d) < self.s.min_turn_cos or float((q - p) @ d) <= 0.0:
                 break
@@ -134,7 +134,7 @@ def _direction_vote(dirs: np.ndarray, path_m: np.ndarray) -> float:
 
 
 def _end_positions(e: np.ndarray, s: np.ndarray, end_min: float) -> list[float]:
-    """Arc lengths where the ends field ``e`` (sampled at the path points ``s``) peaks above ``end_min``, refined
+    """Arc lengths where the ends map ``e`` (sampled at the path points ``s``) peaks above ``end_min``, refined
     between points by a parabola through the peak and its neighbours (the first point of a plateau counts)."""
     out = []
     n = len(e)
@@ -211,7 +211,7 @@ def traced_proposals(
 ) -> dict:
     """The dense heads' outputs for a batch → the ``k`` most confident traced lanes per frame as decoder
     proposals: ``proposals [B, k, P, 3]`` (normalised; 0.5 where empty), ``proposal_mask [B, k]``,
-    ``proposal_conf [B, k]``, ``proposal_topology [B, k, k]``, on the fields' device."""
+    ``proposal_conf [B, k]``, ``proposal_topology [B, k, k]``, on the maps' device."""
     heat = dense["heat"].detach().float().sigmoid()[:, 0].cpu().numpy()
     ends = dense["ends"].detach().float().sigmoid()[:, 0].cpu().numpy()
     direction = dense["direction"].detach().float().cpu().numpy()

@@ -42,7 +42,7 @@ def sd_geometry(
     compact: bool = True,
 ) -> torch.Tensor:
     """The raw field ``[B, N, k · (5 + A)]`` (see the module docstring); ``compact = False`` computes every slot
-    (the reference for tests and benchmarks/bench_sd_field.py)."""
+    (the slow path for tests and benchmarks/bench_sd_field.py)."""
     if compact:
         points_norm, attrs, mask = valid_polylines_first(points_norm, attrs, mask, k)
     b, m, _, _ = points_norm.shape

@@ -100,7 +100,7 @@ class SMART(nn.Module):
         if self.cfg.dense_aux and (self.training or self.decoder.num_sat):
             dense = self.dense_heads(dense_in if self.use_sat else bev, self.cfg.dense_hw)
         proposals = {k: batch.get(k) for k in ("proposals", "proposal_mask", "proposal_conf", "proposal_topology")}
-        if self.decoder.num_sat:  # lanes traced in the dense fields, after the SD proposals' slots
+        if self.decoder.num_sat:  # lanes traced in the dense maps, after the SD proposals' slots
             settings = TraceSettings(axis_walk=self.cfg.trace_axis)
             assert dense is not None, "satellite proposals need the dense heads (dense_aux)"
             traced = traced_proposals(dense, self.decoder.num_sat, settings=settings)
@@ -125,7 +125,7 @@ class SMART(nn.Module):
 
     def _query_source(self, proposal_mask: torch.Tensor | None, logits: torch.Tensor) -> torch.Tensor:
         """``[B, Q]`` int64: where each query started (``QUERY_SOURCES``): a free query, an SD proposal's slot, or
-        a lane traced in the dense fields. An empty proposal slot is a free query."""
+        a lane traced in the dense maps. An empty proposal slot is a free query."""
         source = torch.full(logits.shape, QUERY_FREE, dtype=torch.long, device=logits.device)
         n_sd, n = self.decoder.num_sd, self.decoder.num_proposals
         if proposal_mask is not None and n:

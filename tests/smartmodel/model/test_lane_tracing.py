@@ -1,4 +1,4 @@
-"""Lanes traced in the dense fields (the satellite proposals): on exact fields the traced lanes are the lanes,
+"""Lanes traced in the dense maps (the satellite proposals): on exact maps the traced lanes are the lanes,
 cut where lanes end, linked where one continues another; the model seeds its query slots with them."""
 
 import numpy as np
@@ -18,15 +18,15 @@ def _lane(x0, x1, y, n=11):
     return np.stack([np.linspace(x0, x1, n), np.full(n, y), np.zeros(n)], axis=1)
 
 
-def _fields(lanes, h=62, w=31):
+def _maps(lanes, h=62, w=31):
     t = rasterise_lanes(np.stack(lanes), h, w)
     return t["heat"], t["ends"], t["direction"], t["offset"]
 
 
-def test_exact_fields_trace_the_lanes_cut_at_their_ends_and_linked():
+def test_exact_maps_trace_the_lanes_cut_at_their_ends_and_linked():
     # a lane that ends at x = 5 where its successor starts, and an oncoming lane 3.5 m to the left
     first, second, oncoming = _lane(-45, 5, -1.75), _lane(5, 45, -1.75), _lane(45, -45, 1.75)
-    traced = trace_lanes(*_fields([first, second, oncoming]))
+    traced = trace_lanes(*_maps([first, second, oncoming]))
     assert len(traced) == 3
     best = []
     for gt in (first, second, oncoming):
@@ -42,21 +42,21 @@ def test_a_curved_lane_is_followed_and_no_heat_traces_nothing():
     a = np.linspace(0, np.pi / 2, 40)
     arc = np.stack([-30 + 25 * np.sin(a), -20 + 25 * (1 - np.cos(a)), 0 * a], axis=1)  # turns left by 90°
     idx = np.linspace(0, 39, 11).round().astype(int)
-    traced = trace_lanes(*_fields([arc[idx]]))
+    traced = trace_lanes(*_maps([arc[idx]]))
     assert len(traced) == 1 and frechet_pair(arc[idx], traced.points_m[0]) < 1.0  # as the evaluator: 11 points each
-    heat, ends, direction, offset = _fields([arc[idx]])
+    heat, ends, direction, offset = _maps([arc[idx]])
     assert len(trace_lanes(heat * 0, ends, direction, offset)) == 0
 
 
 def test_traced_proposals_batch_the_lanes_for_the_decoder():
     eps = 1e-4
-    fields = [_fields([_lane(-45, 45, -1.75)]), _fields([_lane(-45, 45, -1.75)])]
-    fields[1] = (fields[1][0] * 0, *fields[1][1:])  # the second frame has no lane
+    maps = [_maps([_lane(-45, 45, -1.75)]), _maps([_lane(-45, 45, -1.75)])]
+    maps[1] = (maps[1][0] * 0, *maps[1][1:])  # the second frame has no lane
     dense = {
-        "heat": torch.logit(torch.tensor(np.stack([f[0] for f in fields])).clamp(eps, 1 - eps))[:, None],
-        "ends": torch.logit(torch.tensor(np.stack([f[1] for f in fields])).clamp(eps, 1 - eps))[:, None],
-        "direction": torch.tensor(np.stack([f[2] for f in fields])),
-        "offset": torch.tensor(np.stack([f[3] for f in fields])),
+        "heat": torch.logit(torch.tensor(np.stack([f[0] for f in maps])).clamp(eps, 1 - eps))[:, None],
+        "ends": torch.logit(torch.tensor(np.stack([f[1] for f in maps])).clamp(eps, 1 - eps))[:, None],
+        "direction": torch.tensor(np.stack([f[2] for f in maps])),
+        "offset": torch.tensor(np.stack([f[3] for f in maps])),
     }
     p = traced_proposals(dense, k=8)
     assert p["proposals"].shape == (2, 8, 11, 3) and p["proposal_mask"].sum(1).tolist() == [1, 0]
@@ -76,11 +76,11 @@ def test_satellite_proposal_slots_follow_the_sd_ones_within_the_queries():
         get_config("smart_tiny", dense_aux=False, sat_proposals=8)
 
 
-def test_axis_walk_keeps_a_lane_whole_where_the_direction_field_flips_and_orients_it_by_vote():
+def test_axis_walk_keeps_a_lane_whole_where_the_direction_map_flips_and_orients_it_by_vote():
     # one 90 m lane running +x; a band of cells across it, a quarter of its length, points backwards (as a trained
     # field's direction does on one lane cell in ten)
     lane = _lane(-45, 45, -1.75)
-    heat, ends, direction, offset = _fields([lane])
+    heat, ends, direction, offset = _maps([lane])
     flipped = direction.copy()
     rows = slice(10, 26)  # rows run along x: 16 of the 62 rows (26 m)
     flipped[:, rows] = -flipped[:, rows]

@@ -16,7 +16,7 @@ from smartmodel.model.resnet import ResNet
 MICRO = dict(
     d_model=32, n_heads=4, bev_h=20, bev_w=10, num_queries=12, image_h=64, image_w=32, ffn_dim=64, backbone_width=8
 )
-# Lanes traced in the dense fields are a discrete step: float noise between batch sizes can flip a cell, so tests
+# Lanes traced in the dense maps are a discrete step: float noise between batch sizes can flip a cell, so tests
 # that compare two batchings of one model switch the tracing off.
 NO_TRACING = dict(dense_aux=False, sat_proposals=0)
 

@@ -1,4 +1,4 @@
-"""The inference path of the model against its reference implementation (``model.reference.use_reference``)."""
+"""The inference path of the model against its slow path (``model.slow_path.use_slow_path``)."""
 
 import pytest
 import torch
@@ -8,7 +8,7 @@ from smartmodel.config import get_config
 from smartmodel.model.build import build
 from smartmodel.model.deformable_attention import MSDeformAttn
 from smartmodel.model.heads import TopologyHead
-from smartmodel.model.reference import use_reference
+from smartmodel.model.slow_path import use_slow_path
 from tests.smartmodel.model.test_model import MICRO, synthetic_batch
 
 
@@ -28,9 +28,9 @@ def perturbed_model(**overrides):
 def compare(model, batch):
     outs = {}
     with torch.inference_mode():
-        for reference in (True, False):
-            use_reference(model, reference)
-            outs[reference] = model(batch)
+        for slow in (True, False):
+            use_slow_path(model, slow)
+            outs[slow] = model(batch)
     return outs[True], outs[False]
 
 
@@ -45,7 +45,7 @@ def small_blocks(monkeypatch):
     "overrides",
     [dict(sd_field=False, num_proposals=0, decoder_sat_levels=0), dict(), dict(modality="sat"), dict(modality="sd")],
 )
-def test_fast_path_matches_reference(small_blocks, overrides):
+def test_fast_path_matches_the_slow_path(small_blocks, overrides):
     cfg, model, post = perturbed_model(**overrides)
     batch = synthetic_batch(3, cfg=cfg, seed=4)
     ref, fast = compare(model, batch)
@@ -84,14 +84,14 @@ def test_input_independent_cache_follows_the_weights():
     model.load_state_dict(state)
     _, fresh, _ = perturbed_model(sd_field=False, num_proposals=0, decoder_sat_levels=0)
     fresh.load_state_dict(state)
-    use_reference(fresh)
+    use_slow_path(fresh)
     with torch.inference_mode():
         after, want = model(batch)["bev"], fresh(batch)["bev"]
     assert (after - first).abs().max() > 1e-2  # the kept projection was recomputed
     torch.testing.assert_close(after, want, rtol=0, atol=1e-4)
 
 
-def test_training_mode_keeps_the_reference_fusion_and_gradients():
+def test_training_mode_keeps_the_slow_path_fusion_and_gradients():
     cfg, model, _ = perturbed_model()
     model.train()
     batch = synthetic_batch(2, cfg=cfg)

@@ -1,5 +1,5 @@
 """``out["query_source"]``: every query says where it started (a free query, an SD proposal's slot, a lane traced
-in the dense fields); an empty proposal slot is a free query."""
+in the dense maps); an empty proposal slot is a free query."""
 
 import torch
 

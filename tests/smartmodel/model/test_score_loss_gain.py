@@ -28,10 +28,9 @@ def _outputs_and_targets(seed: int = 0):
 @pytest.mark.parametrize("gain", [0.5, 4.0])
 def test_the_gain_multiplies_the_score_loss_and_nothing_else(gain):
     outputs, targets = _outputs_and_targets()
-    plain = SetCriterion(w_cls=2.0, w_pts=5.0, w_topo=1.0, aux_loss=False).layer_loss(outputs, targets)
-    gained = SetCriterion(w_cls=2.0, w_pts=5.0, w_topo=1.0, aux_loss=False, score_loss_gain=gain).layer_loss(
-        outputs, targets
-    )
+    weights = {"loss_cls": 2.0, "loss_pts": 5.0, "loss_topo": 1.0, "loss_dense": 1.0}
+    plain = SetCriterion(weights, aux_loss=False).layer_loss(outputs, targets)
+    gained = SetCriterion(weights, aux_loss=False, score_loss_gain=gain).layer_loss(outputs, targets)
     for part in ("loss_cls", "loss_pts", "loss_topo"):  # the same matching, so the same components
         assert gained[part].item() == pytest.approx(plain[part].item(), rel=1e-6)
     extra = (gain - 1.0) * 2.0 * plain["loss_cls"].item()
@@ -46,3 +45,10 @@ def test_the_config_field_reaches_the_criterion_and_bad_values_are_refused():
     for bad in (0.0, -2.0):
         with pytest.raises(ModelConfigError, match="score_loss_gain"):
             get_config("smart_tiny", score_loss_gain=bad)
+
+
+def test_the_weight_dict_names_every_weighted_component_and_no_other():
+    with pytest.raises(ModelConfigError, match="loss_dense"):
+        SetCriterion({"loss_cls": 2.0, "loss_pts": 5.0, "loss_topo": 1.0})
+    with pytest.raises(ModelConfigError, match="loss_bbox"):
+        SetCriterion({"loss_cls": 2.0, "loss_pts": 5.0, "loss_topo": 1.0, "loss_dense": 1.0, "loss_bbox": 5.0})

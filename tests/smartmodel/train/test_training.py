@@ -153,7 +153,7 @@ def test_tiny_model_overfits_a_handful_of_frames(small_ds, tmp_path):
     cfg = TrainConfig(
         model="smart_tiny",
         overrides=OVERFIT,
-        max_steps=1000,
+        max_steps=500,  # DET_l 1.00 at 500 steps (34 s alone on one thread); 0.88 at 400 steps and lr 3e-3
         split=None,
         val_split=None,
         batch_size=2,

@@ -1,9 +1,9 @@
-"""How well a run's ends field places the inner lane ends (junction borders): for every GT lane end more than 3.5 m
-inside the crop, on the first 96 val frames, the ends field sampled along the GT lane's end tangent over ±3 m; the
-share of ends whose peak reaches 0.4, how far that peak lies from the true end, and the offset field's length at the
+"""How well a run's ends map places the inner lane ends (junction borders): for every GT lane end more than 3.5 m
+inside the crop, on the first 96 val frames, the ends map sampled along the GT lane's end tangent over ±3 m; the
+share of ends whose peak reaches 0.4, how far that peak lies from the true end, and the offset map's length at the
 true end. A satellite run with dense heads (``dense_aux``).
 
-    python -m experiments.diagnostics.ends_field out/heldout/run_sat_s0 out/heldout/tune11/ds
+    python -m experiments.diagnostics.ends_map out/heldout/run_sat_s0 out/heldout/tune11/ds
 """
 
 from __future__ import annotations
@@ -37,7 +37,7 @@ def sample_at(field: torch.Tensor, points_m: np.ndarray) -> np.ndarray:
 
 
 def end_probes(run: Path, data: Path, frames: int):
-    """Per inner GT lane end: (the ends field's probability along its tangent [len(PROBE_M)], |offset| at the end)."""
+    """Per inner GT lane end: (the ends map's probability along its tangent [len(PROBE_M)], |offset| at the end)."""
     model, mcfg, _ = load_model(checkpoint_path(run), torch.device("cpu"))
     if not (mcfg.dense_aux and mcfg.modality != "sd"):
         raise SystemExit(f"{run}: no dense heads on the image (dense_aux = false or SD only)")
@@ -82,7 +82,7 @@ def main(argv: list[str] | None = None) -> None:
             f" |peak − true end| along lane: median {np.median(e):.2f} p75 {np.percentile(e, 75):.2f} "
             f"share ≤0.5 m {(e <= 0.5).mean():.3f} mean signed {errs[found].mean():.2f}"
         )
-    print(f" offset field norm at GT end (should be 0): median {np.median(offsets):.2f}")
+    print(f" offset map norm at GT end (should be 0): median {np.median(offsets):.2f}")
 
 
 if __name__ == "__main__":

@@ -1,15 +1,15 @@
-"""How a trained run's direction field breaks the lanes traced in it (issue 13, ``[model] trace_axis``).
+"""How a trained run's direction map breaks the lanes traced in it (issue 13, ``[model] trace_axis``).
 
 Runs a satellite model with traced proposals (``sat_proposals``) over the first ``--frames`` frames of a split and
-keeps its dense fields. Reports:
+keeps its dense maps. Reports:
 
 * the share of GT lane cells (target heat > 0.5) whose predicted direction points backwards (cos < 0 against the
   lane's tangent) or turns by more than 60° (cos < 0.5: where the plain walk stops);
-* DET_l / TOP_ll of the traced lanes alone (no decoder), traced the plain way, along the field's axis with the vote
+* DET_l / TOP_ll of the traced lanes alone (no decoder), traced the plain way, along the map's axis with the vote
   (``trace_axis``), and with the field's sign taken from the ground truth (an oracle: the best a sign fix can do);
 * the run's own predictions on the same frames.
 
-    python -m experiments.diagnostics.direction_field out/heldout/run_sat_s0 --data out/heldout/tune11/ds --frames 160
+    python -m experiments.diagnostics.direction_map out/heldout/run_sat_s0 --data out/heldout/tune11/ds --frames 160
 """
 
 from __future__ import annotations
@@ -33,7 +33,7 @@ FIELDS = ("heat", "ends", "direction", "offset")
 
 
 def captured_fields(run: Path, data: Path, split: str, frames: int):
-    """(GT, the run's predictions, per-frame dense fields) on the first ``frames`` frames of ``split``."""
+    """(GT, the run's predictions, per-frame dense maps) on the first ``frames`` frames of ``split``."""
     model, mcfg, _ = load_model(checkpoint_path(run), torch.device("cpu"))
     if not mcfg.sat_proposals:
         raise SystemExit(f"{run}: this run has no traced proposals (sat_proposals = 0), so no fields to trace")

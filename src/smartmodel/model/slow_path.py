@@ -1,4 +1,4 @@
-"""The reference implementation behind a flag: ``use_reference(model)`` switches every module with a fast inference
+"""The slow path behind a flag: ``use_slow_path(model)`` switches every module with a fast inference
 path (``fast`` attribute) back to the straightforward computation, for tests and benchmarks that compare the two.
 
 The fast paths compute the same function in another order (sampling before projecting, input-independent work
@@ -10,7 +10,7 @@ from __future__ import annotations
 from torch import nn
 
 
-def use_reference(model: nn.Module, enabled: bool = True) -> nn.Module:
+def use_slow_path(model: nn.Module, enabled: bool = True) -> nn.Module:
     """Set ``fast = not enabled`` on every submodule that has the flag; returns ``model``."""
     for m in model.modules():
         if hasattr(m, "fast"):
