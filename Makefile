@@ -42,6 +42,7 @@ demo: dataset
 	test -f $(DEMO)/world/world.json || $(SMART) sim city --seed $(DEMO_WORLD_SEED) --size-m 800 --scenarios 300 --osm-profile real_sample --out $(DEMO)/world > $(DEMO)/world.log
 	cd $(DEMO)/world && $(abspath $(SMART)) dataset build pipeline.toml --out ../world_ds --no-preview --workers 2
 	$(SMART) dataset split $(DEMO)/world_ds --geo-disjoint --cell-m 350 --val 0.25 --out $(DEMO)/world_ds/splits.json > /dev/null
+	$(SMART) dataset register $(DEMO)/world_ds --split train > /dev/null
 	$(SMART) dataset split out/sample --geo-disjoint --cell-m 200 --val 0.25 --out out/sample/splits.json > /dev/null
 	OMP_NUM_THREADS=2 $(SMART) train pipelines/train_tiny.toml --data $(DEMO)/world_ds --out $(DEMO)/run --overwrite --seed $(DEMO_SEED)
 	$(SMART) calibrate $(DEMO)/run --data $(DEMO)/world_ds --split train --frames 200

@@ -10,7 +10,10 @@ For each model configuration:
 * end to end: frames/s of ``train_one_step`` fed by the DataLoader with 0, 1, 2 workers, and which side is the
   bottleneck (the loader when the end-to-end rate sits near the loader's rate, else the model);
 * the projected wall time of the paper's schedule (810k frames × 8 epochs) from the measured rates: on this
-  device, and, for 1 and 8 GPUs, the bound the loader sets with the given workers per GPU.
+  device, and, for 1 and 8 GPUs, the bound the loader sets with the given workers per GPU;
+* object store (first configuration): loader frames/s per worker with the same shards served by a loopback S3
+  server (moto's server mode on 127.0.0.1, the test extra) beside local disk, in the same run, and their ratio
+  (``--no-s3`` leaves it out).
 Dataset: ``--data`` (default out/sample, built with ``make dataset`` if missing).
 """
 
@@ -46,7 +49,7 @@ def ensure_dataset(data: Path) -> None:
         )
 
 
-def stream_for(data: Path, cfg, batch: int, steps: int) -> BatchStream:
+def stream_for(data: Path | str, cfg, batch: int, steps: int) -> BatchStream:
     index = RowGroupIndex.build(data, None)
     return BatchStream(
         index,
@@ -103,6 +106,52 @@ def end_to_end_rate(cfg, stream: BatchStream, workers: int, device, precision: s
     return n / (time.perf_counter() - t0)
 
 
+def object_store_rows(data: Path, cfg, batch: int, steps: int) -> None:
+    """Loader frames/s per worker: the dataset's shards from a loopback S3 server vs from local disk."""
+    try:
+        from moto.server import ThreadedMotoServer
+    except ImportError:
+        print("\nobject store: skipped (pip install 'moto[server]', the test extra)")
+        return
+    import logging
+
+    import pyarrow.fs as pafs
+
+    logging.getLogger("werkzeug").setLevel(logging.ERROR)
+    server = ThreadedMotoServer(ip_address="127.0.0.1", port=0, verbose=False)
+    server.start()
+    host, port = server.get_host_and_port()
+    env = {
+        "AWS_ENDPOINT_URL": f"http://{host}:{port}",
+        "AWS_ACCESS_KEY_ID": "bench",
+        "AWS_SECRET_ACCESS_KEY": "bench-secret",
+        "AWS_REGION": "us-east-1",
+    }
+    os.environ.update(env)  # the DataLoader's workers inherit it
+    fs = pafs.S3FileSystem(
+        access_key="bench", secret_key="bench-secret", endpoint_override=f"{host}:{port}", scheme="http",
+        region="us-east-1", allow_bucket_creation=True,
+    )  # fmt: skip
+    fs.create_dir("bench")
+    files = [data / "manifest.json", *sorted((data / "shards").glob("*.parquet"))]
+    for f in files:
+        with fs.open_output_stream(f"bench/ds/{f.relative_to(data).as_posix()}") as out:
+            out.write(f.read_bytes())
+    uri = "s3://bench/ds"
+    print(f"\nobject store ({cfg.name}): the same {len(files) - 1} shards on local disk and on a loopback S3 server")
+    print("| workers | local disk frames/s per worker | loopback S3 frames/s per worker | S3 / local |")
+    print("| --- | --- | --- | --- |")
+    try:
+        for w in (1, 2):
+            local = loader_rate(stream_for(data, cfg, batch, steps * 2 + 1), w) / w
+            remote = loader_rate(stream_for(uri, cfg, batch, steps * 2 + 1), w) / w
+            print(f"| {w} | {local:.1f} | {remote:.1f} | {remote / local:.2f}× |")
+    finally:
+        server.stop()
+        for k in env:
+            os.environ.pop(k, None)
+
+
 def hours(frames_per_s: float) -> float:
     return PAPER_FRAMES * PAPER_EPOCHS / max(frames_per_s, 1e-9) / 3600
 
@@ -117,6 +166,7 @@ def main() -> None:
     ap.add_argument("--batch", type=int, default=4)
     ap.add_argument("--steps", type=int, default=10, help="timed steps per measurement")
     ap.add_argument("--workers-per-gpu", type=int, default=8, help="for the loader bound of the GPU projection")
+    ap.add_argument("--no-s3", action="store_true", help="leave out the loopback-S3 loader row")
     args = ap.parse_args()
     ensure_dataset(args.data)
     device = resolve_device(args.device)
@@ -154,6 +204,8 @@ def main() -> None:
             f"frames/s per worker: ≥ {hours(bound):.1f} h on 1 GPU, ≥ {hours(8 * bound):.1f} h on 8 GPUs "
             f"(the GPU's own model rate adds to this: measure it on the card)"
         )
+        if cname == args.configs[0] and not args.no_s3:
+            object_store_rows(args.data, cfg, args.batch, steps)
 
 
 if __name__ == "__main__":

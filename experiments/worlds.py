@@ -3,7 +3,8 @@
 World 11 is the tuning world every piece of the recipe was chosen on (1.6 km, 1,200 scenarios, its OSM rewritten
 with the real_sample profile as the issue-13 rows used it). The test worlds (seeds 101-103, other sizes,
 real_sample OSM from the start, as a new user makes them) were never used to choose anything. Each world folder
-OUT/<name>/ holds world/, its dataset ds/ with a geo-disjoint split (400 m cells, 25 % val), the validation ground
+OUT/<name>/ holds world/, its dataset ds/ with a geo-disjoint split (400 m cells, 25 % val) and its imagery
+registration on the training split (``smart dataset register``), the validation ground
 truth gt_val.json and the SD heuristic's scores eval_sd_heuristic.json. What exists already is kept.
 """
 
@@ -50,6 +51,8 @@ def build_world(out: Path, world: World) -> None:
     if not (ds / "splits.json").is_file():
         split = ["dataset", "split", ds, "--geo-disjoint", "--cell-m", 400, "--val", 0.25, "--out", ds / "splits.json"]
         smart(split, log, stdout=folder / "split_report.json")
+    if not (ds / "registration.json").is_file():  # the imagery offset, on the training split (readers apply it)
+        smart(["dataset", "register", ds, "--split", "train"], log, stdout=folder / "registration_report.txt")
     validation_gt(folder)
     smart(["baseline", "sd", ds, "--split", "val", "--out", folder / "pred_sd_heuristic.json"], log)
     evaluate = ["eval", "--gt", folder / "gt_val.json", "--pred", folder / "pred_sd_heuristic.json", "--json"]

@@ -1,5 +1,5 @@
 """Each simulated world's imagery offset: the truth the renderer drew (``world.json``), the estimate of
-``imagery_registration`` (lane markings), and a darkness-based estimate for comparison (the GT centrelines over the
+``smartdata.registration`` (lane markings), and a darkness-based estimate for comparison (the GT centrelines over the
 darkest asphalt), from the first FRAMES training frames.
 
     python -m experiments.diagnostics.imagery_offsets out/heldout/tune11 out/heldout/test101 [--frames 400]
@@ -15,7 +15,9 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from smartmodel.data.imagery_registration import estimate_offsets, read_at_city_offsets, split_rows
+from smartdata.registration.dataset_register import area_rows
+from smartdata.registration.estimator import estimate_areas
+from smartdata.registration.marking_correlation import read_at_city_offsets
 
 
 def darkness_estimate(rows, max_shift_m: float = 3.0, step_m: float = 0.05, max_offset_m: float = 2.5):
@@ -34,7 +36,8 @@ def darkness_estimate(rows, max_shift_m: float = 3.0, step_m: float = 0.05, max_
             continue
         s = int(np.ceil(max_shift_m / res))
         corr = cv2.matchTemplate(cv2.copyMakeBorder(gray, s, s, s, s, cv2.BORDER_REPLICATE), mask, cv2.TM_CCORR)
-        total += read_at_city_offsets((corr - corr.mean()) / (corr.std() + 1e-9), row, east, north)
+        std = (corr - corr.mean()) / (corr.std() + 1e-9)
+        total += read_at_city_offsets(std, res, float(row["city_heading_rad"]), east, north)
     i, j = np.unravel_index(int(np.argmin(total)), total.shape)
     return float(grid[i]), float(grid[j])
 
@@ -47,10 +50,13 @@ def main() -> None:
     for folder in args.folders:
         truth = json.loads((folder / "world" / "world.json").read_text())["imagery"]["georegistration_offset_m"]
         t0 = time.perf_counter()
-        found = estimate_offsets(split_rows(folder / "ds", "train", None, args.frames))
+        found = estimate_areas(area_rows(folder / "ds", "train", args.frames))
         took = time.perf_counter() - t0
-        dark = darkness_estimate(split_rows(folder / "ds", "train", None, args.frames))
-        for city, o in found.items():
+        dark = darkness_estimate(area_rows(folder / "ds", "train", args.frames))
+        for o in found:
+            if o.east_m is None or o.north_m is None:
+                print(f"{folder}: {o.city}: no offset ({o.reason})")
+                continue
             err = float(np.hypot(o.east_m - truth[0], o.north_m - truth[1]))
             print(
                 f"{folder}: truth ({truth[0]:+.3f}, {truth[1]:+.3f}) m; "

@@ -18,9 +18,10 @@ class SmartDataError(Exception):
 
 
 class InputFileError(SmartDataError):
-    """A file is missing, unreadable or does not hold what its format promises."""
+    """A file is missing, unreadable or does not hold what its format promises (``path``: a local path, a URI or an
+    ``ObjectPath``, shown as written)."""
 
-    def __init__(self, path: str | Path, problem: str) -> None:
+    def __init__(self, path: str | Path | object, problem: str) -> None:
         self.path = str(path)
         self.problem = problem
         super().__init__(f"{self.path}: {problem}")
@@ -63,6 +64,16 @@ class OutputWriteError(SmartDataError):
         self.path = str(path)
         self.problem = problem
         super().__init__(f"{self.path}: {problem}")
+
+
+class StorageError(SmartDataError):
+    """An object store (``s3://``, ``gs://``) refused or failed a request. The message names the URI and what to
+    check (credentials, endpoint, anonymous access), never a secret."""
+
+
+class RegistrationError(SmartDataError):
+    """Imagery registration cannot run or cannot be read: a frame without the columns it needs, a crop that does
+    not decode, or a ``registration.json`` that is malformed (the message names the file and what to change)."""
 
 
 class FolderBusyError(SmartDataError):

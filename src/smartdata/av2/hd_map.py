@@ -15,6 +15,8 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputFileError
+from ..storage.location import as_location
+from ..storage.object_path import ObjectPath
 from .lane_segment import LaneSegment, points_from_json
 
 _CITY_IN_NAME = re.compile(r"____([A-Z]{3})_city_")
@@ -57,8 +59,8 @@ class HDMap:
     repairs: LinkRepairs = field(default_factory=LinkRepairs)
 
     @classmethod
-    def from_json_file(cls, path: str | Path) -> "HDMap":
-        path = Path(path)
+    def from_json_file(cls, path: str | Path | ObjectPath) -> "HDMap":
+        path = as_location(path)
         if not path.is_file():
             raise InputFileError(path, "map file not found")
         try:

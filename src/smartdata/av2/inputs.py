@@ -11,6 +11,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..errors import InputFileError
+from ..storage.location import Location
 
 SCENARIO = "scenario"
 SENSOR_LOG = "sensor_log"
@@ -19,12 +20,12 @@ POSE_FILE = "city_SE3_egovehicle.feather"
 
 @dataclass(frozen=True)
 class AV2Input:
-    """One scenario or sensor log on disk."""
+    """One scenario or sensor log, on disk or in an object store (``object_inputs.py``)."""
 
     kind: str  # SCENARIO or SENSOR_LOG
-    folder: Path
-    data_path: Path  # the scenario parquet or the pose feather
-    map_path: Path
+    folder: Location
+    data_path: Location  # the scenario parquet or the pose feather
+    map_path: Location
 
     @property
     def input_id(self) -> str:

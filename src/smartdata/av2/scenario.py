@@ -10,6 +10,8 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from ..errors import InputFileError
+from ..storage.location import as_location
+from ..storage.object_path import ObjectPath
 
 EGO_TRACK_ID = "AV"
 _REQUIRED = (
@@ -50,12 +52,12 @@ class Scenario:
         return self.tracks[EGO_TRACK_ID]
 
     @classmethod
-    def from_parquet(cls, path: str | Path) -> "Scenario":
-        path = Path(path)
+    def from_parquet(cls, path: str | Path | ObjectPath) -> "Scenario":
+        path = as_location(path)
         if not path.is_file():
             raise InputFileError(path, "scenario file not found")
         try:
-            table = pq.read_table(path)
+            table = pq.read_table(path if isinstance(path, Path) else path.open_input())
         except (OSError, pa.ArrowException) as exc:
             raise InputFileError(path, f"malformed parquet ({exc})") from None
         missing = [c for c in _REQUIRED if c not in table.column_names]

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import io
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -11,6 +12,8 @@ import pyarrow.feather as feather
 
 from ..errors import InputFileError
 from ..geometry.se3 import SE3, quat_wxyz_to_rotation
+from ..storage.location import as_location
+from ..storage.object_path import ObjectPath
 
 _COLUMNS = ("timestamp_ns", "qw", "qx", "qy", "qz", "tx_m", "ty_m", "tz_m")
 
@@ -30,12 +33,12 @@ class PoseLog:
             raise ValueError("PoseLog arrays must be [T], [T, 4], [T, 3]")
 
     @classmethod
-    def from_feather(cls, path: str | Path) -> "PoseLog":
-        path = Path(path)
+    def from_feather(cls, path: str | Path | ObjectPath) -> "PoseLog":
+        path = as_location(path)
         if not path.is_file():
             raise InputFileError(path, "pose file not found")
         try:
-            table = feather.read_table(path)
+            table = feather.read_table(path if isinstance(path, Path) else io.BytesIO(path.read_bytes()))
         except (OSError, pa.ArrowException) as exc:
             raise InputFileError(path, f"malformed feather file ({exc})") from None
         missing = [c for c in _COLUMNS if c not in table.column_names]

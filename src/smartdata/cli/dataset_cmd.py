@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import tempfile
 from collections import Counter
 from pathlib import Path
 from typing import List, Optional
@@ -20,15 +21,24 @@ from ..dataset.preview import write_preview
 from ..dataset.splits import footprints_from_path, geo_disjoint_split
 from ..dataset.summary import print_summary
 from ..errors import ConfigError
+from ..registration.crop_correction import corrected_row, dataset_correction
+from ..registration.registration_file import read_registration
+from ..registration.report import print_registration
 from ..shards.reader import DatasetReader
+from ..storage.location import Location, as_location
+from ..storage.object_writes import write_bytes, write_json
+from .register_cmd import register_cmd
 
 app = typer.Typer(help="Datasets of Parquet shards: build, split, inspect.", no_args_is_help=True)
+app.command("register")(register_cmd)
 
 
 @app.command("build")
 def build_cmd(
     pipeline: Path = typer.Argument(..., help="Pipeline TOML (pipelines/sample.toml is the embedded default)."),
-    out: Optional[Path] = typer.Option(None, "--out", help="Dataset folder (default out/<name>)."),
+    out: Optional[str] = typer.Option(
+        None, "--out", help="Dataset folder, or an s3:// / gs:// URI (default out/<name>)."
+    ),
     workers: Optional[int] = typer.Option(None, "--workers", help="Worker processes (default: one per core)."),
     executor: str = typer.Option("local", "--executor", help="local (process pool) or ray."),
     overwrite: bool = typer.Option(
@@ -39,18 +49,18 @@ def build_cmd(
 ) -> None:
     """Plan, prefetch, build shards and the manifest; resumable, idempotent, appends new inputs."""
     cfg = load_pipeline(pipeline)
-    out = out or Path("out") / cfg.name
+    where = as_location(out, "--out") if out else Path("out") / cfg.name
     console = Console(stderr=True)
-    result = build_dataset(cfg, out, workers, executor, overwrite, strict, console)
+    result = build_dataset(cfg, where, workers, executor, overwrite, strict, console)
     if result.up_to_date:
         return
-    problem = quality_problem(result.manifest, cfg.max_skipped_fraction, out)
+    problem = quality_problem(result.manifest, cfg.max_skipped_fraction, where)
     if problem:  # a short report: the reasons by kind, the file listing every skipped frame
         console.print("[red]build failed[/red]: ", end="")
         console.print(problem, highlight=False, soft_wrap=True, markup=False)
-        console.print(f"dataset: {out} ({result.manifest['counts']['frames']} frames in {result.seconds:.1f} s)")
+        console.print(f"dataset: {where} ({result.manifest['counts']['frames']} frames in {result.seconds:.1f} s)")
         raise typer.Exit(1)
-    reader = DatasetReader(out)
+    reader = DatasetReader(where)
     cities = Counter(r["city"] for r in reader.iter_rows(columns=["city", "frame_id"]))
     print_summary(result.manifest, console, cities)
     if preview and result.manifest["counts"]["frames"]:
@@ -59,9 +69,19 @@ def build_cmd(
             reader.iter_rows(columns=None, frame_ids=set(ids[:: max(1, len(ids) // 20)])),
             key=lambda r: len(r["lane_points"]),
         )
-        write_preview(best, out / "preview.png")
-        console.print(f"preview of {best['frame_id']}: {out / 'preview.png'}")
-    console.print(f"dataset: {out} ({result.manifest['counts']['frames']} frames in {result.seconds:.1f} s)")
+        _write_preview(best, where / "preview.png")
+        console.print(f"preview of {best['frame_id']}: {where / 'preview.png'}")
+    console.print(f"dataset: {where} ({result.manifest['counts']['frames']} frames in {result.seconds:.1f} s)")
+
+
+def _write_preview(row: dict, target: Location) -> None:
+    """``preview.png`` on disk, or made locally and put in the store."""
+    if isinstance(target, Path):
+        write_preview(row, target)
+        return
+    with tempfile.TemporaryDirectory() as tmp:
+        write_preview(row, Path(tmp) / target.name)
+        write_bytes(target, (Path(tmp) / target.name).read_bytes())
 
 
 @app.command("plan")
@@ -94,8 +114,10 @@ def plan_cmd(
 
 @app.command("split")
 def split_cmd(
-    dirs: List[Path] = typer.Argument(..., help="Dataset folders and/or frames JSON lists (smart av2 frames --json)."),
-    out: Optional[Path] = typer.Option(
+    dirs: List[str] = typer.Argument(
+        ..., help="Dataset folders (or s3:// / gs:// URIs) and/or frames JSON lists (smart av2 frames --json)."
+    ),
+    out: Optional[str] = typer.Option(
         None, "--out", help="SPLITS.json to write (default: <dataset>/splits.json for one dataset)."
     ),
     geo_disjoint: bool = typer.Option(False, "--geo-disjoint", help="Split by geographic cells (required)."),
@@ -115,11 +137,13 @@ def split_cmd(
             f"frame id {dup[0]!r} appears in more than one input; frame ids must be unique across datasets"
         )
     if out is None:
-        if len(dirs) != 1 or not dirs[0].is_dir():
+        if len(dirs) != 1 or not as_location(dirs[0]).is_dir():
             raise ConfigError(
                 "give --out SPLITS.json: the default <dataset>/splits.json needs exactly one dataset folder"
             )
-        out = dirs[0] / "splits.json"
+        target = as_location(dirs[0]) / "splits.json"
+    else:
+        target = as_location(out, "--out")
     res = geo_disjoint_split(frames, cell_m, val, test, seed, buffer_m)
     for name, wanted in (("val", val), ("test", test)):
         if wanted > 0 and not res.splits.get(name):
@@ -132,15 +156,19 @@ def split_cmd(
         typer.echo(
             f"warning: split 'train' is empty ({len(frames)} frames); lower --val/--test or add frames", err=True
         )
-    atomic_write_json(out, res.splits)
-    typer.echo(json.dumps({"splits": str(out), **res.report()}, indent=1))
+    write_json(target, res.splits)
+    typer.echo(json.dumps({"splits": str(target), **res.report()}, indent=1))
 
 
 @app.command("info")
-def info_cmd(folder: Path = typer.Argument(...), as_json: bool = typer.Option(False, "--json")) -> None:
+def info_cmd(
+    folder: str = typer.Argument(..., help="Dataset folder or s3:// / gs:// URI."),
+    as_json: bool = typer.Option(False, "--json"),
+) -> None:
     """Counts, sizes, cities, sources and skipped inputs of a dataset."""
     reader = DatasetReader(folder)
     cities = Counter(r["city"] for r in reader.iter_rows(columns=["city", "frame_id"]))
+    reg = read_registration(folder)
     if as_json:
         typer.echo(
             json.dumps(
@@ -149,27 +177,33 @@ def info_cmd(folder: Path = typer.Argument(...), as_json: bool = typer.Option(Fa
                     "cities": cities,
                     "sources": reader.manifest["sources"],
                     "skipped": reader.manifest["skipped"],
+                    "registration": reg.to_json() if reg else None,
                 }
             )
         )
         return
     print_summary(reader.manifest, Console(), cities)
+    if reg is not None:
+        print_registration(reg, Console())
 
 
 @app.command("show")
 def show_cmd(
-    folder: Path = typer.Argument(...), frame_id: str = typer.Argument(...), out: Path = typer.Option(..., "--out")
+    folder: str = typer.Argument(..., help="Dataset folder or s3:// / gs:// URI."),
+    frame_id: str = typer.Argument(...),
+    out: Path = typer.Option(..., "--out"),
 ) -> None:
-    """PNG of one frame: satellite crop, SD polylines, ground-truth lanes with direction arrows."""
-    write_preview(DatasetReader(folder).row(frame_id), out)
+    """PNG of one frame: satellite crop (corrected by the dataset's registration.json), SD polylines, ground-truth
+    lanes with direction arrows."""
+    write_preview(corrected_row(DatasetReader(folder).row(frame_id), dataset_correction(folder)), out)
 
 
 @app.command("gt")
 def gt_cmd(
-    folder: Path = typer.Argument(...),
+    folder: str = typer.Argument(..., help="Dataset folder or s3:// / gs:// URI."),
     out: Path = typer.Option(..., "--out"),
     split: Optional[str] = typer.Option(None, "--split", help="train / val / test (default: every frame)."),
-    splits: Optional[Path] = typer.Option(None, "--splits", help="Splits file (default <dataset>/splits.json)."),
+    splits: Optional[str] = typer.Option(None, "--splits", help="Splits file (default <dataset>/splits.json)."),
 ) -> None:
     """The dataset's ground truth in the evaluator's JSON form."""
     gt = ground_truth_json(folder, split, splits)

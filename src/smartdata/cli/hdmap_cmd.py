@@ -1,4 +1,4 @@
-"""``smart hdmap info | frames | lanegraph | show``: Lanelet2, OpenDRIVE and Apollo maps."""
+"""``smart hdmap info | frames | lanegraph | show``: Lanelet2, OpenDRIVE, Apollo and lane-graph GeoJSON maps."""
 
 from __future__ import annotations
 
@@ -18,10 +18,13 @@ from ..hdmap.render import write_map_png
 from .common import emit_json
 
 app = typer.Typer(
-    help="Geo-referenced HD maps (Lanelet2, OpenDRIVE, Apollo): summary, frames, lane graphs.", no_args_is_help=True
+    help="Geo-referenced HD maps (Lanelet2, OpenDRIVE, Apollo, lane-graph GeoJSON): summary, frames, lane graphs.",
+    no_args_is_help=True,
 )
 
-MAP_ARG = typer.Argument(..., help="A Lanelet2 .osm, OpenDRIVE .xodr or Apollo base_map.bin (detected by content).")
+MAP_ARG = typer.Argument(
+    ..., help="A Lanelet2 .osm, OpenDRIVE .xodr, Apollo base_map.bin or lane-graph .geojson (detected by content)."
+)
 
 
 @app.command("info")

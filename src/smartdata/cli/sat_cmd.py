@@ -1,4 +1,5 @@
-"""``smart sat crop``: georegistered BEV satellite crops for one pose or a frames file."""
+"""``smart sat crop``: georegistered BEV satellite crops for one pose or a frames file; ``smart sat register``
+(``sat_register_cmd.py``): the imagery's offset against an HD map, with a before/after picture."""
 
 from __future__ import annotations
 
@@ -11,16 +12,25 @@ import typer
 from ..av2.frames import load_frames_json
 from ..errors import ConfigError
 from ..geo.coordinates import check_pose
+from ..orthophoto.mosaic import is_orthophoto_source, open_orthophoto
 from ..raster.bev_grid import BEVGrid
+from ..raster.orthophoto_crop import OrthophotoCropper, OutsideImagery
 from ..raster.satellite_crop import SatelliteCropper, write_rgb_png
 from ..tiles.provider import open_tile_provider
+from .sat_register_cmd import sat_register_cmd
 
 app = typer.Typer(help="Satellite crops in the ego frame.", no_args_is_help=True)
+app.command("register")(sat_register_cmd)
 
 
 @app.command("crop")
 def crop_cmd(
-    source: str = typer.Option(..., "--source", help="mapbox, an XYZ URL template, an .mbtiles file or a tile folder."),
+    source: str = typer.Option(
+        ...,
+        "--source",
+        help="mapbox, an XYZ URL template, an .mbtiles file, a tile folder, or a georeferenced image "
+        "(world file + .prj, GeoTIFF) or folder of them.",
+    ),
     out: Path = typer.Option(..., "--out", help="PNG path (one pose) or folder (--frames)."),
     lat: Optional[float] = typer.Option(None, "--lat"),
     lon: Optional[float] = typer.Option(None, "--lon"),
@@ -44,6 +54,9 @@ def crop_cmd(
         raise ConfigError("give --lat, --lon and --heading-enu-deg, or --frames FRAMES.json")
     else:
         check_pose(lat, lon, heading_enu_deg, "--lat/--lon/--heading-enu-deg")
+    if is_orthophoto_source(source):
+        _orthophoto_crops(source, out, res_m_per_px, poses if frames is not None else None, lat, lon, heading_enu_deg)
+        return
     provider = open_tile_provider(source, cache_dir, cache_only, workers, rate_limit_rps)
     cropper = SatelliteCropper(provider, zoom, BEVGrid(res_m_per_px))
     if frames is not None:
@@ -57,3 +70,31 @@ def crop_cmd(
     h = math.radians(heading_enu_deg)
     provider.prefetch(cropper.tiles_for(lat, lon, h))
     write_rgb_png(out, cropper.crop(lat, lon, h))
+
+
+def _orthophoto_crops(
+    source: str,
+    out: Path,
+    res_m_per_px: float,
+    poses: list[tuple[str, float, float, float]] | None,
+    lat: float | None,
+    lon: float | None,
+    heading_enu_deg: float | None,
+) -> None:
+    """Crops cut from georeferenced images; with --frames, a frame outside the imagery is skipped with a line."""
+    cropper = OrthophotoCropper(open_orthophoto(source), BEVGrid(res_m_per_px))
+    if poses is None:
+        assert lat is not None and lon is not None and heading_enu_deg is not None  # checked by the caller
+        write_rgb_png(out, cropper.crop(lat, lon, math.radians(heading_enu_deg)))
+        return
+    out.mkdir(parents=True, exist_ok=True)
+    written = 0
+    for fid, la, lo, h in poses:
+        try:
+            rgb = cropper.crop(la, lo, h)
+        except OutsideImagery as exc:
+            typer.echo(f"{fid}: skipped ({exc})", err=True)
+            continue
+        write_rgb_png(out / f"{fid}.png", rgb)
+        written += 1
+    typer.echo(f"{written} crops written to {out} ({len(poses) - written} outside the imagery)", err=True)

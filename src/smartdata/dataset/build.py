@@ -9,7 +9,8 @@
   ``cache/sim_imagery/<city>-<hash>``), and per HD map around its planned frames
   (``cache/sim_imagery/hdmap-<sha8>-<hash>``, ``hdmap/sim_imagery.py``); a network source prints the plan
   (``plan_report.py``), refuses to start when it would fetch more than ``[imagery] max_tiles``, then
-  prefetches the unique tile set of all frames, concurrently and politely, before any task runs.
+  prefetches the unique tile set of all frames, concurrently and politely, before any task runs. Georeferenced
+  images (``smartdata/orthophoto``) have no tiles: they are opened once here and cut by the workers.
 * SD: per-city sources (a file, a folder, an ``[sd.sources]`` table) are clipped once per city to the
   city's footprints (``sd_extracts.py``); workers load only their city's small extract.
 * Tasks: each writes one shard atomically and then a record in ``_progress/``; a rerun of the same command
@@ -45,13 +46,18 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 from rich.text import Text
 
 from .. import __version__
-from ..atomic import atomic_write_json, publish_folder, remove_stale_temps, temp_tag
-from ..errors import ConfigError, SmartDataError
-from ..folder_lock import FolderLock
+from ..atomic import publish_folder, remove_stale_temps, temp_tag
+from ..errors import ConfigError, SmartDataError, StorageError
 from ..hdmap.licence import licence_note
 from ..shards.schema import SCHEMA_VERSION
 from ..sim import SIMULATED_LABEL
+from ..storage.location import Location, as_location, local_copy
+from ..storage.object_lock import lock_for
+from ..storage.object_path import ObjectPath
+from ..storage.object_writes import remove_stale_temps as remove_stale_temps_at
+from ..storage.object_writes import remove_tree, write_json
 from ..tiles.redact import redact_text
+from .build_registration import register_at_build
 from .executors import EXECUTORS, default_workers
 from .inputs import BuildInput, HDMapInput, discover_build_inputs, input_key
 from .pipeline_config import DERIVED, PER_INPUT, PipelineConfig
@@ -66,7 +72,15 @@ if TYPE_CHECKING:  # numpy is imported where it is used
     import numpy as np
 
 PLAN_FILE = "_progress/plan.json"
-OURS = ("shards", "_progress", "manifest.json", "preview.png", "splits.json", "skipped.jsonl")  # --overwrite deletes
+OURS = (  # --overwrite deletes
+    "shards",
+    "_progress",
+    "manifest.json",
+    "preview.png",
+    "splits.json",
+    "skipped.jsonl",
+    "registration.json",
+)
 BUILD_LOCK = ".smart-build.lock"
 SKIPPED_FILE = "skipped.jsonl"
 AV2_LICENCE = "CC BY-NC-SA 4.0, © 2022 Argo AI, LLC"
@@ -76,7 +90,7 @@ MAX_SKIP_LINES = 10  # skipped inputs listed one a line; more are summarised by 
 
 @dataclass
 class BuildResult:
-    out_dir: Path
+    out_dir: Location
     manifest: dict
     seconds: float
     up_to_date: bool = False
@@ -146,7 +160,7 @@ def run_plan(cfg: PipelineConfig, inputs: list[BuildInput], workers: int, consol
 def _sim_imagery(cfg: PipelineConfig, inputs: Sequence[BuildInput], plan: FramePlan, console: Console) -> ImageryPlan:
     from ..sim.imagery import render_imagery_for_maps
 
-    by_city: dict[str, list[Path]] = {}
+    by_city: dict[str, list[Location]] = {}  # map files, on disk or in an object store
     for item in inputs:
         if isinstance(item, HDMapInput):
             continue
@@ -154,16 +168,19 @@ def _sim_imagery(cfg: PipelineConfig, inputs: Sequence[BuildInput], plan: FrameP
         if city is not None:
             by_city.setdefault(city, []).append(item.map_path)
     specs, labels = {}, {}
-    for city, maps in sorted(by_city.items()):
+    for city, city_maps in sorted(by_city.items()):
+        ordered = sorted(city_maps, key=lambda m: m.parts)  # as sorted() orders local paths
         h = hashlib.sha256()
-        for m in sorted(maps):
-            h.update(hashlib.sha256(Path(m).read_bytes()).digest())
+        for m in ordered:
+            h.update(hashlib.sha256(m.read_bytes()).digest())
         h.update(f"seed={cfg.imagery.seed};zoom={cfg.imagery.zoom};renderer=1".encode())
         name = f"{city}-{h.hexdigest()[:12]}"
         folder = Path(cfg.cache_root) / "sim_imagery" / name
 
+        maps = [local_copy(m, cfg.cache_root) for m in ordered]  # (objects: read once into the cache)
+
         def render(tmp: Path, maps: list[Path] = maps, city: str = city) -> dict:
-            return render_imagery_for_maps(sorted(maps), city, tmp, cfg.imagery.seed, cfg.imagery.zoom)
+            return render_imagery_for_maps(maps, city, tmp, cfg.imagery.seed, cfg.imagery.zoom)
 
         render_once(
             folder,
@@ -237,11 +254,16 @@ def render_once(folder: Path, render: Callable[[Path], object], announce: Callab
 
 
 def _network_imagery(cfg: PipelineConfig, plan: FramePlan, report: PlanReport, console: Console) -> ImageryPlan:
+    from ..orthophoto.mosaic import is_orthophoto_source, open_orthophoto
     from ..retry_policy import RetryPolicy
     from ..tiles.http_fetcher import FAIL_FAST_AFTER
     from ..tiles.provider import open_tile_provider
 
     im = cfg.imagery
+    if is_orthophoto_source(im.source):  # georeferenced images: opened here so a bad world file stops the build
+        mosaic = open_orthophoto(im.source)
+        console.print(f"imagery: {mosaic.label}, cut directly from the images (no tiles to fetch)")
+        return ImageryPlan({}, {}, simulated=False, default_spec=im.source, default_label=mosaic.label)
     policy = RetryPolicy(max_attempts=im.max_attempts, base_delay_s=im.retry_base_delay_s)
     provider = open_tile_provider(
         im.source, cfg.cache_root, im.cache_only, im.workers, im.rate_limit_rps, policy=policy, timeout_s=im.timeout_s
@@ -327,17 +349,13 @@ def _prefetch_overpass(cfg: PipelineConfig, plan: FramePlan) -> None:
     )
 
 
-def _remove_ours(out: Path) -> None:
+def _remove_ours(out: Location) -> None:
     """``--overwrite``: delete only what a build wrote, never a user's other files in the folder."""
     for name in OURS:
-        p = out / name
-        if p.is_dir():
-            shutil.rmtree(p)
-        elif p.exists():
-            p.unlink()
+        remove_tree(out / name)
 
 
-def _prepare_out_dir(out: Path, cfg: PipelineConfig, overwrite: bool) -> dict | None:
+def _prepare_out_dir(out: Location, cfg: PipelineConfig, overwrite: bool) -> dict | None:
     """The plan of an earlier build of the same pipeline here (finished or not), or None for a fresh start.
 
     Refuses a folder that holds another pipeline's dataset (unless ``overwrite``) or files that are not a
@@ -404,7 +422,7 @@ def _versions() -> dict:
 
 def build_dataset(
     cfg: PipelineConfig,
-    out: str | Path,
+    out: str | Path | ObjectPath,
     workers: int | None = None,
     executor: str = "local",
     overwrite: bool = False,
@@ -413,19 +431,19 @@ def build_dataset(
 ) -> BuildResult:
     console = console or Console(stderr=True)
     t0 = time.perf_counter()
-    out = Path(out)
+    where = as_location(out, "--out")
     if executor not in EXECUTORS:
         raise ConfigError(f"unknown executor {executor!r}: use local or ray")
-    if out.exists() and not out.is_dir():
-        raise ConfigError(f"--out {out} is a file, not a dataset folder; pick another --out")
+    if where.exists() and not where.is_dir():
+        raise ConfigError(f"--out {where} is a file, not a dataset folder; pick another --out")
     check_before_work(cfg)
-    with FolderLock(out, BUILD_LOCK, "another dataset build"):
-        return _build_locked(cfg, out, workers, executor, overwrite, strict, console, t0)
+    with lock_for(where, BUILD_LOCK, "another dataset build"):
+        return _build_locked(cfg, where, workers, executor, overwrite, strict, console, t0)
 
 
 def _build_locked(
     cfg: PipelineConfig,
-    out: Path,
+    out: Location,
     workers: int | None,
     executor: str,
     overwrite: bool,
@@ -435,7 +453,7 @@ def _build_locked(
 ) -> BuildResult:
     previous = _prepare_out_dir(out, cfg, overwrite)
     for sub in (out, out / "shards", out / "_progress"):
-        remove_stale_temps(sub)  # of a build killed here (kill -9); this build holds the folder's lock
+        remove_stale_temps_at(sub)  # of a build killed here (kill -9); this build holds the folder's lock
     inputs, root_errors = discover_all(cfg, strict)
     check_found_inputs(cfg, len(inputs), root_errors)
     check_inputs_fit(cfg, inputs)
@@ -466,12 +484,13 @@ def _build_locked(
         )
         for c in clips:
             console.print(f"  {c.ways_kept} ways, {c.nodes_written} nodes → {c.out} in {c.seconds:.1f} s")
+    imagery = register_at_build(cfg, inputs, plan, imagery, sd, out, console)  # [imagery] register / offsets_m
     by_folder = {input_key(i): i for i in inputs}
     specs = [
         TaskSpec(k, tuple(by_folder[f] for f in fs), cfg, imagery, str(out), strict, sd)
         for k, fs in enumerate(task_inputs)
     ]
-    atomic_write_json(out / PLAN_FILE, {"fingerprint": cfg.fingerprint(), "tasks": task_inputs})
+    write_json(out / PLAN_FILE, {"fingerprint": cfg.fingerprint(), "tasks": task_inputs})
     todo = [s for s in specs if not _record_ok(out, s.task_id)]
     if len(todo) < len(specs):
         verb = "appending" if manifest_path.exists() else "resuming"
@@ -509,7 +528,7 @@ def _build_locked(
     return BuildResult(out, manifest, time.perf_counter() - t0, new_tasks=len(todo))
 
 
-def quality_problem(manifest: dict, max_skipped_fraction: float, out: Path | None = None) -> str | None:
+def quality_problem(manifest: dict, max_skipped_fraction: float, out: Location | None = None) -> str | None:
     """Why a finished build must count as failed (0 frames, or too many frames skipped): a headline, then the
     skip reasons grouped by kind (count and one example each) and the file that lists every one (≤ 10 lines)."""
     c = manifest["counts"]
@@ -528,16 +547,16 @@ def quality_problem(manifest: dict, max_skipped_fraction: float, out: Path | Non
     return "\n".join([head, *summary_lines(skipped, listed)] if skipped else [head])
 
 
-def _record_ok(out: Path, task_id: int) -> bool:
+def _record_ok(out: Location, task_id: int) -> bool:
     try:
         rec = json.loads((out / "_progress" / f"task-{task_id:05d}.json").read_text())
-    except (OSError, ValueError):
+    except (OSError, ValueError, StorageError):  # no record yet (or a torn one of an older version)
         return False
     return rec.get("task_id") == task_id and (rec["shard"] is None or (out / rec["shard"]).is_file())
 
 
 def _write_manifest(
-    out: Path,
+    out: Location,
     cfg: PipelineConfig,
     specs: list[TaskSpec],
     inputs: list[BuildInput],
@@ -594,7 +613,7 @@ def _write_manifest(
             "worker_peak_rss_mb": max((r.get("worker_peak_rss_mb", 0.0) for r in records), default=0.0),
         },
     }
-    atomic_write_json(out / "manifest.json", manifest)
+    write_json(out / "manifest.json", manifest)  # last: the dataset's commit point, on disk and in a store
     return manifest
 
 

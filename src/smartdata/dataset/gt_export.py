@@ -5,11 +5,15 @@ from __future__ import annotations
 from pathlib import Path
 
 from ..shards.reader import DatasetReader
+from ..storage.location import as_location
+from ..storage.object_path import ObjectPath
 from .split_file import split_ids
 
 
-def ground_truth_json(dataset_dir: str | Path, split: str | None = None, splits_file: str | Path | None = None) -> dict:
-    d = Path(dataset_dir)
+def ground_truth_json(
+    dataset_dir: str | Path | ObjectPath, split: str | None = None, splits_file: str | Path | ObjectPath | None = None
+) -> dict:
+    d = as_location(dataset_dir)
     keep = split_ids(d, split, splits_file)
     out = {}
     cols = ["frame_id", "city", "lane_points", "lane_succ", "lane_type"]

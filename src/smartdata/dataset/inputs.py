@@ -3,7 +3,7 @@
 * A root that is a file: an AV2 file (``scenario_*.parquet``, ``log_map_archive_*.json``,
   ``city_SE3_egovehicle.feather``) stands for its folder, as before; any other file is an HD-map input.
 * A root that is a folder: every AV2 input under it, and every file with an HD-map suffix (``.osm``, ``.xodr``,
-  ``.bin``) outside the AV2 input folders (whose ``.osm`` files are SD extracts).
+  ``.bin``, ``.geojson``) outside the AV2 input folders (whose ``.osm`` files are SD extracts).
 * An HD map's format is detected from its content when it is read (``hdmap/detect.py``), never from its name:
   a file that is not a map is skipped with its reason, like any malformed map.
 * :func:`input_key`: an input's identity in the task plan, the skipped list and the manifest (the folder of an
@@ -17,15 +17,18 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..av2.inputs import POSE_FILE, AV2Input, discover_inputs, input_at
+from ..av2.object_inputs import discover_object_inputs
 from ..errors import InputFileError
+from ..storage.object_path import ObjectPath
+from ..storage.uri import is_uri
 
 HDMAP = "hdmap"
-HDMAP_SUFFIXES = (".osm", ".xodr", ".bin")
+HDMAP_SUFFIXES = (".osm", ".xodr", ".bin", ".geojson")
 
 
 @dataclass(frozen=True)
 class HDMapInput:
-    """One HD-map file (Lanelet2, OpenDRIVE or Apollo) whose frames are synthesised along its lanes."""
+    """One HD-map file (Lanelet2, OpenDRIVE, Apollo, lane-graph GeoJSON): frames are synthesised along its lanes."""
 
     path: Path
     kind: str = HDMAP
@@ -69,19 +72,40 @@ def _hd_map_files(root: Path) -> list[Path]:
     return out
 
 
-def discover_build_inputs(root: str | Path, errors: list[tuple[Path, str]] | None = None) -> list[BuildInput]:
-    """Every AV2 input and HD-map file at or under ``root``.
+def discover_build_inputs(
+    root: str | Path, errors: list[tuple[Path | ObjectPath, str]] | None = None
+) -> list[BuildInput]:
+    """Every AV2 input and HD-map file at or under ``root`` (an object-store root: AV2 inputs, ``object_inputs.py``).
 
     A broken AV2 input folder raises, unless ``errors`` is given (then it is appended there as (folder, message)).
     """
+    if is_uri(root):
+        found: list[tuple[str, str]] = []
+        remote = list(discover_object_inputs(ObjectPath.parse(str(root), "[inputs] roots"), found))
+        if found and errors is None:
+            raise InputFileError(found[0][0], found[0][1].split(": ", 1)[-1])
+        if errors is not None:
+            errors.extend((ObjectPath.parse(folder), message) for folder, message in found)
+        if not remote and not found:
+            raise InputFileError(
+                root, "no AV2 scenario (<id>/scenario_<id>.parquet) or sensor log found under this URI"
+            )
+        return list(remote)
     p = Path(root)
     if not p.exists():
         raise InputFileError(p, "input not found (an AV2 folder, a folder of HD maps or an HD-map file)")
+    local_errors: list[tuple[Path, str]] | None = None if errors is None else []
     if p.is_file():
-        return list(discover_inputs(p, errors)) if is_av2_file(p) else [HDMapInput(p)]
+        items: list[BuildInput] = list(discover_inputs(p, local_errors)) if is_av2_file(p) else [HDMapInput(p)]
+        if errors is not None and local_errors:
+            errors.extend(local_errors)
+        return items
     maps = [HDMapInput(f) for f in _hd_map_files(p)]
     if not maps:
-        return list(discover_inputs(p, errors))
+        items = list(discover_inputs(p, local_errors))
+        if errors is not None and local_errors:
+            errors.extend(local_errors)
+        return items
     av2_errors: list[tuple[Path, str]] = []
     try:
         av2 = discover_inputs(p, av2_errors)

@@ -3,7 +3,8 @@
 ```toml
 [dataset]   name = "sample"   cache_root = "../cache"
 [inputs]    roots = ["../data/samples/av2_sdplusplus"]        # scenario / sensor-log roots, simulated worlds,
-                                  # HD-map files (Lanelet2 .osm, OpenDRIVE .xodr, Apollo .bin) or folders of them
+                                  # HD-map files (Lanelet2 .osm, OpenDRIVE .xodr, Apollo .bin) or folders of them;
+                                  # AV2 roots may be s3:// or gs:// URIs (?anonymous=true: public buckets)
 [sampling]  rate_hz = 2.0        drop_still_m = 0.0                # AV2 logs
             drive = {spacing_m = 10, both_directions = true, max_frames = 0}  # HD maps (hdmap/drive_frames.py)
 [lane_graph] include_bike = false
@@ -12,9 +13,12 @@
                                   # or "derived" (HD maps only, offline tests: roads degraded from the map itself)
             margin_m = 0.0   highways = "drivable"   cache_only = false
 [sd.sources] ATX = "osm/texas-latest.osm.pbf"          # one OSM file per city code; a file may serve several
-[imagery]   source = "simulated"  # or mapbox, an XYZ template, an .mbtiles file, a tile folder
+[imagery]   source = "simulated"  # or mapbox, an XYZ template, an .mbtiles file, a tile folder, or a
+                                  # georeferenced image (world file + .prj, GeoTIFF) or folder of them
             zoom = 20   res_m_per_px = 0.2   jpeg_quality = 90   seed = 0   cache_only = false
             workers = 8   rate_limit_rps = 20.0   max_tiles = 0 (0 = no limit)
+            register = "off"  # or "auto": estimate each city's imagery offset on its first frames, then cut
+                              # every crop registered (registration/); offsets_m = {ATX = [e, n]}: known by hand
 [output]    inputs_per_task = 8   row_group_rows = 64   max_skipped_fraction = 0.5
 [execution] workers = 0           # 0 = one per core
 ```
@@ -36,6 +40,7 @@ from pathlib import Path
 from ..errors import ConfigError, InputFileError, UnknownCityError
 from ..geo.cities import city_from_any
 from ..hdmap.drive_frames import HDMAP_CITY, DriveSamplingConfig
+from ..storage.uri import is_uri, parse_uri
 
 PER_CITY = "per-city"
 PER_INPUT = "per-input"
@@ -68,6 +73,11 @@ class ImagerySettings:
     retry_base_delay_s: float = 0.5
     timeout_s: float = 15.0
     max_tiles: int = 0  # a build that would download more tiles stops before the first request (0 = no limit)
+    register: str = "off"  # "auto": two passes, crops cut with each city's estimated offset (build_registration.py)
+    offsets_m: tuple[tuple[str, float, float], ...] = ()  # (city, east m, north m): offsets known by hand
+
+    def offset_by_city(self) -> dict[str, tuple[float, float]]:
+        return {c: (e, n) for c, e, n in self.offsets_m}
 
 
 _EXECUTION_ONLY_IMAGERY = (
@@ -113,6 +123,8 @@ class PipelineConfig:
             d.pop("drive")
         d["sd"].pop("cache_only")
         d["imagery"] = {k: v for k, v in d["imagery"].items() if k not in _EXECUTION_ONLY_IMAGERY}
+        if d["imagery"]["register"] == "off" and not d["imagery"]["offsets_m"]:  # fingerprints of earlier versions
+            del d["imagery"]["register"], d["imagery"]["offsets_m"]
         return hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()[:16]
 
 
@@ -127,7 +139,15 @@ _KEYS = {
     "execution": {"workers"},
 }
 _BOOLS = {("lane_graph", "include_bike"), ("sd", "cache_only"), ("imagery", "cache_only")}
-_STRINGS = {("dataset", "name"), ("dataset", "cache_root"), ("sd", "source"), ("sd", "highways"), ("imagery", "source")}
+_STRINGS = {
+    ("dataset", "name"),
+    ("dataset", "cache_root"),
+    ("sd", "source"),
+    ("sd", "highways"),
+    ("imagery", "source"),
+    ("imagery", "register"),
+}
+REGISTER_MODES = ("off", "auto")
 
 
 def _check_keys(p: Path, data: dict) -> None:
@@ -184,6 +204,9 @@ def load_pipeline(path: str | Path) -> PipelineConfig:
     base = p.resolve().parent
 
     def rel(v: str) -> str:
+        if is_uri(v):  # s3:// or gs:// (storage/uri.py): checked here, kept as written
+            parse_uri(v, f"{p}")
+            return v
         if v.startswith(("http://", "https://", "overpass", "mapbox")) or v in (
             "simulated",
             PER_INPUT,
@@ -221,9 +244,9 @@ def load_pipeline(path: str | Path) -> PipelineConfig:
         raise InputFileError(p, f'[sd] source = "{PER_CITY}" needs an [sd.sources] table (one OSM file per city code)')
     try:
         sd = SDSettings(**{**sd_table, "source": rel(sd_table.get("source", "per-input"))})
-        im = ImagerySettings(
-            **{**data.get("imagery", {}), "source": rel(data.get("imagery", {}).get("source", "simulated"))}
-        )
+        im_table = dict(data.get("imagery", {}))
+        im_table["offsets_m"] = _offsets(p, im_table.get("offsets_m", {}))
+        im = ImagerySettings(**{**im_table, "source": rel(im_table.get("source", "simulated"))})
         out = data.get("output", {})
         smp = data.get("sampling", {})
         drive = _drive(p, smp["drive"]) if "drive" in smp else None
@@ -254,10 +277,39 @@ def load_pipeline(path: str | Path) -> PipelineConfig:
             f"{p}: [imagery] res_m_per_px must be > 0 and jpeg_quality in 1–100, got "
             f"{cfg.imagery.res_m_per_px} and {cfg.imagery.jpeg_quality}"
         )
+    if is_uri(cfg.cache_root):
+        raise ConfigError(
+            f"{p}: [dataset] cache_root = {cfg.cache_root!r}: the cache (tiles, SD clips, simulated imagery) must be a "
+            "local or shared folder; inputs (roots) and datasets (--out) may lie on s3:// or gs://"
+        )
+    if cfg.imagery.register not in REGISTER_MODES:
+        raise ConfigError(f"{p}: [imagery] register = {cfg.imagery.register!r}: use one of {REGISTER_MODES}")
     if cfg.imagery.max_tiles < 0:
         raise ConfigError(f"{p}: [imagery] max_tiles must be >= 0 (0 = no limit), got {cfg.imagery.max_tiles}")
     _check_zoom(p, cfg.imagery)
     return cfg
+
+
+def _offsets(p: Path, table: object) -> tuple[tuple[str, float, float], ...]:
+    """``[imagery] offsets_m = {ATX = [east m, north m], …}`` → ((city, east, north), …), sorted by city."""
+    example = "offsets_m = {ATX = [-1.55, -1.07]} (east, north metres: where the imagery shows a map point)"
+    if not isinstance(table, dict):
+        raise InputFileError(p, f"[imagery] offsets_m must be a table, e.g. {example}")
+    out = []
+    for code, pair in sorted(table.items()):
+        try:
+            city = code.upper() if code.upper() in (HDMAP_CITY, "SIM") else city_from_any(code).code
+        except UnknownCityError as exc:
+            raise InputFileError(p, f"[imagery] offsets_m: {exc} (or {HDMAP_CITY}, SIM)") from None
+        two = isinstance(pair, list) and len(pair) == 2
+        if not two or not all(_finite_number(v) for v in pair):
+            raise InputFileError(p, f"[imagery] offsets_m {code} must be [east m, north m], got {pair!r}; {example}")
+        out.append((city, float(pair[0]), float(pair[1])))
+    return tuple(out)
+
+
+def _finite_number(v: object) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
 
 
 def _drive(p: Path, table: object) -> DriveSamplingConfig:

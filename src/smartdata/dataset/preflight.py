@@ -1,6 +1,7 @@
 """Checks that stop a build before its first task, each with one error naming the file and the setting to fix.
 
-* every ``[inputs] roots`` entry exists and can be read (a missing root is a typo, not a skipped input);
+* every ``[inputs] roots`` entry exists and can be read (a missing root is a typo, not a skipped input; an
+  object-store root is listed once, so that credentials and endpoints are checked too);
 * the OSM files the SD settings name (``[sd] source`` as a file or folder, every ``[sd.sources]`` entry) exist,
   can be read and have an OSM header (a text file, an HTML page or a truncated download is caught here, not after
   planning);
@@ -19,12 +20,20 @@ import osmium
 
 from ..errors import ConfigError, InputFileError
 from ..sd.osm_file import is_osm_file
+from ..storage.object_path import ObjectPath
+from ..storage.uri import is_uri
 from .pipeline_config import DERIVED, PER_INPUT, PipelineConfig
 
 
 def check_before_work(cfg: PipelineConfig) -> None:
     where = cfg.source_file or "the pipeline"
     for root in cfg.roots:
+        if is_uri(root):  # one listing request: a typo, missing credentials or a wrong endpoint stop here
+            if not ObjectPath.parse(root, f"[inputs] roots in {where}").is_dir():
+                raise InputFileError(
+                    root, f"input root not found (no object under this prefix); fix [inputs] roots in {where}"
+                )
+            continue
         p = Path(root)
         if not p.exists():
             raise InputFileError(p, f"input root not found; fix [inputs] roots in {where}")

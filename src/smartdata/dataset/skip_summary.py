@@ -12,9 +12,9 @@ import json
 import re
 from collections import Counter
 from dataclasses import dataclass
-from pathlib import Path
 
-from ..atomic import atomic_write_text
+from ..storage.location import Location
+from ..storage.object_writes import write_text
 
 MAX_KINDS = 6
 EXAMPLE_CHARS = 160
@@ -51,7 +51,7 @@ def group_skips(skipped: list[dict]) -> list[SkipGroup]:
     return [SkipGroup(k, counts[k], example[k]) for k in kinds]
 
 
-def summary_lines(skipped: list[dict], skipped_file: Path | None, max_kinds: int = MAX_KINDS) -> list[str]:
+def summary_lines(skipped: list[dict], skipped_file: Location | None, max_kinds: int = MAX_KINDS) -> list[str]:
     """At most ``max_kinds + 3`` lines: one per kind (count × example), the rest counted, the file named."""
     if not skipped:
         return []
@@ -69,9 +69,9 @@ def summary_lines(skipped: list[dict], skipped_file: Path | None, max_kinds: int
     return lines
 
 
-def write_skipped_file(path: Path, skipped: list[dict]) -> None:
+def write_skipped_file(path: Location, skipped: list[dict]) -> None:
     """``skipped.jsonl`` (atomically); an earlier one is removed when nothing was skipped."""
     if not skipped:
         path.unlink(missing_ok=True)
         return
-    atomic_write_text(path, "".join(json.dumps(s, sort_keys=True) + "\n" for s in skipped))
+    write_text(path, "".join(json.dumps(s, sort_keys=True) + "\n" for s in skipped))

@@ -1,5 +1,5 @@
 """Which frames a split holds: reading a splits file (``smart dataset split`` writes it; default
-``<dataset>/splits.json``, a JSON object of split name → frame ids)."""
+``<dataset>/splits.json``, a JSON object of split name → frame ids; local or on an object store)."""
 
 from __future__ import annotations
 
@@ -7,13 +7,17 @@ import json
 from pathlib import Path
 
 from ..errors import ConfigError, InputFileError
+from ..storage.location import as_location
+from ..storage.object_path import ObjectPath
 
 
-def split_ids(dataset_dir: str | Path, split: str | None, splits_file: str | Path | None = None) -> set[str] | None:
+def split_ids(
+    dataset_dir: str | Path | ObjectPath, split: str | None, splits_file: str | Path | ObjectPath | None = None
+) -> set[str] | None:
     """The frame ids of ``split`` (None: every frame, returned as None)."""
     if split is None:
         return None
-    path = Path(splits_file) if splits_file else Path(dataset_dir) / "splits.json"
+    path = as_location(splits_file, "--splits") if splits_file else as_location(dataset_dir) / "splits.json"
     if not path.is_file():
         raise InputFileError(
             path,

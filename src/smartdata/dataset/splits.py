@@ -30,6 +30,7 @@ from pyproj import Geod, Transformer
 from ..errors import ConfigError, InputFileError
 from ..geometry.region import DEFAULT_REGION
 from ..hdmap.drive_frames import HDMAP_CITY
+from ..storage.location import as_location
 
 _GEOD = Geod(ellps="WGS84")
 _HEADING_STEP_M = 10.0
@@ -185,8 +186,9 @@ _COLUMNS = ["frame_id", "city", "city_x_m", "city_y_m", "city_heading_rad", "lat
 
 
 def footprints_from_path(path: str | Path) -> list[FrameFootprint]:
-    """Frames of a dataset folder (its shards) or of a frames JSON list (``smart av2 frames --json``)."""
-    p = Path(path)
+    """Frames of a dataset folder (its shards; local or ``s3://`` / ``gs://``) or of a frames JSON list (``smart av2
+    frames --json``)."""
+    p = as_location(path)
     if p.is_dir():
         from ..shards.reader import DatasetReader
 

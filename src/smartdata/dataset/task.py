@@ -23,7 +23,6 @@ from pathlib import Path
 
 import numpy as np
 
-from ..atomic import atomic_write_json
 from ..av2.frames import Frame, SamplingConfig, sample_frames
 from ..av2.hd_map import HDMap
 from ..av2.inputs import AV2Input
@@ -33,14 +32,20 @@ from ..geometry.region import DEFAULT_REGION
 from ..hdmap.derived_sd import derived_sd_roads
 from ..hdmap.detect import read_hd_map
 from ..hdmap.drive_frames import DriveSamplingConfig, sample_drive_frames
+from ..orthophoto.mosaic import is_orthophoto_source, open_orthophoto
 from ..raster.bev_grid import BEVGrid
+from ..raster.ego_geodesy import ego_to_lonlat
+from ..raster.orthophoto_crop import OrthophotoCropper
 from ..raster.satellite_crop import SatelliteCropper, encode_rgb_jpeg
+from ..registration.marking_correlation import ego_shift_m
 from ..sd.attributes import highway_filter
 from ..sd.osm_file import is_osm_file, read_osm_file
 from ..sd.regional_index import RegionalSDIndex
 from ..sd.source import load_roads_for_points
 from ..shards.writer import file_sha256, write_shard
 from ..sim import SIMULATED_LABEL
+from ..storage.location import as_location, local_copy
+from ..storage.object_writes import write_json
 from ..tiles.provider import open_tile_provider
 from ..tiles.redact import redact_text
 from .inputs import BuildInput, HDMapInput, input_key
@@ -62,6 +67,7 @@ class ImageryPlan:
     spec_by_input: dict[str, str] = field(default_factory=dict)  # HD-map input key → its own rendered tiles
     label_by_input: dict[str, str] = field(default_factory=dict)
     tile_failures: dict[str, str] = field(default_factory=dict)  # "z/x/y" → what the server answered in prefetch
+    offset_by_city: dict[str, tuple[float, float]] = field(default_factory=dict)  # crops cut registered (e, n m)
 
     def for_city(self, city: str) -> tuple[str, str]:
         return self.spec_by_city.get(city, self.default_spec), self.label_by_city.get(city, self.default_label)
@@ -123,12 +129,12 @@ def _sd_index(cfg: PipelineConfig, item: BuildInput | None, frames: list[Frame],
             raise NoSDSource(sd.reason_by_city.get(city, f"no SD extract was prepared for city {city}"))
         key = ("file", sd.path_by_city[city])
     elif src == "per-input" and isinstance(item, AV2Input):  # an HD map was refused above
-        files = sorted(p for p in item.folder.iterdir() if p.is_file() and is_osm_file(p))
+        files = sorted(p for p in item.folder.iterdir() if is_osm_file(p.name) and p.is_file())
         if not files:
             raise SmartDataError(
                 f"{item.folder}: no OSM file (*.osm, *.osm.pbf) in the input folder (sd.source = per-input)"
             )
-        key = ("file", str(files[0]))
+        key = ("file", str(local_copy(files[0], cfg.cache_root)))  # osmium reads local files: objects are copied
     elif src.startswith("overpass") or not frames:
         key = None
     else:
@@ -151,11 +157,15 @@ def _sd_index(cfg: PipelineConfig, item: BuildInput | None, frames: list[Frame],
     return RegionalSDIndex(roads, highway_filter(cfg.sd.highways))
 
 
-def _cropper(cfg: PipelineConfig, spec: str) -> SatelliteCropper:
+def _cropper(cfg: PipelineConfig, spec: str) -> SatelliteCropper | OrthophotoCropper:
     key = ("sat", spec)
     if key not in _WORKER:
-        provider = open_tile_provider(spec, cfg.cache_root, cache_only=True)
-        _WORKER[key] = SatelliteCropper(provider, cfg.imagery.zoom, BEVGrid(cfg.imagery.res_m_per_px))
+        grid = BEVGrid(cfg.imagery.res_m_per_px)
+        if is_orthophoto_source(spec):  # a georeferenced image or folder of them: no tiles, the image's own pixels
+            _WORKER[key] = OrthophotoCropper(open_orthophoto(spec), grid)
+        else:
+            provider = open_tile_provider(spec, cfg.cache_root, cache_only=True)
+            _WORKER[key] = SatelliteCropper(provider, cfg.imagery.zoom, grid)
     return _WORKER[key]
 
 
@@ -228,8 +238,9 @@ def _rows(
             skipped.append({"input": key, "frame_id": f.frame_id, "reason": reason})
             continue
         spec, label = imagery.for_input(key, f.city)
+        offset = imagery.offset_by_city.get(f.city, (0.0, 0.0))
         try:
-            rgb = _cropper(cfg, spec).crop(f.lat_deg, f.lon_deg, f.heading_enu_rad)
+            rgb = _cropper(cfg, spec).crop(*registered_pose(f, offset))
         except SmartDataError as exc:
             if strict:
                 raise
@@ -269,9 +280,22 @@ def _rows(
                 "simulated": imagery.simulated or sd_simulated,
                 "map_source": map_source,
                 "sd_source": _sd_label(index.source),
+                "sat_offset_east_m": offset[0],
+                "sat_offset_north_m": offset[1],
             }
         )
     return rows
+
+
+def registered_pose(f: Frame, offset_m: tuple[float, float]) -> tuple[float, float, float]:
+    """(lat, lon, ENU heading) to cut ``f``'s crop at so that it shows the imagery registered to the map: the pose
+    moved by the ego shift R(−yaw)·o of the area's offset o (``[imagery] register`` / ``offsets_m``); the crop's
+    affine is then fitted through the moved control points, exactly (no resampling of a cut crop)."""
+    if offset_m == (0.0, 0.0):
+        return f.lat_deg, f.lon_deg, f.heading_enu_rad
+    dx, dy = ego_shift_m(offset_m[0], offset_m[1], f.city_heading_rad)
+    lon, lat = ego_to_lonlat(dx, dy, f.lat_deg, f.lon_deg, f.heading_enu_rad)
+    return float(lat[0]), float(lon[0]), f.heading_enu_rad
 
 
 def _sd_label(source: str) -> str:
@@ -282,7 +306,7 @@ def _sd_label(source: str) -> str:
 
 def run_task(spec: TaskSpec) -> dict:
     """Build, write the shard atomically, then record the task as done (in that order)."""
-    out = Path(spec.out_dir)
+    out = as_location(spec.out_dir)
     skipped: list[dict] = []
     rows: list[dict] = []
     hd_maps: list[dict] = []
@@ -311,5 +335,5 @@ def run_task(spec: TaskSpec) -> dict:
         round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0, 1),
         hd_maps,
     )
-    atomic_write_json(out / "_progress" / f"task-{spec.task_id:05d}.json", record.to_json())
+    write_json(out / "_progress" / f"task-{spec.task_id:05d}.json", record.to_json())
     return record.to_json()

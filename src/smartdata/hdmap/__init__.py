@@ -1,4 +1,5 @@
-"""Geo-referenced HD maps beside AV2: Lanelet2, OpenDRIVE and Apollo maps as AV2 lane-segment maps.
+"""Geo-referenced HD maps beside AV2: Lanelet2, OpenDRIVE, Apollo and lane-graph GeoJSON maps as AV2 lane-segment
+maps.
 
 Public API (for the dataset build):
 

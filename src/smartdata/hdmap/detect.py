@@ -1,7 +1,10 @@
-"""Open any supported HD map by its content: Lanelet2 (OSM XML), OpenDRIVE (XML) or Apollo (protobuf).
+"""Open any supported HD map by its content: Lanelet2 (OSM XML), OpenDRIVE (XML), Apollo (protobuf) or a
+lane-graph GeoJSON.
 
 - XML whose root element is ``<osm>`` → Lanelet2 (the reader then requires lanelet relations);
   ``<OpenDRIVE>`` → OpenDRIVE. Any other XML root is an error.
+- JSON (the bytes start with ``{``) naming a ``"FeatureCollection"`` → lane-graph GeoJSON (``lane_geojson.py``;
+  the reader then requires directed LineString lanes with ids and successors). Other JSON is an error.
 - Anything else is tried as an Apollo ``Map`` message: it must parse and carry a header and lanes.
 - Everything else is one :class:`HDMapError` naming the file and what it is not.
 
@@ -19,13 +22,15 @@ from google.protobuf.message import DecodeError
 from ..errors import SmartDataError
 from .apollo import looks_like_apollo_map, parse_apollo_map, read_apollo
 from .errors import HDMapError
+from .lane_geojson import read_lane_geojson
 from .lane_map import LaneMap
 from .lanelet2 import read_lanelet2
 from .opendrive import read_opendrive
 
-FORMATS = ("lanelet2", "opendrive", "apollo")
+FORMATS = ("lanelet2", "opendrive", "apollo", "geojson")
 _XML_ROOT = re.compile(rb"<(?![?!])([A-Za-z_][\w.:-]*)")
 _HEAD_BYTES = 65536
+_GEOJSON_COLLECTION = re.compile(rb'"type"\s*:\s*"FeatureCollection"')
 
 
 def xml_root_tag(data: bytes) -> str | None:
@@ -39,9 +44,14 @@ def xml_root_tag(data: bytes) -> str | None:
 
 
 def detect_format(path: str | Path, data: bytes) -> str:
-    """ "lanelet2", "opendrive" or "apollo" from the file's bytes (HDMapError for anything else)."""
+    """ "lanelet2", "opendrive", "apollo" or "geojson" from the file's bytes (HDMapError for anything else)."""
     if not data:
         raise HDMapError(path, "the map file is empty")
+    head = data[:_HEAD_BYTES].lstrip(b"\xef\xbb\xbf").lstrip()
+    if head.startswith(b"{"):
+        if _GEOJSON_COLLECTION.search(head):
+            return "geojson"
+        raise HDMapError(path, "a JSON file that is not a GeoJSON FeatureCollection of lanes (lane-graph GeoJSON)")
     root = xml_root_tag(data)
     if root == "osm":
         return "lanelet2"
@@ -57,7 +67,9 @@ def detect_format(path: str | Path, data: bytes) -> str:
     except (DecodeError, RuntimeError, ValueError):
         pass
     raise HDMapError(
-        path, "not an HD map: neither Lanelet2 / OpenDRIVE XML nor an Apollo protobuf Map with a header and lanes"
+        path,
+        "not an HD map: neither Lanelet2 / OpenDRIVE XML, an Apollo protobuf Map with a header and lanes, nor a "
+        "lane-graph GeoJSON",
     )
 
 
@@ -71,7 +83,12 @@ def read_hd_map(path: str | Path) -> LaneMap:
     except OSError as exc:
         raise HDMapError(p, f"cannot read the map ({exc.strerror})") from None
     fmt = detect_format(p, data)
-    reader = {"lanelet2": read_lanelet2, "opendrive": read_opendrive, "apollo": read_apollo}[fmt]
+    reader = {
+        "lanelet2": read_lanelet2,
+        "opendrive": read_opendrive,
+        "apollo": read_apollo,
+        "geojson": read_lane_geojson,
+    }[fmt]
     return reader(p, data)
 
 

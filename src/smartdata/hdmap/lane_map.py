@@ -77,7 +77,7 @@ class LaneMap:
     """An HD map of any format in the AV2 lane-segment representation, with its georeference."""
 
     path: str
-    format: str  # "lanelet2", "opendrive" or "apollo"
+    format: str  # "lanelet2", "opendrive", "apollo" or "geojson"
     hd_map: HDMap  # local frame, metres: pass it to lane_graph_for_frame / build_chains
     georef: MapGeoref
     native_ids: dict[int, str]  # integer lane id → the map's own id

@@ -6,7 +6,8 @@ For a pose (lat, lon, ENU heading) and a ``BEVGrid``:
    global web-mercator pixels at the zoom (exact formulas of ``tile_math``);
 2. one affine map (least squares through the control points) from output pixel indices to mosaic
    pixel coordinates. Grid convergence and the cos(lat) scale of web mercator are in it by construction;
-   the residual of the affine fit over 100 m is far below a millimetre;
+   the residual of the affine fit over 100 m is far below a millimetre (``crop_affine.py``: the same fit
+   and warp cut the crops of georeferenced images, ``orthophoto_crop.py``);
 3. the tiles covering the rotated region are decoded (an LRU keeps recent ones, so consecutive frames
    of a log decode each tile once), stitched, and warped once with OpenCV (inverse map).
 
@@ -29,6 +30,7 @@ from ..tiles.image_check import decode_tile
 from ..tiles.provider import TileProvider
 from ..tiles.tile_math import TileId, lonlat_to_global_px, tiles_for_px_box
 from .bev_grid import BEVGrid
+from .crop_affine import fit_affine_dst_to_src, warp_to_grid
 from .ego_geodesy import ego_to_lonlat
 
 
@@ -67,9 +69,6 @@ class SatelliteCropper:
         self.grid = grid or BEVGrid()
         self.interpolation = interpolation
         self.lru = DecodedTileLRU(lru_tiles)
-        h, w = self.grid.height_px, self.grid.width_px
-        rr, cc = np.meshgrid([0.0, (h - 1) / 2, h - 1], [0.0, (w - 1) / 2, w - 1], indexing="ij")
-        self._ctrl_rc = np.stack([rr.ravel(), cc.ravel()], axis=1)  # [9, 2]
         reg = self.grid.region
         self._corners = np.array(reg.corners_xy())
 
@@ -97,11 +96,10 @@ class SatelliteCropper:
 
     def affine_dst_to_global(self, lat_deg: float, lon_deg: float, heading_enu_rad: float) -> np.ndarray:
         """``[2, 3]``: output pixel index (c, r, 1) → global pixel coordinate (X, Y) of its centre."""
-        x, y = self.grid.pixel_to_ego(self._ctrl_rc[:, 0], self._ctrl_rc[:, 1])
-        gx, gy = self._global_px(x, y, lat_deg, lon_deg, heading_enu_rad)
-        design = np.stack([self._ctrl_rc[:, 1], self._ctrl_rc[:, 0], np.ones(len(x))], axis=1)
-        coef, *_ = np.linalg.lstsq(design, np.stack([gx, gy], axis=1), rcond=None)
-        return coef.T
+        return fit_affine_dst_to_src(self.grid, self._lonlat_to_global_px, lat_deg, lon_deg, heading_enu_rad)
+
+    def _lonlat_to_global_px(self, lon: np.ndarray, lat: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return lonlat_to_global_px(lon, lat, self.zoom, self.provider.tile_size_px)
 
     def crop(self, lat_deg: float, lon_deg: float, heading_enu_rad: float) -> np.ndarray:
         """RGB ``[H, W, 3]`` uint8 in the BEV convention."""
@@ -114,15 +112,7 @@ class SatelliteCropper:
             i, j = ys.index(k.y), xs.index(k.x)
             mosaic[i * t : (i + 1) * t, j * t : (j + 1) * t] = self.lru.get(k, self._decode)
         m = self.affine_dst_to_global(lat_deg, lon_deg, heading_enu_rad)
-        m[0, 2] -= xs[0] * t + 0.5
-        m[1, 2] -= ys[0] * t + 0.5
-        return cv2.warpAffine(
-            mosaic,
-            m,
-            (self.grid.width_px, self.grid.height_px),
-            flags=self.interpolation | cv2.WARP_INVERSE_MAP,
-            borderMode=cv2.BORDER_REPLICATE,
-        )
+        return warp_to_grid(mosaic, m, (xs[0] * t, ys[0] * t), self.grid, self.interpolation)
 
 
 def write_rgb_png(path: str | Path, rgb: np.ndarray) -> None:

@@ -152,10 +152,11 @@ def prepare_route_rows(
         imagery = _sim_imagery(cfg, inputs, plan, console)
     else:
         size = plan_request(cfg).tile_size_px
-        planner = SatelliteCropper(TileProvider("plan", "plan", size, "", _no_read), cfg.imagery.zoom,
-                                   BEVGrid(cfg.imagery.res_m_per_px))  # fmt: skip
-        for f in frames:
-            plan.tiles.update(planner.tiles_for(f.lat_deg, f.lon_deg, f.heading_enu_rad))
+        if size:  # 0: a georeferenced image (orthophoto), cut directly, no tiles to plan
+            planner = SatelliteCropper(TileProvider("plan", "plan", size, "", _no_read), cfg.imagery.zoom,
+                                       BEVGrid(cfg.imagery.res_m_per_px))  # fmt: skip
+            for f in frames:
+                plan.tiles.update(planner.tiles_for(f.lat_deg, f.lon_deg, f.heading_enu_rad))
         report = make_plan_report(cfg, len(inputs), plan)
         if report.tiles_to_fetch or report.over_max_tiles:
             print_plan(report, console)

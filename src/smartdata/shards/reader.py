@@ -1,4 +1,5 @@
-"""Reading a dataset folder: the manifest, streaming rows shard by shard, row group by row group."""
+"""Reading a dataset folder (a local path or an ``s3://`` / ``gs://`` URI): the manifest, streaming rows shard by
+shard, row group by row group."""
 
 from __future__ import annotations
 
@@ -7,16 +8,17 @@ from pathlib import Path
 from typing import Iterator
 
 import pyarrow as pa
-import pyarrow.parquet as pq
 
 from ..errors import InputFileError
+from ..storage.location import Location, as_location, open_parquet
+from ..storage.object_path import ObjectPath
 
 MANIFEST = "manifest.json"
 
 
 class DatasetReader:
-    def __init__(self, folder: str | Path) -> None:
-        self.folder = Path(folder)
+    def __init__(self, folder: str | Path | ObjectPath) -> None:
+        self.folder = as_location(folder, "the dataset folder")
         path = self.folder / MANIFEST
         if not path.is_file():
             raise InputFileError(path, "no manifest.json: not a dataset folder (build one with `smart dataset build`)")
@@ -26,7 +28,7 @@ class DatasetReader:
             raise InputFileError(path, f"malformed manifest ({exc})") from None
 
     @property
-    def shard_paths(self) -> list[Path]:
+    def shard_paths(self) -> list[Location]:
         return [self.folder / s["path"] for s in self.manifest.get("shards", [])]
 
     def iter_rows(self, columns: list[str] | None = None, frame_ids: set[str] | None = None) -> Iterator[dict]:
@@ -46,13 +48,13 @@ class DatasetReader:
         return [r["frame_id"] for r in self.iter_rows(columns=["frame_id"])]
 
 
-def _row_groups(shard: Path, columns: list[str] | None) -> Iterator[tuple[int, pa.Table]]:
+def _row_groups(shard: Location, columns: list[str] | None) -> Iterator[tuple[int, pa.Table]]:
     """(group number, table) for every row group of ``shard``; a missing, truncated or foreign file is one error
     naming the shard (pyarrow's own errors name neither the file nor what to do)."""
     if not shard.is_file():
         raise InputFileError(shard, "shard listed in manifest.json is missing; rebuild the dataset")
     try:
-        pf = pq.ParquetFile(shard)
+        pf = open_parquet(shard)
         for g in range(pf.num_row_groups):
             yield g, pf.read_row_group(g, columns=columns)
     except (OSError, ValueError, KeyError) as exc:  # pyarrow.ArrowInvalid is a ValueError

@@ -14,7 +14,9 @@
 Extra columns: timestep (int16, −1 for sensor logs), sat_res_m_per_px (float32), sd_way_id (list<int64>),
 sd_road_class (list<string>), simulated (bool: imagery or SD roads made by the project, not real),
 map_source (string: where the lanes came from, ``av2:sha256:<hex>`` or ``<lanelet2|opendrive|apollo>:sha256:<hex>``
-of the map file), sd_source (string: the SD source's label, or its file name).
+of the map file), sd_source (string: the SD source's label, or its file name), sat_offset_east_m /
+sat_offset_north_m (float64: the imagery offset the build cut the crop with, ``[imagery] register`` / ``offsets_m``;
+0 when none; shards of earlier versions lack them and read as 0).
 """
 
 from __future__ import annotations
@@ -56,6 +58,8 @@ EXTRA_FIELDS: list[pa.Field] = [
     pa.field("simulated", pa.bool_()),
     pa.field("map_source", pa.string()),
     pa.field("sd_source", pa.string()),
+    pa.field("sat_offset_east_m", pa.float64()),
+    pa.field("sat_offset_north_m", pa.float64()),
 ]
 SCHEMA = pa.schema(CORE_FIELDS + EXTRA_FIELDS, metadata={"smart.schema_version": str(SCHEMA_VERSION)})
 CORE_COLUMNS = [f.name for f in CORE_FIELDS]

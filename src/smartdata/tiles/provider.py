@@ -2,7 +2,8 @@
 
 SOURCE is ``mapbox`` (``mapbox[:tileset][@2x]``), an XYZ URL template (``http…{z}/{x}/{y}…``), an
 ``.mbtiles`` file or a tile folder. HTTP sources go through ``TileFetcher`` and ``TileCache``; local
-sources are read directly.
+sources are read directly. A georeferenced image or a folder of them (``smartdata/orthophoto``) is an imagery
+source without tiles: ``raster/orthophoto_crop.py`` cuts its crops.
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ from pathlib import Path
 from typing import Any, Callable, Iterable
 
 from ..errors import ConfigError, InputFileError
+from ..orthophoto.mosaic import is_orthophoto_source, open_orthophoto
 from ..retry_policy import RetryPolicy
 from .cache import TileCache
 from .http_fetcher import FetchReport, TileFetcher
@@ -51,7 +53,11 @@ def _mapbox_parts(spec: str) -> tuple[str, bool]:
 
 
 def tile_layout(spec: str, tile_size_px: int | None = None) -> TileLayout:
-    """The layout of a network source (needs no token); local sources are opened."""
+    """The layout of a network source (needs no token); local sources are opened. An orthophoto (a georeferenced
+    image or folder of them, ``smartdata/orthophoto``) has no tiles: size 0, nothing to plan or fetch."""
+    if is_orthophoto_source(spec):
+        mosaic = open_orthophoto(spec)  # checks the world files / GeoTIFF tags before any planning
+        return TileLayout(f"orthophoto-{Path(spec).name}", mosaic.images[0].path.suffix.lstrip(".").lower(), 0, False)
     if spec == "mapbox" or spec.startswith("mapbox:") or spec.startswith("mapbox@"):
         tileset, hires = _mapbox_parts(spec)
         return TileLayout(mapbox_cache_name(tileset, hires), "jpg", 512 if hires else 256, True)
@@ -83,12 +89,19 @@ def open_tile_provider(
         if p.suffix == ".mbtiles":
             src = MBTilesSource(p, tile_size_px or 256)
             return TileProvider(src.name, f"mbtiles:{p.name}", src.tile_size_px, src.ext, src.read)
+        if is_orthophoto_source(spec):
+            raise ConfigError(
+                f"{spec} is a georeferenced image (or a folder of them), not a tile source: crops are cut from it "
+                "directly ([imagery] source, smart sat crop --source); it serves no XYZ tiles"
+            )
         if p.is_dir():
             folder = FolderSource(p, tile_size_px or 256)
             return TileProvider(folder.name, f"folder:{p.name}", folder.tile_size_px, folder.ext, folder.read)
         if not p.exists() and ("{z}" not in spec):
             raise InputFileError(
-                p, "tile source not found: give mapbox, an http(s) XYZ template, an .mbtiles file or a tile folder"
+                p,
+                "tile source not found: give mapbox, an http(s) XYZ template, an .mbtiles file, a tile folder or a "
+                "georeferenced image (world file + .prj, GeoTIFF) or folder of them",
             )
         raise ConfigError(
             f"unknown tile source {spec!r}: give mapbox, an http(s) XYZ template, an .mbtiles file or a tile folder"

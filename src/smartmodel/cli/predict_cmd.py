@@ -24,7 +24,7 @@ if TYPE_CHECKING:  # rich, torch and the model are imported by the commands that
 
 def predict_cmd(
     ckpt: Path = typer.Argument(..., help="Checkpoint (.pt) or run folder."),
-    data: Path = typer.Option(..., "--data"),
+    data: str = typer.Option(..., "--data", help="Dataset folder or s3:// / gs:// URI."),
     out: Path = typer.Option(
         ...,
         "--out",
@@ -32,7 +32,7 @@ def predict_cmd(
         ".pkl (the official OpenLane-V2 submission).",
     ),
     split: Optional[str] = typer.Option(None, "--split"),
-    splits: Optional[Path] = typer.Option(None, "--splits"),
+    splits: Optional[str] = typer.Option(None, "--splits"),
     batch_size: Optional[int] = typer.Option(
         None, "--batch-size", min=1, help="Default: the run's [predict] batch_size."
     ),
@@ -60,7 +60,7 @@ def predict_cmd(
     trace_axis: Optional[bool] = typer.Option(
         None,
         "--trace-axis/--no-trace-axis",
-        help="Trace the satellite proposals along the direction field's axis (default: the model's [model] "
+        help="Trace the satellite proposals along the direction map's axis (default: the model's [model] "
         "trace_axis; only for runs with sat_proposals).",
     ),
     device: Optional[str] = DEVICE,
@@ -174,7 +174,7 @@ class _bar:
 
 def show_pred_cmd(
     pred: Path = typer.Argument(..., help="Predictions JSON."),
-    data: Path = typer.Option(..., "--data"),
+    data: str = typer.Option(..., "--data", help="Dataset folder or s3:// / gs:// URI."),
     frame_id: str = typer.Option(..., "--frame-id"),
     out: Path = typer.Option(..., "--out"),
     min_score: float = typer.Option(

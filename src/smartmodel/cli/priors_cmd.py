@@ -16,10 +16,10 @@ app = typer.Typer(help="Prior features for online models.", no_args_is_help=True
 @app.command("export")
 def priors_export_cmd(
     ckpt: Path = typer.Argument(...),
-    data: Path = typer.Option(..., "--data"),
+    data: str = typer.Option(..., "--data", help="Dataset folder or s3:// / gs:// URI."),
     out: Path = typer.Option(..., "--out"),
     split: Optional[str] = typer.Option(None, "--split"),
-    splits: Optional[Path] = typer.Option(None, "--splits"),
+    splits: Optional[str] = typer.Option(None, "--splits"),
     device: Optional[str] = DEVICE,
     workers: Optional[int] = WORKERS,
 ) -> None:

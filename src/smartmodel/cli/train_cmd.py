@@ -12,7 +12,9 @@ from .options import DEVICE, PRECISION, WORKERS
 
 def train_cmd(
     pipeline: Path = typer.Argument(..., help="Training TOML (pipelines/train_tiny.toml)."),
-    data: Path = typer.Option(..., "--data", help="Dataset folder (with splits.json for train/val splits)."),
+    data: str = typer.Option(
+        ..., "--data", help="Dataset folder or s3:// / gs:// URI (with splits.json for train/val splits)."
+    ),
     out: Optional[Path] = typer.Option(None, "--out", help="Run folder (default runs/<pipeline name>)."),
     max_steps: Optional[int] = typer.Option(None, "--max-steps", min=1),
     max_minutes: Optional[float] = typer.Option(
@@ -21,7 +23,7 @@ def train_cmd(
     seed: Optional[int] = typer.Option(None, "--seed", min=0, help="The run's [train] seed (weights, batch order)."),
     resume: bool = typer.Option(False, "--resume", help="Continue the run in --out from its last.pt."),
     overwrite: bool = typer.Option(False, "--overwrite", help="Start the run in --out over (deletes only run files)."),
-    splits: Optional[Path] = typer.Option(None, "--splits"),
+    splits: Optional[str] = typer.Option(None, "--splits"),
     modality: Optional[str] = typer.Option(None, "--modality", help="Override the model's modality: both, sd or sat."),
     device: Optional[str] = DEVICE,
     precision: Optional[str] = PRECISION,
@@ -50,9 +52,9 @@ def train_cmd(
 
 def calibrate_cmd(
     ckpt: Path = typer.Argument(..., help="Run folder (the calibration is written next to its checkpoints)."),
-    data: Path = typer.Option(..., "--data"),
+    data: str = typer.Option(..., "--data", help="Dataset folder or s3:// / gs:// URI."),
     split: str = typer.Option("train", "--split", help="A training split (evaluation frames would leak)."),
-    splits: Optional[Path] = typer.Option(None, "--splits"),
+    splits: Optional[str] = typer.Option(None, "--splits"),
     frames: int = typer.Option(400, "--frames", min=1, help="Frames to use, spread evenly over the split."),
     device: Optional[str] = DEVICE,
     precision: Optional[str] = PRECISION,

@@ -75,7 +75,9 @@ class ShuffledPlan:
             gs.append(win_groups[order])
             rs.append(win_rows[order])
         layout = _EpochLayout(steps, np.concatenate(gs), np.concatenate(rs))
-        self._cache = {epoch: layout}  # one epoch at a time: memory stays at one rank's share of the index
+        # this epoch and its neighbours only (read-ahead looks a few steps past an epoch's end): memory stays at a
+        # few times one rank's share of the index
+        self._cache = {**{e: v for e, v in self._cache.items() if abs(e - epoch) == 1}, epoch: layout}
         return layout
 
     def epoch_of(self, step: int) -> tuple[int, int]:

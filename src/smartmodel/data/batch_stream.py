@@ -5,7 +5,9 @@ range of steps of a plan (``batch_plans``). Data-loader worker w of n makes the 
 ``start + w, start + w + n, …``, and the DataLoader hands them out round-robin, so the order (and every batch)
 is the same with 0, 1 or 8 workers. A worker reads a row group once (only the columns the model needs) and keeps
 the last ``cache_groups`` of them: memory is bounded by ``workers × cache_groups`` row groups, not by the number
-of frames. JPEG decoding, SD encoding and the SD proposals all run in the workers.
+of frames. JPEG decoding, SD encoding and the SD proposals all run in the workers. Shards on an object store are
+read ahead: while a worker decodes step k, ``READ_AHEAD_THREADS`` threads fetch the row groups of its next
+``READ_AHEAD_STEPS`` steps (``row_group_reader.py``); the batches are the same as from a local copy.
 """
 
 from __future__ import annotations
@@ -15,18 +17,21 @@ import os
 import sys
 from collections import OrderedDict
 from collections.abc import Iterator
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import pyarrow.parquet as pq
 import torch
 from torch.utils.data import DataLoader, IterableDataset, get_worker_info
 
+from smartdata.registration.crop_correction import CropCorrection
+from smartdata.storage.object_path import ObjectPath
+
 from ..errors import DataError
 from .contracts import StepBatch
-from .imagery_registration import offsets_by_city
+from .imagery_registration import crop_correction
+from .row_group_reader import RowGroupReader
 from .samples import COLUMNS, collate, encode_row, rotate_180
 from .shard_index import RowGroupIndex, RowRef
 
@@ -41,13 +46,22 @@ class EncodeSettings:
     max_polylines: int
     num_points: int = 11
     dense_hw: tuple[int, int] | None = None  # grid of the dense lane targets (None: the model has no dense heads)
-    image_offsets_m: tuple = ()  # ((city, east m, north m), …): crops registered to the HD map first
+    correction: CropCorrection = field(default_factory=CropCorrection)  # crops moved onto the HD map first
 
     @classmethod
-    def for_model(cls, mcfg: ModelConfig) -> EncodeSettings:
+    def for_model(cls, mcfg: ModelConfig, data_dir: str | Path | None = None) -> EncodeSettings:
+        """The model's input sizes, and the imagery correction of the dataset ``data_dir`` (``crop_correction``)."""
         return cls(
-            (mcfg.image_h, mcfg.image_w), mcfg.sd_max_polylines, mcfg.num_points, mcfg.dense_hw, mcfg.imagery_offsets_m
+            (mcfg.image_h, mcfg.image_w),
+            mcfg.sd_max_polylines,
+            mcfg.num_points,
+            mcfg.dense_hw,
+            crop_correction(mcfg, data_dir),
         )
+
+
+READ_AHEAD_STEPS = 2  # steps of a worker whose row groups are fetched ahead (shards on an object store)
+READ_AHEAD_THREADS = 4
 
 
 class BatchStream(IterableDataset):
@@ -57,6 +71,7 @@ class BatchStream(IterableDataset):
         plan: ShuffledPlan | SequentialPlan,
         steps: range,
         encode: EncodeSettings,
+        *,
         rot180_prob: float = 0.0,
         seed: int = 0,
         rank: int = 0,
@@ -65,39 +80,25 @@ class BatchStream(IterableDataset):
     ) -> None:
         super().__init__()
         self.index, self.plan, self.steps, self.encode = index, plan, steps, encode
-        self.image_offsets = offsets_by_city(encode.image_offsets_m)  # {city: (east m, north m)}
         self.rot180_prob, self.seed, self.rank, self.cache_groups = rot180_prob, seed, rank, cache_groups
         self.cache_samples = cache_samples  # encoded samples kept per worker (runs that cycle over a few frames)
 
     def __len__(self) -> int:
         return len(self.steps)
 
-    def _rows(self, refs: list[RowRef], cache: OrderedDict) -> list[dict]:
-        out = []
-        for ref in refs:
-            table = cache.get(ref.group)
-            if table is None:
-                g = self.index.groups[ref.group]
-                try:
-                    table = pq.ParquetFile(g.shard).read_row_group(g.group, columns=COLUMNS)
-                except (OSError, ValueError) as exc:
-                    raise DataError(
-                        f"{g.shard}: row group {g.group} cannot be read ({type(exc).__name__}: {exc}); "
-                        "rebuild the dataset"
-                    ) from None
-                cache[ref.group] = table
-                while len(cache) > self.cache_groups:
-                    cache.popitem(last=False)
-            else:
-                cache.move_to_end(ref.group)
-            out.append(table.slice(ref.row, 1).to_pylist()[0])
-        return out
+    def reader(self) -> RowGroupReader:
+        """A worker's row groups: its LRU of ``cache_groups``, read ahead when the shards lie on an object store."""
+        remote = isinstance(self.index.data_dir, ObjectPath)
+        return RowGroupReader(self.index, COLUMNS, self.cache_groups, READ_AHEAD_THREADS if remote else 0)
 
-    def batch_at(self, step: int, cache: OrderedDict | None = None, encoded: OrderedDict | None = None) -> StepBatch:
+    def _rows(self, refs: list[RowRef], reader: RowGroupReader) -> list[dict]:
+        return [reader.get(ref.group).slice(ref.row, 1).to_pylist()[0] for ref in refs]
+
+    def batch_at(self, step: int, cache: RowGroupReader | None = None, encoded: OrderedDict | None = None) -> StepBatch:
         refs = self.plan.batch(step)
         encoded = OrderedDict() if encoded is None else encoded
         todo = [r for r in refs if r not in encoded]
-        rows = dict(zip(todo, self._rows(todo, OrderedDict() if cache is None else cache)))
+        rows = dict(zip(todo, self._rows(todo, self.reader() if cache is None else cache)))
         samples = []
         for ref in refs:
             if ref in encoded:
@@ -112,7 +113,7 @@ class BatchStream(IterableDataset):
                     enc.max_polylines,
                     enc.num_points,
                     enc.dense_hw,
-                    self.image_offsets,
+                    enc.correction,
                 )
             except DataError as exc:
                 raise DataError(f"{self.index.groups[ref.group].shard}: {exc}") from None
@@ -129,10 +130,18 @@ class BatchStream(IterableDataset):
     def __iter__(self) -> Iterator[StepBatch]:
         info = get_worker_info()
         wid, nw = (info.id, info.num_workers) if info else (0, 1)
-        cache: OrderedDict = OrderedDict()
+        reader = self.reader()
         encoded: OrderedDict = OrderedDict()
-        for step in self.steps[wid::nw]:
-            yield self.batch_at(step, cache, encoded)
+        mine = self.steps[wid::nw]
+        try:
+            for k, step in enumerate(mine):
+                if reader.threads:  # this step's groups first, then those of the next READ_AHEAD_STEPS steps
+                    first = k if k == 0 else k + READ_AHEAD_STEPS
+                    coming = mine[first : k + 1 + READ_AHEAD_STEPS]
+                    reader.prefetch(ref.group for s in coming for ref in self.plan.batch(s))
+                yield self.batch_at(step, reader, encoded)
+        finally:
+            reader.close()
 
 
 def _worker_init(_: int) -> None:
@@ -215,6 +224,6 @@ def inference_loader(
 
     index = RowGroupIndex.build(data_dir, split, splits_file, frame_ids)
     plan = SequentialPlan(index, batch_size, limit)
-    stream = BatchStream(index, plan, range(plan.num_batches), EncodeSettings.for_model(mcfg))
+    stream = BatchStream(index, plan, range(plan.num_batches), EncodeSettings.for_model(mcfg, data_dir))
     workers = min(default_workers(), 2) if workers is None else workers
     return make_loader(stream, workers, prefetch, pin_memory), plan.num_rows

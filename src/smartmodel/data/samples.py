@@ -13,6 +13,7 @@ import cv2
 import numpy as np
 import torch
 
+from smartdata.registration.crop_correction import CropCorrection
 from smartdata.sd.attributes import road_class_index
 from smartdata.sd.baseline import sd_baseline_lanes
 from smartdata.sd.encoding import attribute_vector, encode_sd
@@ -20,7 +21,6 @@ from smartdata.sd.encoding import attribute_vector, encode_sd
 from .contracts import BATCH_TENSOR_KEYS, Batch, DenseTarget, ProposalSlots, Sample, Target
 from .crop_jpeg import decode_jpeg
 from .dense_targets import rasterise_lanes, rotate_dense_180
-from .imagery_registration import register_crop
 from .point_norm import HALF_EXTENT_M, normalise_points
 from .proposal_slots import proposal_slots
 
@@ -41,15 +41,16 @@ COLUMNS = [
     "lane_succ",
     "city_heading_rad",  # imagery registration (``imagery_registration``)
     "sat_res_m_per_px",
+    "sat_source",
 ]
 
 
-def decode_image(row: dict, image_hw: tuple[int, int], image_offsets: dict | None = None) -> torch.Tensor:
-    """``sat_jpeg`` → [3, H, W] float32 RGB in [0, 1] at the model's input size; with ``image_offsets``
-    ({city: (east m, north m)}) the crop is first registered to the HD map (``imagery_registration``)."""
+def decode_image(row: dict, image_hw: tuple[int, int], correction: CropCorrection | None = None) -> torch.Tensor:
+    """``sat_jpeg`` → [3, H, W] float32 RGB in [0, 1] at the model's input size; with a ``correction`` (the
+    dataset's registration, ``imagery_registration``) the crop is first moved onto the HD map."""
     img = decode_jpeg(row)
-    if image_offsets:
-        img = register_crop(img, row, image_offsets)
+    if correction:
+        img = correction.apply(img, row)
     img = cv2.resize(img, (image_hw[1], image_hw[0]), interpolation=cv2.INTER_AREA)
     img = cv2.cvtColor(img, cv2.COLOR_BGR2RGB)
     return torch.from_numpy(img).permute(2, 0, 1).float() / 255.0
@@ -66,10 +67,10 @@ def encode_row(
     max_polylines: int,
     num_points: int = 11,
     dense_hw: tuple[int, int] | None = None,
-    image_offsets: dict | None = None,
+    correction: CropCorrection | None = None,
 ) -> Sample:
     """``dense_hw``: also rasterise the dense lane targets (``dense_targets``) on an H × W ego grid;
-    ``image_offsets``: register the crop first (``decode_image``)."""
+    ``correction``: move the crop onto the HD map first (``decode_image``)."""
     polys = [np.asarray(p, np.float32) for p in row["sd_points"]]
     attrs = [
         attribute_vector(road_class_index(h), n, o)
@@ -89,7 +90,7 @@ def encode_row(
     return {
         "frame_id": row["frame_id"],
         "city": row.get("city", ""),
-        "image": decode_image(row, image_hw, image_offsets),
+        "image": decode_image(row, image_hw, correction),
         "sd_points": torch.from_numpy(enc.points / HALF_EXTENT_M),
         "sd_attrs": torch.from_numpy(enc.attributes),
         "sd_mask": torch.from_numpy(enc.mask),

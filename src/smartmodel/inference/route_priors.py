@@ -75,7 +75,6 @@ def precompute_route_priors(
     import torch
 
     from ..data.batch_stream import EncodeSettings
-    from ..data.imagery_registration import offsets_by_city
     from ..data.samples import collate, encode_row
     from ..model.postprocess.predictions import frame_arrays
     from ..train.checkpoint import checkpoint_path, file_digest, load_run
@@ -95,8 +94,7 @@ def precompute_route_priors(
     threshold = run_threshold(run, settings)  # the run's [predict], as smart predict
     connectors = settings.connectors()
     batch_size = batch_size or settings.batch_size
-    enc = EncodeSettings.for_model(mcfg)
-    offsets = offsets_by_city(enc.image_offsets_m)
+    enc = EncodeSettings.for_model(mcfg)  # no dataset: only a checkpoint's stored offsets of earlier versions
     rows = prepare_route_rows(poses, route_id, sources, console)
     writer = RouteFileWriter(out, feature_dtype, compression, feature_stride)
     by_id = {f.frame_id: k for k, f in enumerate(rows.frames)}
@@ -108,7 +106,8 @@ def precompute_route_priors(
             for a in range(0, len(block), batch_size):
                 part = block[a : a + batch_size]
                 samples = [
-                    encode_row(r, enc.image_hw, enc.max_polylines, enc.num_points, enc.dense_hw, offsets) for r in part
+                    encode_row(r, enc.image_hw, enc.max_polylines, enc.num_points, enc.dense_hw, enc.correction)
+                    for r in part
                 ]
                 for batch, outputs in batched_outputs(model, [collate(samples)], dev):
                     feats = outputs["bev"].float().cpu().numpy()

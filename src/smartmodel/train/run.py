@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import json
 import shutil
-import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -20,6 +19,7 @@ from typing import TYPE_CHECKING
 import torch
 
 from smartdata.atomic import atomic_write_text
+from smartdata.storage.location import as_location
 
 from ..config import ModelConfig, get_config
 from ..data.batch_plans import ShuffledPlan
@@ -31,7 +31,7 @@ from ..data.batch_stream import (
     inference_loader,
     make_loader,
 )
-from ..data.imagery_registration import registered_config
+from ..data.imagery_registration import RUN_FILE, provenance
 from ..data.shard_index import RowGroupIndex
 from ..errors import DataError
 from .checkpoint import LAST, load_checkpoint, save_checkpoint
@@ -192,14 +192,9 @@ def train(
     out = Path(out)
     prepare_run_folder(out, resume, overwrite, ctx)
     run = build_run(tcfg, device, ctx, out, resume)
-    run.mcfg, found = registered_config(run.mcfg, data_dir, tcfg.split, splits_file, frame_ids)
-    for o in found.values() if ctx.is_main else ():
-        print(
-            f"imagery registration: {o.city} imagery sits {o.east_m:+.2f} m east, {o.north_m:+.2f} m north of the "
-            f"HD map ({o.n_frames} {tcfg.split} frames); crops are corrected",
-            file=sys.stderr,
-        )
-    enc = EncodeSettings.for_model(run.mcfg)
+    enc = EncodeSettings.for_model(run.mcfg, data_dir)  # the dataset's registration.json, if it has one
+    if ctx.is_main:  # provenance: what the training crops were corrected by (the model does not carry it)
+        atomic_write_text(out / RUN_FILE, json.dumps(provenance(enc.correction, data_dir), indent=1) + "\n")
     index = RowGroupIndex.build(data_dir, tcfg.split, splits_file, frame_ids)
     if index.num_rows == 0:
         raise DataError(f"{data_dir}: no frames in split {tcfg.split!r}")
@@ -210,7 +205,14 @@ def train(
     plan = ShuffledPlan(index, tcfg.batch_size, tcfg.seed, ctx.rank, ctx.world_size, tcfg.shuffle_groups)
     steps = range(step * acc, max(step, end) * acc)
     stream = BatchStream(
-        index, plan, steps, enc, tcfg.rot180_prob, tcfg.seed, ctx.rank, cache_samples=tcfg.cache_samples
+        index,
+        plan,
+        steps,
+        enc,
+        rot180_prob=tcfg.rot180_prob,
+        seed=tcfg.seed,
+        rank=ctx.rank,
+        cache_samples=tcfg.cache_samples,
     )
     workers = default_workers() if tcfg.num_workers < 0 else tcfg.num_workers
     batches = iter(make_loader(stream, workers, tcfg.prefetch, pin_memory=device.type == "cuda"))
@@ -278,7 +280,7 @@ def _validation_loader(
     """The first ``max_val_frames`` frames of the validation split (a DataLoader: iterated again at every pass)."""
     if not tcfg.val_split:
         return None
-    splits_path = Path(splits_file) if splits_file else Path(data_dir) / "splits.json"
+    splits_path = as_location(splits_file, "--splits") if splits_file else as_location(data_dir) / "splits.json"
     loader, n = (None, 0)
     if splits_path.is_file():
         workers = 0 if tcfg.num_workers == 0 else None
