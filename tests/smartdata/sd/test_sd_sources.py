@@ -7,11 +7,18 @@ import pytest
 
 from smartdata.errors import CacheMissError, InputFileError, NetworkError
 from smartdata.retry_policy import RetryPolicy, parse_retry_after
-from smartdata.sd.attributes import RoadAttributes, directed_polyline, lanes_from_tags, oneway_direction, parse_lanes
+from smartdata.sd.attributes import (
+    RoadAttributes,
+    directed_polyline,
+    highway_filter,
+    lanes_from_tags,
+    oneway_direction,
+    parse_lanes,
+)
 from smartdata.sd.osm_file import read_osm_file
 from smartdata.sd.overpass import OverpassSource
 from smartdata.sd.road import RoadRecord
-from tests.conftest import OSM, smart
+from tests.conftest import AV2_SDPP, OSM, smart
 from tests.loopback import LoopbackServer, closed_port_url
 
 
@@ -21,6 +28,20 @@ def test_helsinki_clipped_ways_are_reported_and_skipped():
     assert all("node locations missing" in s.reason for s in rs.skipped)
     skipped = {s.way_id for s in rs.skipped}
     assert not skipped & {r.way_id for r in rs.records}
+
+
+def test_a_clipped_extract_with_coordinates_on_its_ways_keeps_every_way():
+    """The real sample's Miami extract lacks the <node> elements of roads leaving its box but carries each way's
+    coordinates inline (<nd ref lat lon>): those ways are read from them (24 of 82 drivable ways were dropped)."""
+    path = AV2_SDPP / "bc231742-c583-41ac-b823-0876ffee05c6" / "scenario_bc231742-c583-41ac-b823-0876ffee05c6_r_200.osm"
+    rs = read_osm_file(path, highway_filter("drivable"))
+    assert len(rs.records) == 82 and not rs.skipped
+    street = next(r for r in rs.records if r.way_id == 11118612)  # NW 33rd St, the ego's own street
+    assert street.tags["highway"] == "residential" and len(street.lonlat_deg) == 14
+    np.testing.assert_allclose(street.lonlat_deg[0], (-80.1952784, 25.8074664), atol=1e-7)
+    np.testing.assert_allclose(street.lonlat_deg[-1], (-80.2054070, 25.8073760), atol=1e-7)
+    ids = [r.way_id for r in rs.records]
+    assert len(set(ids)) == len(ids)
 
 
 def test_austin_osm_and_pbf_give_identical_records():
