@@ -173,8 +173,10 @@ def test_frame_outside_osm_extract_is_skipped(tmp_path, sim_cache):
     from smartdata.av2.inputs import discover_inputs
 
     text = osm.read_text()
-    # cut the extract at the ego's mean latitude: the northern half of every footprint leaves it
+    # cut the extract at the ego's mean latitude: the northern half of every footprint leaves it (and the ways
+    # lose the coordinates they carry on their <nd> elements, which would otherwise stand in for the cut nodes)
     cut = float(np.mean([f.lat_deg for f in sample_frames(discover_inputs(scen)[0], SamplingConfig(1.0))]))
+    text = re.sub(r'(<nd ref="[0-9]+") lat="[-0-9.]+" lon="[-0-9.]+"', r"\1", text)
     lines = [
         l
         for l in text.splitlines()
