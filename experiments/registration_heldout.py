@@ -15,7 +15,9 @@ trained and calibrated); RUN names a run folder's tag (``sat_s0``). For every wo
 
 The third condition, a checkpoint's own stored offsets applied to every world (a model trained before the data
 step existed stores its training world's offset for city SIM, and every world is city SIM), is what
-``experiments.run`` scored when its runs were made: OUT/<world>/eval_R.json. The table prints all three.
+``experiments.run`` scored when its runs were made: OUT/<world>/eval_R.json, or
+OUT/<world>/registration/checkpoint/eval_R.json where it was moved aside for the estimated condition's scores
+(what a model of today scores, and what ``experiments.table`` then reads). The table prints all three.
 """
 
 from __future__ import annotations
@@ -69,9 +71,8 @@ def predict(out: Path, world: Path, tag: str, condition: str) -> None:
 
 
 def scores_path(world: Path, tag: str, condition: str) -> Path:
-    if condition == "checkpoint":
-        return world / f"eval_{tag}.json"
-    return world / "registration" / condition / f"eval_{tag}.json"
+    kept = world / "registration" / condition / f"eval_{tag}.json"
+    return world / f"eval_{tag}.json" if condition == "checkpoint" and not kept.is_file() else kept
 
 
 def cell(path: Path) -> str:
