@@ -50,17 +50,21 @@ class S3Server:
             allow_bucket_deletion=True,
         )
 
-    def bucket(self, name: str, public: bool = False) -> str:
-        """Create bucket ``name`` (``public``: readable without credentials); returns ``s3://name``."""
+    def client(self):
+        """A boto3 S3 client of the server (bucket creation and ACLs: what pyarrow.fs does not do)."""
         import boto3
 
-        client = boto3.client(
+        return boto3.client(
             "s3",
             endpoint_url=self.endpoint,
             aws_access_key_id=FAKE_ACCESS_KEY,
             aws_secret_access_key=FAKE_SECRET_KEY,
             region_name="us-east-1",
         )
+
+    def bucket(self, name: str, public: bool = False) -> str:
+        """Create bucket ``name`` (``public``: readable without credentials); returns ``s3://name``."""
+        client = self.client()
         client.create_bucket(Bucket=name, **({"ACL": "public-read"} if public else {}))
         return f"s3://{name}"
 
@@ -72,15 +76,7 @@ class S3Server:
             with fs.open_output_stream(f"{base}/{f.relative_to(local).as_posix()}") as out:
                 out.write(f.read_bytes())
         if public:
-            import boto3
-
-            client = boto3.client(
-                "s3",
-                endpoint_url=self.endpoint,
-                aws_access_key_id=FAKE_ACCESS_KEY,
-                aws_secret_access_key=FAKE_SECRET_KEY,
-                region_name="us-east-1",
-            )
+            client = self.client()
             bucket, _, prefix = base.partition("/")
             for f in sorted(p for p in local.rglob("*") if p.is_file()):
                 key = f"{prefix}/{f.relative_to(local).as_posix()}" if prefix else f.relative_to(local).as_posix()

@@ -34,23 +34,14 @@ def _frame(frame_id: str, lat: float, lon: float, heading_enu_rad: float) -> dic
     }
 
 
+def _crop_at_the_centre(image, out):
+    return smart("sat", "crop", "--source", image, "--lat", LAT, "--lon", LON, "--heading-enu-deg", 0, "--out", out)
+
+
 def test_crop_one_pose_and_a_frames_file(tmp_path):
     world = wgs84_world(LAT, LON, 0.2, 700, 700)
     image = write_world_image(tmp_path / "ortho.png", coordinate_image(700, 700), world)
-    r = smart(
-        "sat",
-        "crop",
-        "--source",
-        image,
-        "--lat",
-        LAT,
-        "--lon",
-        LON,
-        "--heading-enu-deg",
-        0,
-        "--out",
-        tmp_path / "c.png",
-    )
+    r = _crop_at_the_centre(image, tmp_path / "c.png")
     assert r.returncode == 0, r.stderr
     crop = cv2.cvtColor(cv2.imread(str(tmp_path / "c.png")), cv2.COLOR_BGR2RGB)
     assert crop.shape == (500, 250, 3)
@@ -68,20 +59,7 @@ def test_crop_one_pose_and_a_frames_file(tmp_path):
 def test_a_malformed_world_file_is_one_line(tmp_path):
     image = write_world_image(tmp_path / "ortho.png", coordinate_image(64, 64), wgs84_world(LAT, LON, 0.5, 64, 64))
     (tmp_path / "ortho.pgw").write_text("0.5\n0\n0\n")
-    r = smart(
-        "sat",
-        "crop",
-        "--source",
-        image,
-        "--lat",
-        LAT,
-        "--lon",
-        LON,
-        "--heading-enu-deg",
-        0,
-        "--out",
-        tmp_path / "c.png",
-    )
+    r = _crop_at_the_centre(image, tmp_path / "c.png")
     assert r.returncode == 2
     lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
     assert len(lines) == 1 and str(tmp_path / "ortho.pgw") in lines[0] and "holds 6 numbers" in lines[0], r.stderr
