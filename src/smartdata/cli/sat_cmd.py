@@ -54,47 +54,31 @@ def crop_cmd(
         raise ConfigError("give --lat, --lon and --heading-enu-deg, or --frames FRAMES.json")
     else:
         check_pose(lat, lon, heading_enu_deg, "--lat/--lon/--heading-enu-deg")
-    if is_orthophoto_source(source):
-        _orthophoto_crops(source, out, res_m_per_px, poses if frames is not None else None, lat, lon, heading_enu_deg)
-        return
-    provider = open_tile_provider(source, cache_dir, cache_only, workers, rate_limit_rps)
-    cropper = SatelliteCropper(provider, zoom, BEVGrid(res_m_per_px))
-    if frames is not None:
+    grid = BEVGrid(res_m_per_px)
+    cropper: SatelliteCropper | OrthophotoCropper
+    if is_orthophoto_source(source):  # the image's own pixels: nothing to fetch
+        cropper, provider = OrthophotoCropper(open_orthophoto(source), grid), None
+    else:
+        provider = open_tile_provider(source, cache_dir, cache_only, workers, rate_limit_rps)
+        cropper = SatelliteCropper(provider, zoom, grid)
+    if frames is None:
+        assert lat is not None and lon is not None and heading_enu_deg is not None  # checked above
+        poses = [("", lat, lon, math.radians(heading_enu_deg))]
+    if provider is not None and isinstance(cropper, SatelliteCropper):
         provider.prefetch(t for _, la, lo, h in poses for t in cropper.tiles_for(la, lo, h))
-        out.mkdir(parents=True, exist_ok=True)
-        for fid, la, lo, h in poses:
-            write_rgb_png(out / f"{fid}.png", cropper.crop(la, lo, h))
-        typer.echo(f"{len(poses)} crops written to {out}", err=True)
-        return
-    assert lat is not None and lon is not None and heading_enu_deg is not None  # checked above
-    h = math.radians(heading_enu_deg)
-    provider.prefetch(cropper.tiles_for(lat, lon, h))
-    write_rgb_png(out, cropper.crop(lat, lon, h))
-
-
-def _orthophoto_crops(
-    source: str,
-    out: Path,
-    res_m_per_px: float,
-    poses: list[tuple[str, float, float, float]] | None,
-    lat: float | None,
-    lon: float | None,
-    heading_enu_deg: float | None,
-) -> None:
-    """Crops cut from georeferenced images; with --frames, a frame outside the imagery is skipped with a line."""
-    cropper = OrthophotoCropper(open_orthophoto(source), BEVGrid(res_m_per_px))
-    if poses is None:
-        assert lat is not None and lon is not None and heading_enu_deg is not None  # checked by the caller
-        write_rgb_png(out, cropper.crop(lat, lon, math.radians(heading_enu_deg)))
+    if frames is None:
+        _, la, lo, h = poses[0]
+        write_rgb_png(out, cropper.crop(la, lo, h))
         return
     out.mkdir(parents=True, exist_ok=True)
     written = 0
     for fid, la, lo, h in poses:
         try:
             rgb = cropper.crop(la, lo, h)
-        except OutsideImagery as exc:
+        except OutsideImagery as exc:  # a frame off every georeferenced image
             typer.echo(f"{fid}: skipped ({exc})", err=True)
             continue
         write_rgb_png(out / f"{fid}.png", rgb)
         written += 1
-    typer.echo(f"{written} crops written to {out} ({len(poses) - written} outside the imagery)", err=True)
+    outside = f" ({len(poses) - written} outside the imagery)" if written < len(poses) else ""
+    typer.echo(f"{written} crops written to {out}{outside}", err=True)
