@@ -380,7 +380,7 @@ def _prepare_out_dir(out: Location, cfg: PipelineConfig, overwrite: bool) -> dic
         fingerprint = plan.get("fingerprint")
     elif manifest_path.exists():
         fingerprint = json.loads(manifest_path.read_text()).get("pipeline_fingerprint")
-    if fingerprint != cfg.fingerprint():
+    if fingerprint not in cfg.accepted_fingerprints():
         state = "a finished dataset" if manifest_path.exists() else "an unfinished build"
         raise ConfigError(
             f"{out} holds {state} of a different pipeline; pass --overwrite to rebuild it, or pick another --out"

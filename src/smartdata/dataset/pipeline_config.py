@@ -112,12 +112,23 @@ class PipelineConfig:
         return asdict(self)
 
     def fingerprint(self) -> str:
-        """What decides the rows of a frame: everything but the inputs, the execution settings and the name.
+        """What decides the rows of a frame: everything but the inputs, the execution settings, the name and where
+        the cache lies.
 
-        The roots are left out so that adding scenarios (or a root) to ``[inputs]`` extends the same dataset.
+        The roots are left out so that adding scenarios (or a root) to ``[inputs]`` extends the same dataset, and the
+        cache root so that a clone moved to another folder (or checked out elsewhere) keeps its datasets.
         """
+        return _hash(self._rows_settings())
+
+    def accepted_fingerprints(self) -> tuple[str, ...]:
+        """This fingerprint and the one versions before 2026-12-24 wrote, which held the cache's absolute path."""
+        d = self._rows_settings()
+        legacy = dict(d, cache_root=self.cache_root)
+        return (_hash(d), _hash(legacy))
+
+    def _rows_settings(self) -> dict:
         d = self.to_json()
-        for k in ("workers", "source_file", "roots", "name", "max_skipped_fraction"):
+        for k in ("workers", "source_file", "roots", "name", "max_skipped_fraction", "cache_root"):
             d.pop(k)
         if d["drive"] is None:  # pipelines without HD maps keep the fingerprint they had before
             d.pop("drive")
@@ -125,7 +136,11 @@ class PipelineConfig:
         d["imagery"] = {k: v for k, v in d["imagery"].items() if k not in _EXECUTION_ONLY_IMAGERY}
         if d["imagery"]["register"] == "off" and not d["imagery"]["offsets_m"]:  # fingerprints of earlier versions
             del d["imagery"]["register"], d["imagery"]["offsets_m"]
-        return hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()[:16]
+        return d
+
+
+def _hash(settings: dict) -> str:
+    return hashlib.sha256(json.dumps(settings, sort_keys=True).encode()).hexdigest()[:16]
 
 
 _KEYS = {
