@@ -1,7 +1,9 @@
 """The worlds of the held-out experiment (issue 29): one tuning world and three test worlds, simulated.
 
 World 11 is the tuning world every piece of the recipe was chosen on (1.6 km, 1,200 scenarios, its OSM rewritten
-with the real_sample profile as the issue-13 rows used it). The test worlds (seeds 101-103, other sizes,
+with the real_sample profile as the issue-13 rows used it); world 12 (1.2 km, 700 scenarios, real_sample OSM from the
+start) was added as a second tuning world on 2026-12-24, for choices about the SD input (world 11 alone has one OSM
+quality). The test worlds (seeds 101-103, other sizes,
 real_sample OSM from the start, as a new user makes them) were never used to choose anything. Each world folder
 OUT/<name>/ holds world/, its dataset ds/ with a geo-disjoint split (400 m cells, 25 % val) and its imagery
 registration on the training split (``smart dataset register``), the validation ground
@@ -21,10 +23,12 @@ class World(NamedTuple):
     seed: int
     size_m: int
     scenarios: int
+    rewrite_osm: bool = False  # light OSM first, then rewritten with real_sample (world 11, as the ablations made it)
 
 
 WORLDS = (
-    World("tune11", 11, 1600, 1200),
+    World("tune11", 11, 1600, 1200, rewrite_osm=True),
+    World("tune12", 12, 1200, 700),
     World("test101", 101, 1200, 600),
     World("test102", 102, 1400, 800),
     World("test103", 103, 1000, 500),
@@ -37,7 +41,7 @@ def build_world(out: Path, world: World) -> None:
     log, ds = folder / "build.log", folder / "ds"
     if not (folder / "world" / "world.json").is_file():
         city = ["sim", "city", "--seed", world.seed, "--size-m", world.size_m, "--scenarios", world.scenarios]
-        if world.name.startswith("tune"):  # the tuning world as the ablations made it: light OSM, then rewritten
+        if world.rewrite_osm:  # the tuning world as the ablations made it: light OSM, then rewritten
             smart([*city, "--out", folder / "world"], log)
             smart(["sim", "osm", folder / "world", "--osm-profile", "real_sample"], log)
         else:
