@@ -29,6 +29,8 @@ class World(NamedTuple):
 WORLDS = (
     World("tune11", 11, 1600, 1200, rewrite_osm=True),
     World("tune12", 12, 1200, 700),
+    World("tune13", 13, 1000, 500),
+    World("tune14", 14, 1000, 500),
     World("test101", 101, 1200, 600),
     World("test102", 102, 1400, 800),
     World("test103", 103, 1000, 500),

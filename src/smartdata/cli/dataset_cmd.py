@@ -173,10 +173,10 @@ def info_cmd(
         typer.echo(
             json.dumps(
                 {
-                    "counts": reader.manifest["counts"],
+                    "counts": reader.manifest.get("counts", {}),
                     "cities": cities,
-                    "sources": reader.manifest["sources"],
-                    "skipped": reader.manifest["skipped"],
+                    "sources": reader.manifest.get("sources", {}),
+                    "skipped": reader.manifest.get("skipped", []),
                     "registration": reg.to_json() if reg else None,
                 }
             )

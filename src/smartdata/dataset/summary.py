@@ -11,20 +11,24 @@ from .skip_summary import EXAMPLE_CHARS, MAX_KINDS, group_skips
 
 
 def print_summary(manifest: dict, console: Console, city_counts: Counter | None = None) -> None:
-    c = manifest["counts"]
-    t = Table(title=f"dataset {manifest['name']} (schema v{manifest['schema_version']})")
+    c = manifest.get("counts", {})  # a hand-made manifest (a view over other datasets' shards) may lack some
+    t = Table(title=f"dataset {manifest.get('name', '?')} (schema v{manifest.get('schema_version', '?')})")
     t.add_column("item")
     t.add_column("value", justify="right")
-    t.add_row("inputs", str(c["inputs"]))
-    t.add_row("inputs skipped", str(c["inputs_skipped"]))
-    t.add_row("frames", str(c["frames"]))
-    t.add_row("frames skipped", str(c["frames_skipped"]))
-    t.add_row("shards", str(c["shards"]))
-    t.add_row("size", f"{c['bytes'] / 1e6:.2f} MB")
+    for key, label in (
+        ("inputs", "inputs"),
+        ("inputs_skipped", "inputs skipped"),
+        ("frames", "frames"),
+        ("frames_skipped", "frames skipped"),
+        ("shards", "shards"),
+    ):
+        t.add_row(label, str(c.get(key, "—")))
+    t.add_row("size", f"{c['bytes'] / 1e6:.2f} MB" if "bytes" in c else "—")
     for city, n in sorted((city_counts or {}).items()):
         t.add_row(f"frames in {city}", str(n))
-    t.add_row("imagery", ", ".join(manifest["sources"]["imagery"]["labels"]))
-    t.add_row("SD source", str(manifest["sources"]["sd"]["source"]))
+    sources = manifest.get("sources", {})
+    t.add_row("imagery", ", ".join(sources.get("imagery", {}).get("labels", ["—"])))
+    t.add_row("SD source", str(sources.get("sd", {}).get("source", "—")))
     b = manifest.get("build", {})
     if b:
         t.add_row("build", f"{b['seconds']} s, {b['frames_per_s']} frames/s, {b['workers']} workers ({b['executor']})")

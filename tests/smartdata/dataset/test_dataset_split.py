@@ -131,3 +131,16 @@ def test_info_show_gt(sample_ds, tmp_path):
     r = smart("eval", "--gt", sample_ds, "--pred", tmp_path / "pred.json", "--json")
     assert r.returncode == 0, r.stderr
     assert json.loads(r.stdout)["DET_l"] == pytest.approx(1.0)
+
+
+def test_info_of_a_view_whose_manifest_lists_shards_only(sample_ds, tmp_path):
+    """A folder of symlinked shards with a hand-made manifest (a union of datasets) is described, not a KeyError."""
+    view = tmp_path / "view"
+    (view / "shards").mkdir(parents=True)
+    manifest = json.loads((sample_ds / "manifest.json").read_text())
+    for s in manifest["shards"]:
+        (view / s["path"]).symlink_to(sample_ds / s["path"])
+    (view / "manifest.json").write_text(json.dumps({"shards": manifest["shards"], "counts": {"frames": 88}}))
+    r = smart("dataset", "info", view)
+    assert r.returncode == 0, r.stderr
+    assert "frames skipped" in r.stdout and "—" in r.stdout and "frames in ATX" in r.stdout
