@@ -3,6 +3,7 @@
     python -m experiments.run ROW [ROW ...] --world tune11 --seed 0 --minutes 20 [--out out/heldout] [--jobs 2]
     python -m experiments.run --build-worlds [--out out/heldout]
     python -m experiments.run --check-rows
+    python -m experiments.run ROW [ROW ...] --seed 0 --score-only --eval-worlds tune12   # a world added later
 
 A ROW is a file name of experiments/rows/ (``sat``) or a path to a row file. A world is a folder OUT/<world>/ with a
 dataset ds/ and its splits.json: the worlds of ``--build-worlds`` (experiments/worlds.py), or any dataset put there
@@ -34,21 +35,34 @@ from .worlds import WORLDS, build_world, validation_gt, world_folders
 LOGS = ("train.log", "calibrate.log", "predict.log")
 
 
-def run_row(row: Row, out: Path, world: str, seed: int, minutes: float, threads: int, worlds: list[Path]) -> list[str]:
-    """Train, calibrate, predict and score one row; one summary line per evaluation world."""
+def run_row(
+    row: Row,
+    out: Path,
+    world: str,
+    seed: int,
+    minutes: float,
+    threads: int,
+    worlds: list[Path],
+    score_only: bool = False,
+) -> list[str]:
+    """Train, calibrate, predict and score one row; one summary line per evaluation world. ``score_only``: the run
+    trained already (a world added later): predict and score only."""
     tag = f"{row.name}_s{seed}"
     run = out / f"run_{tag}"
+    if score_only and not (run / "topology_calibration.json").is_file():
+        raise StepFailed(f"{run}: no calibrated run to score (train the row first, without --score-only)")
     run.mkdir(parents=True, exist_ok=True)
-    for name in LOGS:
+    for name in LOGS if not score_only else ():
         (run / name).unlink(missing_ok=True)
     for folder in worlds:  # a failed row must not leave an earlier run's scores behind
         (folder / f"eval_{tag}.json").unlink(missing_ok=True)
-    pipeline = run / "pipeline.toml"
-    pipeline.write_text(row.pipeline_text(seed=seed, max_minutes=minutes))
-    data = out / world / "ds"
-    train = ["train", pipeline, "--data", data, "--modality", row.modality, "--seed", seed, "--max-minutes", minutes]
-    smart([*train, "--out", run, "--overwrite"], run / "train.log", threads=threads)
-    smart(["calibrate", run, "--data", data, "--workers", 0], run / "calibrate.log", threads=threads)
+    if not score_only:
+        pipeline = run / "pipeline.toml"
+        pipeline.write_text(row.pipeline_text(seed=seed, max_minutes=minutes))
+        data = out / world / "ds"
+        train = ["train", pipeline, "--data", data, "--modality", row.modality, "--seed", seed]
+        smart([*train, "--max-minutes", minutes, "--out", run, "--overwrite"], run / "train.log", threads=threads)
+        smart(["calibrate", run, "--data", data, "--workers", 0], run / "calibrate.log", threads=threads)
     lines = []
     for folder in worlds:
         pred, scores = folder / f"pred_{tag}.json", folder / f"eval_{tag}.json"
@@ -78,7 +92,9 @@ def run_rows(args: argparse.Namespace, rows: list[Row]) -> int:
     failed = 0
     with ThreadPoolExecutor(args.jobs) as pool:
         jobs = {
-            pool.submit(run_row, r, args.out, args.world, args.seed, args.minutes, args.threads, worlds): r
+            pool.submit(
+                run_row, r, args.out, args.world, args.seed, args.minutes, args.threads, worlds, args.score_only
+            ): r
             for r in rows
         }
         for job in as_completed(jobs):
@@ -113,6 +129,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--eval-worlds", nargs="+", help="the worlds scored (default: every world of OUT)")
     ap.add_argument("--threads", type=int, default=1, help="OMP_NUM_THREADS of every step (default 1; 0: unset)")
     ap.add_argument("--jobs", type=int, default=1, help="rows trained side by side (default 1)")
+    ap.add_argument("--score-only", action="store_true", help="score runs trained already on --eval-worlds")
     ap.add_argument("--build-worlds", action="store_true", help="build the tuning and test worlds in OUT")
     ap.add_argument("--check-rows", action="store_true", help="validate the row files (all, or the ROWs named)")
     args = ap.parse_args(argv)

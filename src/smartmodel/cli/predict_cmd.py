@@ -70,6 +70,7 @@ def predict_cmd(
 ) -> None:
     """Predict lane graphs for a dataset split, with the run's [predict] settings unless overridden."""
     from ..data.batch_stream import inference_loader
+    from ..data.imagery_registration import unregistered_note
     from ..evaluation.write import LaneSetWriter, format_of
     from ..inference.topology_calibration import run_threshold
     from ..train.checkpoint import load_run
@@ -110,6 +111,9 @@ def predict_cmd(
         f"{', axis tracing' if run.model.cfg.trace_axis and run.model.cfg.sat_proposals else ''})",
         err=True,
     )
+    note = unregistered_note(run.config, data)
+    if note:
+        typer.echo(note, err=True)
 
 
 def predicted_frames(

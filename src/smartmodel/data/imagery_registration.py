@@ -68,6 +68,20 @@ def crop_correction(mcfg: ModelConfig, data_dir: str | Path | None) -> CropCorre
     return CropCorrection()
 
 
+def unregistered_note(mcfg: ModelConfig, data_dir: str | Path) -> str:
+    """One line for the end of a run that read ``data_dir`` with a model trained on registered crops while the dataset
+    has no ``registration.json`` (its crops were read as stored); "" otherwise. Printed after the work, so that a
+    failure still reads as its one line."""
+    if mcfg.modality == "sd" or not mcfg.register_imagery or mcfg.imagery_offsets_m:
+        return ""
+    if read_registration(data_dir) is not None:
+        return ""
+    return (
+        f"note: {data_dir} has no {REGISTRATION_FILE}, so its crops were read as stored; this model was trained on "
+        f"registered crops: if the imagery is off the HD map, run `smart dataset register {data_dir}` and predict again"
+    )
+
+
 def provenance(correction: CropCorrection, data_dir: str | Path) -> dict:
     """What ``RUN/imagery_registration.json`` records: the dataset and the corrections its crops got."""
     return {

@@ -7,7 +7,7 @@ import pytest
 
 from smartdata.registration.registration_file import AreaRegistration, DatasetRegistration, write_registration
 from smartmodel.config import get_config
-from smartmodel.data.imagery_registration import crop_correction
+from smartmodel.data.imagery_registration import crop_correction, unregistered_note
 from smartmodel.data.samples import decode_image
 from smartmodel.errors import ModelConfigError
 from tests.smartdata.registration.synthetic_crops import OFFSET_M, SOURCE, row
@@ -20,6 +20,9 @@ def test_the_dataset_registration_applies_and_old_checkpoints_are_honoured_witho
     with pytest.raises(ModelConfigError, match="city, east metres, north metres"):
         get_config("smart_tiny", imagery_offsets_m=[["SIM", 1.2]])
     assert not crop_correction(sat, tmp_path)  # no registration.json: read as before
+    assert "smart dataset register" in unregistered_note(sat, tmp_path)  # … which predict says at its end
+    assert not unregistered_note(get_config("smart_tiny", modality="sd"), tmp_path)
+    assert not unregistered_note(old, tmp_path)  # its stored offsets apply, with the note above
     legacy = crop_correction(old, tmp_path)
     assert legacy.by_city == {"SIM": (1.2, -0.8)} and "stored offsets" in capsys.readouterr().err
     areas = (
@@ -31,6 +34,7 @@ def test_the_dataset_registration_applies_and_old_checkpoints_are_honoured_witho
     got = crop_correction(old, tmp_path)
     assert got.by_area == {("SIM", SOURCE): OFFSET_M} and not got.by_city
     assert "are not used" in capsys.readouterr().err
+    assert not unregistered_note(sat, tmp_path)
     assert not crop_correction(get_config("smart_tiny", modality="sd"), tmp_path)  # no imagery read
     assert not crop_correction(get_config("smart_tiny", modality="sat", register_imagery=False), tmp_path)
     r = row(0.3, 0)
