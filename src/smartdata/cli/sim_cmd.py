@@ -56,6 +56,12 @@ def city_cmd(
     osm_profile: str = typer.Option(
         "light", "--osm-profile", help="How the OSM differs from the HD map: light, or real_sample (osm_degradation)."
     ),
+    render_style: str = typer.Option(
+        "clean",
+        "--render-style",
+        help="Aerial renderer: clean, or real_stats (shadows, paint and asphalt drawn towards the real tiles' "
+        "statistics; docs/real_imagery.md).",
+    ),
 ) -> None:
     """A procedural city: HD map, AV2 scenarios, OSM extract, aerial tiles, world.json (all simulated)."""
     from ..geo.coordinates import check_lat_lon
@@ -69,8 +75,19 @@ def city_cmd(
     from ..sim.osm_degradation import profile
 
     profile(osm_profile)  # an unknown name fails before any work
+    from ..sim.aerial_renderer import RENDER_STYLES
+
+    if render_style not in RENDER_STYLES:
+        raise ConfigError(f"--render-style {render_style!r}: use one of {', '.join(RENDER_STYLES)}")
     params = WorldParams(
-        seed, size_m, lat0, lon0, scenarios, tiles_format="mbtiles" if mbtiles else "folder", osm_profile=osm_profile
+        seed,
+        size_m,
+        lat0,
+        lon0,
+        scenarios,
+        tiles_format="mbtiles" if mbtiles else "folder",
+        osm_profile=osm_profile,
+        render_style=render_style,
     )
     world = make_world(params, out)
     emit_json({"world": str(out), "counts": world["counts"], "timing_s": world["timing_s"], "label": world["label"]})

@@ -6,6 +6,12 @@ shifted by the per-world georegistration offset (``offset_m``, 0–2 m, as real 
 ground (grass and soil noise), sidewalks with curbs, building shadows and roofs, asphalt with colour
 variation, bike-lane paint, lane markings with wear, crosswalks, car shadows and cars, trees with
 shadows (some over the lanes); then a slight optical blur and JPEG compression per tile.
+
+Two styles (``RenderConfig.style``): ``"clean"`` (the renderer as it was first written) and ``"real_stats"``, drawn
+towards what the real aerial tiles measure (docs/real_imagery.md, experiment 3): the world's asphalt grey drawn
+from the real cities' range (65–125, not one 88), lane-wide irregular shadows over about a fifth of the road (not
+5 %), building shadows twice as long, lane paint at about half the contrast, and about a third of 12 m paint
+stretches missing (worn, unpainted), against 12 %.
 """
 
 from __future__ import annotations
@@ -54,6 +60,14 @@ class RenderConfig:
     )  # georegistration error of the imagery (east-ish, north-ish in city axes)
     seed: int = 0
     blur_sigma_px: float = 0.6
+    style: str = "clean"  # clean | real_stats (see the module)
+
+    def __post_init__(self) -> None:
+        if self.style not in RENDER_STYLES:
+            raise ValueError(f"render style {self.style!r}: use one of {RENDER_STYLES}")
+
+
+RENDER_STYLES = ("clean", "real_stats")
 
 
 class _Block:
@@ -133,6 +147,13 @@ def render_block(
 ) -> np.ndarray:
     b = _Block(georef, cfg, gx0, gy0, size)
     s = cfg.seed
+    real = cfg.style == "real_stats"
+    shadow_len = 1.2 if real else 0.6
+    # the world's asphalt: one grey, or (real_stats) a grey drawn from the real cities' medians
+    asphalt_rgb = (88.0, 89.0, 92.0)
+    if real:
+        grey = 65.0 + 60.0 * float(np.random.default_rng((s, 4242)).random())
+        asphalt_rgb = (grey, grey + 1.0, grey + 4.0)
     near = b.city_box.buffer(5)
     q = lambda name, area=b.city_box: scene.query(name, area)  # noqa: E731
     # ground: grass with soil patches
@@ -149,7 +170,7 @@ def render_block(
     if blds:
         shadows = [
             shapely.union(
-                bd.polygon, shapely.affinity.translate(bd.polygon, *(SUN_DIR * bd.height_m * 0.6))
+                bd.polygon, shapely.affinity.translate(bd.polygon, *(SUN_DIR * bd.height_m * shadow_len))
             ).convex_hull
             for bd in blds
         ]
@@ -165,7 +186,7 @@ def render_block(
     if parts:
         area = unary_union([p.intersection(near) for p in parts])
         patches = value_noise(gx0, gy0, size, size, 128, s, 21)[..., None]
-        asph = _tex(b, (88, 89, 92), 20, s + 5, (32, 8, 2), (0.3, 0.4, 0.3)) * (0.85 + 0.3 * patches)
+        asph = _tex(b, asphalt_rgb, 20, s + 5, (32, 8, 2), (0.3, 0.4, 0.3)) * (0.85 + 0.3 * patches)
         _blend(img, b.mask([area]), asph)
         _blend(
             img,
@@ -181,6 +202,9 @@ def render_block(
         _blend(img, (b.mask(bikes) * 0.6).astype(np.uint8), np.array([70, 140, 85], np.float32))
     # markings with wear
     wear = np.clip(0.35 + value_noise(gx0, gy0, size, size, 8, s, 31) * 0.9, 0, 1)
+    if real:  # half the contrast, and stretches of about 12 m (96 px) without paint
+        stretch = value_noise(gx0, gy0, size, size, 96, s, 33)
+        wear = wear * 0.55 * np.clip((stretch - 0.36) * 8.0, 0, 1)
     marks = q("markings")
     for color, rgb in (("white", (236, 236, 230)), ("yellow", (228, 186, 62))):
         polys = [mk.polygon for mk in marks if mk.color == color]
@@ -225,6 +249,10 @@ def render_block(
         crown = b.mask([shapely.Point(t.x_m, t.y_m).buffer(t.radius_m, quad_segs=6) for t in trees])
         leaf = _tex(b, (58, 86, 44), 40, s + 7, (16, 4, 2), (0.4, 0.4, 0.2))
         _blend(img, crown, leaf)
+    if real:  # lane-wide irregular shadows (buildings and trees off the scene), over about a fifth of the road
+        field = fractal_noise(gx0, gy0, size, size, s + 9, (192, 48, 12), (0.6, 0.3, 0.1))
+        shade = np.clip((field - 0.56) * 6.0, 0, 1)
+        _darken(img, (shade * 255).astype(np.uint8), 0.55)
     img = img.astype(np.uint8)
     if cfg.blur_sigma_px > 0:
         img = cv2.GaussianBlur(img, (0, 0), cfg.blur_sigma_px)

@@ -64,6 +64,7 @@ class WorldParams:
     max_offset_m: float = 2.0
     local_map_radius_m: float = 120.0
     osm_profile: str = "light"  # see osm_degradation: "light" or "real_sample"
+    render_style: str = "clean"  # the aerial renderer's style: clean or real_stats (aerial_renderer)
 
 
 def _utm_zone(lon: float) -> int:
@@ -281,6 +282,7 @@ def make_world(params: WorldParams, out: str | Path) -> dict:
             "zoom": params.zoom,
             "georegistration_offset_m": list(offset),
             "format": params.tiles_format,
+            "render_style": params.render_style,
             "path": "tiles" if params.tiles_format == "folder" else "tiles.mbtiles",
         },
     }
@@ -347,7 +349,7 @@ def make_world(params: WorldParams, out: str | Path) -> dict:
     n_tiles = render_tiles(
         scene,
         georef,
-        RenderConfig(zoom=params.zoom, offset_m=offset, seed=params.seed),
+        RenderConfig(zoom=params.zoom, offset_m=offset, seed=params.seed, style=params.render_style),
         tiles_path,
         params.tiles_format,
     )
