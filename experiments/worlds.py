@@ -24,6 +24,7 @@ class World(NamedTuple):
     size_m: int
     scenarios: int
     rewrite_osm: bool = False  # light OSM first, then rewritten with real_sample (world 11, as the ablations made it)
+    render_style: str = "clean"  # smart sim city --render-style
 
 
 WORLDS = (
@@ -43,6 +44,7 @@ def build_world(out: Path, world: World) -> None:
     log, ds = folder / "build.log", folder / "ds"
     if not (folder / "world" / "world.json").is_file():
         city = ["sim", "city", "--seed", world.seed, "--size-m", world.size_m, "--scenarios", world.scenarios]
+        city += ["--render-style", world.render_style]
         if world.rewrite_osm:  # the tuning world as the ablations made it: light OSM, then rewritten
             smart([*city, "--out", folder / "world"], log)
             smart(["sim", "osm", folder / "world", "--osm-profile", "real_sample"], log)

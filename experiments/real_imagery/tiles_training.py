@@ -10,11 +10,12 @@ shards with its own manifest and ``splits.json``:
 * ``mix/ds``: world 11's training frames and the same real tiles, all ``train``, with world 11's
   ``registration.json`` (its area is ``SIM``; the tiles' areas are their own images and stay uncorrected);
 * ``miami/ds``: the Miami tiles (14), ``val`` = every ``--every``-th of their frames in frame-id order (the frames
-  are drive frames 10 m apart, both ways: neighbours overlap by 90 m).
+  are drive frames 10 m apart, both ways: neighbours overlap by 90 m);
+* ``sim_rs``: world 11 rebuilt with the renderer's ``real_stats`` style (experiment 3's levers), (d).
 
-Then, per seed: (b) and (c) train through ``experiments.run`` (rows ``sat_real``, ``both_real``, ``sat_mix``,
-``both_mix`` of ``experiments/real_imagery/rows/``: the shipped recipe, 20 CPU-minutes, one thread each), (a)'s
-checkpoints predict the Miami frames with their own ``[predict]`` settings, the SD heuristic predicts them, and one
+Then, per seed: (d), (b) and (c) train through ``experiments.run`` (rows ``sat_sim_rs``, ``both_sim_rs``,
+``sat_real``, ``both_real``, ``sat_mix``, ``both_mix`` of ``experiments/real_imagery/rows/``: the shipped recipe, 20
+CPU-minutes, one thread each; (d) is also scored on its own world's validation split), (a)'s checkpoints predict the Miami frames with their own ``[predict]`` settings, the SD heuristic predicts them, and one
 table prints DET_l, TOP_ll and AP@1 m. The SD here is derived from the tiles' lanes (labelled simulated), not OSM.
 
     .venv/bin/python -m experiments.real_imagery.tiles_training [--seeds 0] [--jobs 2] [--every 4] [--skip-train]
@@ -30,14 +31,15 @@ from pathlib import Path
 from experiments.run import main as run_main
 from experiments.smart_cli import smart
 from experiments.table import eval_line
-from experiments.worlds import validation_gt
+from experiments.worlds import World, build_world, validation_gt
 
 ROOT = Path(__file__).resolve().parents[2]
 HERE = Path(__file__).resolve().parent
 TILES = ROOT / "out/real_tiles/by_tile"
 HELDOUT = ROOT / "out/heldout"
 OUT = ROOT / "out/real_train"
-ROWS = ("sat_real", "both_real", "sat_mix", "both_mix")
+# (d): world 11 again (its layout, scenarios and OSM), rendered with the real_stats style (aerial_renderer)
+SIM_REAL_STATS = World("sim_rs", 11, 1600, 1200, rewrite_osm=True, render_style="real_stats")
 
 
 def _manifest(src: Path) -> dict:
@@ -147,6 +149,7 @@ def main() -> None:
     ap.add_argument("--minutes", type=float, default=20.0)
     ap.add_argument("--skip-train", action="store_true", help="score what exists only")
     args = ap.parse_args()
+    build_world(OUT, SIM_REAL_STATS)
     make_worlds(args.every)
     heuristic()
     for seed in args.seeds:
@@ -156,10 +159,11 @@ def main() -> None:
                 score_run(run, f"{modality}_sim_s{seed}")
         if args.skip_train:
             continue
-        for world in ("real", "mix"):
+        for world in ("sim_rs", "real", "mix"):
             rows = [str(HERE / "rows" / f"{m}_{world}.toml") for m in ("sat", "both")]
             common = ["--seed", str(seed), "--minutes", str(args.minutes), "--jobs", str(args.jobs)]
-            run_main([*rows, "--world", world, "--eval-worlds", "miami", "--out", str(OUT), *common])
+            scored = ["miami", "sim_rs"] if world == "sim_rs" else ["miami"]
+            run_main([*rows, "--world", world, "--eval-worlds", *scored, "--out", str(OUT), *common])
 
 
 if __name__ == "__main__":
