@@ -161,7 +161,8 @@ def main() -> None:
         if args.skip_train:
             continue
         for world in ("sim_rs", "real", "mix"):
-            rows = [str(HERE / "rows" / f"{m}_{world}.toml") for m in ("sat", "both")]
+            modalities = ("sat",) if world == "sim_rs" else ("sat", "both")  # (d): the renderer acts on pixels
+            rows = [str(HERE / "rows" / f"{m}_{world}.toml") for m in modalities]
             common = ["--seed", str(seed), "--minutes", str(args.minutes), "--jobs", str(args.jobs)]
             scored = ["miami", "sim_rs"] if world == "sim_rs" else ["miami"]
             run_main([*rows, "--world", world, "--eval-worlds", *scored, "--out", str(OUT), *common])
