@@ -13,11 +13,12 @@ shards with its own manifest and ``splits.json``:
   are drive frames 10 m apart, both ways: neighbours overlap by 90 m);
 * ``sim_rs``: world 11 rebuilt with the renderer's ``real_stats`` style (experiment 3's levers), (d).
 
-Then, per seed: (d), (b) and (c) train through ``experiments.run`` (rows ``sat_sim_rs``, ``both_sim_rs``,
-``sat_real``, ``both_real``, ``sat_mix``, ``both_mix`` of ``experiments/real_imagery/rows/``: the shipped recipe, 20
-CPU-minutes, one thread each; (d) is also scored on its own world's validation split), (a)'s checkpoints predict
-the Miami frames with their own ``[predict]`` settings, the SD heuristic predicts them, and one table prints DET_l,
-TOP_ll and AP@1 m. The SD here is derived from the tiles' lanes (labelled simulated), not OSM.
+Then, per seed: (d), (b) and (c) train through ``experiments.run`` (rows ``sat_sim_rs``: satellite only, the
+renderer acts on pixels; ``sat_real``, ``both_real``, ``sat_mix``, ``both_mix`` of ``experiments/real_imagery/rows/``:
+the shipped recipe, 20 CPU-minutes, one thread each; (d) is also scored on its own world's validation split),
+(a)'s checkpoints predict the Miami frames with their own ``[predict]`` settings, the SD heuristic predicts them,
+and one table prints DET_l, TOP_ll and AP@1 m. The SD here is derived from the tiles' lanes (labelled simulated),
+not OSM.
 
     .venv/bin/python -m experiments.real_imagery.tiles_training [--seeds 0] [--jobs 2] [--every 4] [--skip-train]
 """
