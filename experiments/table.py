@@ -6,9 +6,10 @@ Reads OUT/<world>/eval_<row>_s<seed>.json, OUT/<world>/eval_sd_heuristic.json (`
 OUT/run_<row>_s<seed>/metrics.jsonl. Worlds come tuning worlds first (``tune*``), then by name.
 
 1. One line per world and row: the seeds found, and the mean over them of the steps, DET_l, AP@1 / 2 / 3 m, TOP_ll.
-2. Where the defaults rows ``sd``, ``sat``, ``both`` were run: one line per world, then the mean of the test worlds
-   (``test*``): the SD heuristic and each modality's DET_l / TOP_ll (AP@1 m), and whether the paper's order
-   SD + satellite > satellite only > SD only > heuristic holds on each metric.
+2. Where the defaults rows ``sd``, ``sat``, ``both`` were run: one line per world, then the means of the tuning worlds
+   (``tune*``, where choices are made) and of the test worlds (``test*``): the SD heuristic and each modality's
+   DET_l / TOP_ll (AP@1 m), and whether the paper's order SD + satellite > satellite only > SD only > heuristic holds
+   on each metric.
 
 ``--real FOLDER``: one line per evaluation in a folder of experiments/eval_real_sample.sh (runs scored on every frame
 of the real sample).
@@ -109,15 +110,17 @@ def defaults_table(scores: dict[str, dict[str, dict]]) -> list[str]:
     models = (HEURISTIC, *DEFAULTS)
     scores = {world: {m: rows[m] for m in models if m in rows} for world, rows in scores.items()}
     lines += [defaults_line(world, rows) for world, rows in scores.items()]
-    tests = [rows for world, rows in scores.items() if world.startswith("test")]
-    if tests:
+    for prefix, kind in (("tune", "tuning"), ("test", "test")):  # the means choices are made on, then the check
+        group = [rows for world, rows in scores.items() if world.startswith(prefix)]
+        if len(group) < 2:
+            continue
         mean = {}
         for m in models:
-            found = [rows[m] for rows in tests if m in rows]
-            if len(found) == len(tests):
+            found = [rows[m] for rows in group if m in rows]
+            if len(found) == len(group):
                 mean[m] = {k: sum(r[k] for r in found) / len(found) for k in ("DET_l", "TOP_ll", "1.0")}
                 mean[m].update(seeds=min(r["seeds"] for r in found), frames=sum(r["frames"] for r in found))
-        lines.append(defaults_line(f"mean of {len(tests)} test worlds", mean))
+        lines.append(defaults_line(f"mean of {len(group)} {kind} worlds", mean))
     return lines
 
 
