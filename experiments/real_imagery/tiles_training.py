@@ -20,7 +20,8 @@ the shipped recipe, 20 CPU-minutes, one thread each; (d) is also scored on its o
 and one table prints DET_l, TOP_ll and AP@1 m. The SD here is derived from the tiles' lanes (labelled simulated),
 not OSM.
 
-    .venv/bin/python -m experiments.real_imagery.tiles_training [--seeds 0] [--jobs 2] [--every 4] [--skip-train]
+    .venv/bin/python -m experiments.real_imagery.tiles_training [--seeds 0] [--jobs 2] [--every 4] [--skip-train] \
+        [--worlds sim_rs real mix]
 """
 
 from __future__ import annotations
@@ -150,6 +151,7 @@ def main() -> None:
     ap.add_argument("--every", type=int, default=4, help="every n-th Miami frame is scored (default 4)")
     ap.add_argument("--minutes", type=float, default=20.0)
     ap.add_argument("--skip-train", action="store_true", help="score what exists only")
+    ap.add_argument("--worlds", nargs="+", default=["sim_rs", "real", "mix"], help="the training worlds, in order")
     args = ap.parse_args()
     build_world(OUT, SIM_REAL_STATS)
     make_worlds(args.every)
@@ -161,7 +163,7 @@ def main() -> None:
                 score_run(run, f"{modality}_sim_s{seed}")
         if args.skip_train:
             continue
-        for world in ("sim_rs", "real", "mix"):
+        for world in args.worlds:
             modalities = ("sat",) if world == "sim_rs" else ("sat", "both")  # (d): the renderer acts on pixels
             rows = [str(HERE / "rows" / f"{m}_{world}.toml") for m in modalities]
             common = ["--seed", str(seed), "--minutes", str(args.minutes), "--jobs", str(args.jobs)]
