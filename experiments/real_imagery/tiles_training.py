@@ -151,13 +151,15 @@ def main() -> None:
     ap.add_argument("--every", type=int, default=4, help="every n-th Miami frame is scored (default 4)")
     ap.add_argument("--minutes", type=float, default=20.0)
     ap.add_argument("--skip-train", action="store_true", help="score what exists only")
+    ap.add_argument("--no-setup", action="store_true", help="the worlds are made: train only (a second process)")
     ap.add_argument("--worlds", nargs="+", default=["sim_rs", "real", "mix"], help="the training worlds, in order")
     args = ap.parse_args()
-    build_world(OUT, SIM_REAL_STATS)
-    make_worlds(args.every)
-    heuristic()
+    if not args.no_setup:
+        build_world(OUT, SIM_REAL_STATS)
+        make_worlds(args.every)
+        heuristic()
     for seed in args.seeds:
-        for modality in ("sat", "both"):
+        for modality in ("sat", "both") if not args.no_setup else ():
             run = HELDOUT / f"run_{modality}_s{seed}"
             if (run / "last.pt").is_file():
                 score_run(run, f"{modality}_sim_s{seed}")
