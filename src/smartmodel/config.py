@@ -64,7 +64,6 @@ class ModelConfig:
     dense_aux: bool = False  # dense heads (lane heatmap, direction, offset, ends) on the stride-4 satellite features
     sat_proposals: int = 0  # query slots after the SD ones seeded with lanes traced in the dense maps (dense_aux)
     trace_axis: bool = False  # tracing walks the direction map's axis and orients each lane by its cells' vote
-    sd_dropout: float = 0.0  # training: each sample's SD input (polylines, proposals) removed with this probability
     register_imagery: bool = False  # training estimates each city's imagery offset to the HD map (train split)
     imagery_offsets_m: tuple = ()  # ((city, east m, north m), …): crops are registered by these first
     # loss weights
@@ -83,11 +82,6 @@ class ModelConfig:
             raise ModelConfigError(
                 f"sat_proposals = {self.sat_proposals} needs dense_aux = true and a count ≥ 0: the satellite proposals "
                 "are lanes traced in the dense heads' maps"
-            )
-        if not 0.0 <= self.sd_dropout < 1.0 or (self.sd_dropout and self.modality != "both"):
-            raise ModelConfigError(
-                f"sd_dropout = {self.sd_dropout} (modality {self.modality}) must lie in [0, 1), and be 0 unless the "
-                "modality is both: it trains an SD + satellite model on some samples without their SD input"
             )
         if not self.quality_scale_m > 0:
             raise ModelConfigError(
@@ -190,6 +184,7 @@ REMOVED_SETTINGS: dict[str, object] = {
     "field_refine": False,
     "field_rescore": 0.0,
     "dense_stride": 4,
+    "sd_dropout": None,  # training only (SD input removed from some samples): a model trained with it loads
 }
 # Settings that moved to [predict] (predict_config.PredictConfig); a checkpoint that holds them keeps their values.
 MOVED_TO_PREDICT = ("junction_connectors", "border_snap_m")

@@ -32,7 +32,7 @@ from ..errors import DataError
 from .contracts import StepBatch
 from .imagery_registration import crop_correction
 from .row_group_reader import RowGroupReader
-from .samples import COLUMNS, collate, drop_sd, encode_row, rotate_180
+from .samples import COLUMNS, collate, encode_row, rotate_180
 from .shard_index import RowGroupIndex, RowRef
 
 if TYPE_CHECKING:  # the plans are imported where they are made
@@ -73,7 +73,6 @@ class BatchStream(IterableDataset):
         encode: EncodeSettings,
         *,
         rot180_prob: float = 0.0,
-        sd_dropout_prob: float = 0.0,
         seed: int = 0,
         rank: int = 0,
         cache_groups: int = 16,
@@ -82,7 +81,6 @@ class BatchStream(IterableDataset):
         super().__init__()
         self.index, self.plan, self.steps, self.encode = index, plan, steps, encode
         self.rot180_prob, self.seed, self.rank, self.cache_groups = rot180_prob, seed, rank, cache_groups
-        self.sd_dropout_prob = sd_dropout_prob  # each sample's SD input removed with this probability (drop_sd)
         self.cache_samples = cache_samples  # encoded samples kept per worker (runs that cycle over a few frames)
 
     def __len__(self) -> int:
@@ -127,9 +125,6 @@ class BatchStream(IterableDataset):
         if self.rot180_prob > 0:
             flips = np.random.default_rng((self.seed, step, self.rank)).random(len(samples)) < self.rot180_prob
             samples = [rotate_180(s) if f else s for s, f in zip(samples, flips)]
-        if self.sd_dropout_prob > 0:  # a stream of its own: the half turns stay those of a run without it
-            drops = np.random.default_rng((self.seed, step, self.rank, 1)).random(len(samples)) < self.sd_dropout_prob
-            samples = [drop_sd(s) if d else s for s, d in zip(samples, drops)]
         return {**collate(samples), "step": step}
 
     def __iter__(self) -> Iterator[StepBatch]:

@@ -119,22 +119,6 @@ def rotate_180(sample: Sample) -> Sample:
     }
 
 
-def drop_sd(sample: Sample) -> Sample:
-    """The same sample without its SD input: no polylines and no SD proposals, as in a frame off every OSM road.
-    Trained on some samples this way (``ModelConfig.sd_dropout``), an SD + satellite model cannot lean on the SD map
-    where the map is wrong or missing; the image and the targets are unchanged."""
-    return {
-        **sample,
-        "sd_points": torch.zeros_like(sample["sd_points"]),
-        "sd_attrs": torch.zeros_like(sample["sd_attrs"]),
-        "sd_mask": torch.zeros_like(sample["sd_mask"]),
-        "proposals": torch.full_like(sample["proposals"], 0.5),
-        "proposal_mask": torch.zeros_like(sample["proposal_mask"]),
-        "proposal_conf": torch.zeros_like(sample["proposal_conf"]),
-        "proposal_topology": torch.zeros_like(sample["proposal_topology"]),
-    }
-
-
 def collate(samples: list[Sample]) -> Batch:
     t = {k: torch.stack([s[k] for s in samples]) for k in BATCH_TENSOR_KEYS}
     return {

@@ -210,7 +210,6 @@ def train(
         steps,
         enc,
         rot180_prob=tcfg.rot180_prob,
-        sd_dropout_prob=run.mcfg.sd_dropout,
         seed=tcfg.seed,
         rank=ctx.rank,
         cache_samples=tcfg.cache_samples,

@@ -16,7 +16,6 @@ import pytest
 import torch
 
 from smartmodel.config import get_config
-from smartmodel.errors import ModelConfigError
 from smartmodel.data.batch_plans import SequentialPlan, ShuffledPlan
 from smartmodel.data.batch_stream import BatchStream, EncodeSettings, inference_loader, make_loader
 from smartmodel.data.shard_index import RowGroupIndex
@@ -92,7 +91,7 @@ def _losses(run: Path) -> list[tuple[int, float]]:
     return [(r["step"], r["loss"]) for r in rows if "loss" in r]
 
 
-def _stream(ds, plan_kind="shuffled", world=1, rank=0, batch=3, steps=range(12), seed=5, sd_dropout=0.0):
+def _stream(ds, plan_kind="shuffled", world=1, rank=0, batch=3, steps=range(12), seed=5):
     mc = get_config("smart_tiny")
     index = RowGroupIndex.build(ds, None)
     plan = (
@@ -106,32 +105,9 @@ def _stream(ds, plan_kind="shuffled", world=1, rank=0, batch=3, steps=range(12),
         steps,
         EncodeSettings((mc.image_h, mc.image_w), mc.sd_max_polylines),
         rot180_prob=0.5,
-        sd_dropout_prob=sd_dropout,
         seed=seed,
         rank=rank,
     )
-
-
-def test_sd_dropout_removes_the_sd_input_of_some_samples_and_nothing_else(small_ds):
-    plain = list(make_loader(_stream(small_ds), 0))
-    dropped = list(make_loader(_stream(small_ds, sd_dropout=0.5), 0))
-    gone = kept = 0
-    for a, b in zip(plain, dropped):
-        assert a["frame_ids"] == b["frame_ids"] and torch.equal(a["image"], b["image"])  # same frames, same half turns
-        for i in range(len(a["frame_ids"])):
-            if b["sd_mask"][i].any():
-                kept += 1
-                assert torch.equal(a["sd_points"][i], b["sd_points"][i])
-                assert torch.equal(a["proposal_mask"][i], b["proposal_mask"][i])
-            else:
-                gone += int(bool(a["sd_mask"][i].any()))
-                assert not b["proposal_mask"][i].any() and not b["sd_points"][i].any() and not b["sd_attrs"][i].any()
-            assert torch.equal(a["targets"][i]["points"], b["targets"][i]["points"])
-    assert gone > 0 and kept > 0
-    again = list(make_loader(_stream(small_ds, sd_dropout=0.5), 2))  # a function of the step, whatever the workers
-    assert all(torch.equal(x["sd_mask"], y["sd_mask"]) for x, y in zip(dropped, again))
-    with pytest.raises(ModelConfigError, match="sd_dropout"):
-        get_config("smart_tiny", modality="sat", sd_dropout=0.5)
 
 
 def test_batches_are_a_function_of_the_step_whatever_the_workers(small_ds):
