@@ -15,10 +15,10 @@ shards with its own manifest and ``splits.json``:
 
 Then, per seed: (d), (b) and (c) train through ``experiments.run`` (rows ``sat_sim_rs``: satellite only, the
 renderer acts on pixels; ``sat_real``, ``both_real``, ``sat_mix``, ``both_mix`` of ``experiments/real_imagery/rows/``:
-the shipped recipe, 20 CPU-minutes, one thread each; (d) is also scored on its own world's validation split),
-(a)'s checkpoints predict the Miami frames with their own ``[predict]`` settings, the SD heuristic predicts them,
-and one table prints DET_l, TOP_ll and AP@1 m. The SD here is derived from the tiles' lanes (labelled simulated),
-not OSM.
+the shipped recipe over the steps 20 quiet CPU-minutes reach (satellite only 2,304, SD + satellite 2,068), one
+thread each; (d) is also scored on its own world's validation split), (a)'s checkpoints predict the Miami frames
+with their own ``[predict]`` settings, the SD heuristic predicts them, and one line per model and world prints
+DET_l, TOP_ll and AP@1 m. The SD here is derived from the tiles' lanes (labelled simulated), not OSM.
 
     .venv/bin/python -m experiments.real_imagery.tiles_training [--seeds 0] [--jobs 2] [--every 4] [--skip-train] \
         [--worlds sim_rs real mix]
@@ -149,7 +149,9 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, nargs="+", default=[0])
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--every", type=int, default=4, help="every n-th Miami frame is scored (default 4)")
-    ap.add_argument("--minutes", type=float, default=20.0)
+    ap.add_argument(
+        "--minutes", type=float, default=0.0, help="a CPU budget on top of the rows' fixed steps (default 0: none)"
+    )
     ap.add_argument("--skip-train", action="store_true", help="score what exists only")
     ap.add_argument("--no-setup", action="store_true", help="the worlds are made: train only (a second process)")
     ap.add_argument("--worlds", nargs="+", default=["sim_rs", "real", "mix"], help="the training worlds, in order")
