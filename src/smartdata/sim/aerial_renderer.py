@@ -9,9 +9,10 @@ shadows (some over the lanes); then a slight optical blur and JPEG compression p
 
 Two styles (``RenderConfig.style``): ``"clean"`` (the renderer as it was first written) and ``"real_stats"``, drawn
 towards what the real aerial tiles measure (docs/real_imagery.md, experiment 3): the world's asphalt grey drawn
-from the real cities' range (65–125, not one 88), lane-wide irregular shadows over about a fifth of the road (not
-5 %), building shadows twice as long, lane paint at about half the contrast, and about a third of 12 m paint
-stretches missing (worn, unpainted), against 12 %.
+from the real cities' range (65–125, not one 88), lane-wide irregular shadows, building shadows twice as long, lane
+paint at 0.55 of its opacity, and paint stretches of about 12 m removed. Measured on world 11 (renderer_gap.py):
+road in shadow 5.3 → 13.7 %, dark 7.2 → 27.5 %, 12 m stretches without paint 8 → 34 %, marking contrast 53 → 12
+grey levels (the real tiles: 22–30, so the contrast overshoots).
 """
 
 from __future__ import annotations
@@ -202,7 +203,7 @@ def render_block(
         _blend(img, (b.mask(bikes) * 0.6).astype(np.uint8), np.array([70, 140, 85], np.float32))
     # markings with wear
     wear = np.clip(0.35 + value_noise(gx0, gy0, size, size, 8, s, 31) * 0.9, 0, 1)
-    if real:  # half the contrast, and stretches of about 12 m (96 px) without paint
+    if real:  # weaker paint, and stretches of about 12 m (96 px) without it
         stretch = value_noise(gx0, gy0, size, size, 96, s, 33)
         wear = wear * 0.55 * np.clip((stretch - 0.36) * 8.0, 0, 1)
     marks = q("markings")
@@ -249,7 +250,7 @@ def render_block(
         crown = b.mask([shapely.Point(t.x_m, t.y_m).buffer(t.radius_m, quad_segs=6) for t in trees])
         leaf = _tex(b, (58, 86, 44), 40, s + 7, (16, 4, 2), (0.4, 0.4, 0.2))
         _blend(img, crown, leaf)
-    if real:  # lane-wide irregular shadows (buildings and trees off the scene), over about a fifth of the road
+    if real:  # lane-wide irregular shadows (buildings and trees off the scene)
         field = fractal_noise(gx0, gy0, size, size, s + 9, (192, 48, 12), (0.6, 0.3, 0.1))
         shade = np.clip((field - 0.56) * 6.0, 0, 1)
         _darken(img, (shade * 255).astype(np.uint8), 0.55)
