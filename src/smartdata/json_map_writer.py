@@ -13,6 +13,7 @@ import json
 import os
 from pathlib import Path
 
+from . import ctrl_c_latch
 from .atomic import CloseOrAbort, default_file_mode, make_temp, raise_if_disk_full
 
 
@@ -34,6 +35,7 @@ class JsonMapWriter(CloseOrAbort):
 
     def close(self) -> None:
         try:
+            ctrl_c_latch.raise_if_received()  # a run the user interrupted never replaces the target
             self._fh.write("{}\n" if self.count == 0 else "\n}\n")
             self._fh.flush()
             os.fsync(self._fh.fileno())

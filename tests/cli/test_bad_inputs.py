@@ -460,7 +460,8 @@ def test_ctrl_c_during_build_and_predict_exits_130_and_reruns_complete(world, tm
         ready=lambda: len(list(cut.glob("shards/*.parquet"))) >= 1,
         still_working=lambda: not (cut / "manifest.json").exists() and len(list(cut.glob("_progress/task-*"))) < 5,
     )
-    assert r.returncode == 130 and "interrupted" in r.stderr, r.stderr[-1500:]
+    # the head too: a KeyboardInterrupt that Python dropped in a finaliser is reported there ("Exception ignored")
+    assert r.returncode == 130 and "interrupted" in r.stderr, r.stderr[:2500] + " … " + r.stderr[-1500:]
     assert not list(cut.rglob(".tmp-*"))
     r = smart("dataset", "build", pipe, "--out", cut, "--workers", "1", "--no-preview")
     assert r.returncode == 0, r.stderr

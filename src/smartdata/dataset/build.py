@@ -45,7 +45,7 @@ from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 from rich.text import Text
 
-from .. import __version__
+from .. import __version__, ctrl_c_latch
 from ..atomic import publish_folder, remove_stale_temps, temp_tag
 from ..errors import ConfigError, SmartDataError, StorageError
 from ..hdmap.licence import licence_note
@@ -514,6 +514,7 @@ def _build_locked(
             bar.update(task, advance=1, rows=counter["rows"], rate=f"{counter['rows'] / dt:.1f} frames/s")
 
         EXECUTORS[executor](todo, workers, on_done)
+    ctrl_c_latch.raise_if_received()  # the manifest commits the dataset: never after a Ctrl-C
     manifest = _write_manifest(
         out, cfg, specs, inputs, imagery, root_errors, time.perf_counter() - t0, workers, executor
     )

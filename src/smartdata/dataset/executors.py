@@ -11,6 +11,7 @@ import os
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from typing import Callable
 
+from .. import ctrl_c_latch
 from ..errors import ConfigError
 from .task import TaskSpec, run_task
 
@@ -25,6 +26,7 @@ def default_workers() -> int:
 def run_local(specs: list[TaskSpec], workers: int, on_done: Callable[[dict], None]) -> None:
     if workers <= 1 or len(specs) <= 1:
         for s in specs:
+            ctrl_c_latch.raise_if_received()
             on_done(run_task(s))
         return
     ctx = mp.get_context("fork") if "fork" in mp.get_all_start_methods() else mp.get_context("spawn")
@@ -32,6 +34,7 @@ def run_local(specs: list[TaskSpec], workers: int, on_done: Callable[[dict], Non
         futures = [pool.submit(run_task, s) for s in specs]
         try:
             for f in as_completed(futures):
+                ctrl_c_latch.raise_if_received()
                 on_done(f.result())
         except BaseException:
             for f in futures:

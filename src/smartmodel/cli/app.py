@@ -20,6 +20,7 @@ import sys
 
 import typer
 
+from smartdata import ctrl_c_latch
 from smartdata.atomic import disk_full_problem
 from smartdata.errors import SmartDataError
 
@@ -88,6 +89,7 @@ def main(argv: list[str] | None = None) -> None:
     debug = "--debug" in args
     if hasattr(signal, "SIGXFSZ"):
         signal.signal(signal.SIGXFSZ, signal.SIG_IGN)  # over ``ulimit -f``: a write error (EFBIG), not a core dump
+    ctrl_c_latch.install()  # a Ctrl-C whose KeyboardInterrupt a finaliser swallowed still stops the next commit
     try:
         code = build_app(_command_of(args))(args=args, prog_name="smart", standalone_mode=False)
     except (SmartDataError, SmartModelError) as exc:

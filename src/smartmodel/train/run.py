@@ -18,6 +18,7 @@ from typing import TYPE_CHECKING
 
 import torch
 
+from smartdata import ctrl_c_latch
 from smartdata.atomic import atomic_write_text
 from smartdata.storage.location import as_location
 
@@ -221,6 +222,7 @@ def train(
     t0, frames_done, wait_s, last = time.perf_counter(), 0, 0.0, {}
     try:
         while step < end:
+            ctrl_c_latch.raise_if_received()  # a step (and its checkpoint) never follows a Ctrl-C
             t_wait = time.perf_counter()
             micro = [next(batches) for _ in range(acc)]
             wait_s += time.perf_counter() - t_wait
