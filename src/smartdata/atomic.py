@@ -2,7 +2,8 @@
 
 A reader never sees a half-written file, a killed writer leaves at most a ``.tmp-*`` file behind, and
 parallel writers of the same content are safe (the last rename wins, both are complete), also from several
-machines on one shared filesystem (``mkstemp`` names are unique, ``rename`` is atomic on POSIX and NFS).
+machines on one shared filesystem (temporary names carry host, pid and 32 random bits and are created
+exclusively; ``rename`` is atomic on POSIX and NFS).
 A full disk or a file-size limit (ENOSPC, EDQUOT, EFBIG) is one :class:`OutputWriteError` naming the target;
 the temporary is removed and the target keeps its earlier content. Folders are published the same way
 (:func:`publish_folder`: render into a temporary folder, rename it into place; the first complete one wins).
@@ -13,6 +14,7 @@ from __future__ import annotations
 import errno
 import json
 import os
+import secrets
 import shutil
 import socket
 import tempfile
@@ -72,11 +74,24 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> None:
         raise
 
 
+_OWN_TEMPS: set[str] = set()  # temporaries this process made (renamed or removed ones are pruned as it goes)
+_PRUNE_AT = 256
+
+
 def make_temp(target: Path) -> tuple[int, str]:
-    """A temporary file beside ``target`` (folder created); an unwritable folder is one error naming it."""
+    """A temporary file beside ``target`` (folder created); an unwritable folder is one error naming it.
+
+    Its name is recorded before the file exists, so ``remove_own_temps`` finds it whenever a Ctrl-C lands, also in
+    the moment between its creation and the writer's ``try`` block."""
     try:
         target.parent.mkdir(parents=True, exist_ok=True)
-        return tempfile.mkstemp(prefix=f".tmp-{target.name}.{temp_tag()}.", dir=target.parent)
+        while True:
+            tmp = str(target.parent / f".tmp-{target.name}.{temp_tag()}.{secrets.token_hex(4)}")
+            _OWN_TEMPS.add(tmp)
+            try:
+                return os.open(tmp, os.O_RDWR | os.O_CREAT | os.O_EXCL, 0o600), _pruned(tmp)
+            except FileExistsError:  # pragma: no cover - 32 random bits: another process's name
+                _OWN_TEMPS.discard(tmp)
     except PermissionError:
         from .errors import InputFileError
 
@@ -86,6 +101,28 @@ def make_temp(target: Path) -> tuple[int, str]:
     except OSError as exc:
         raise_if_disk_full(exc, target)
         raise
+
+
+def _pruned(tmp: str) -> str:
+    if len(_OWN_TEMPS) > _PRUNE_AT:  # forget the temporaries that were renamed into place or removed
+        _OWN_TEMPS.difference_update([t for t in _OWN_TEMPS if t != tmp and not os.path.lexists(t)])
+    return tmp
+
+
+def remove_own_temps() -> int:
+    """Remove every temporary file this process made that still exists (``smart`` calls it when a command is
+    interrupted or fails); returns how many. Files renamed into place no longer carry their temporary name."""
+    removed = 0
+    for tmp in list(_OWN_TEMPS):
+        try:
+            os.unlink(tmp)
+            removed += 1
+        except FileNotFoundError:
+            pass
+        except OSError:  # pragma: no cover - an unwritable folder: left for the next run's stale-temp sweep
+            continue
+        _OWN_TEMPS.discard(tmp)
+    return removed
 
 
 def temp_tag() -> str:

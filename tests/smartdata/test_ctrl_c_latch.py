@@ -1,8 +1,11 @@
 """A Ctrl-C whose ``KeyboardInterrupt`` Python dropped (it landed inside a finaliser) still stops the next commit:
-the tasks left, the predictions file, the training step."""
+the tasks left, the predictions file, the training step; and one that lands the instant a temporary file was
+created, before its writer's cleanup is in place, leaves no temporary once ``smart`` has handled it."""
 
 from __future__ import annotations
 
+import json
+import os
 import signal
 
 import pytest
@@ -63,3 +66,31 @@ def test_a_dropped_ctrl_c_keeps_a_streamed_file_from_replacing_its_target(latch,
             w.write("a", {"x": 1})
             _SwallowsCtrlC()
     assert target.read_text() == "earlier\n" and sorted(p.name for p in tmp_path.iterdir()) == ["predictions.json"]
+
+
+def test_a_ctrl_c_in_the_instant_after_a_temporary_is_created_leaves_nothing_after_cleanup(tmp_path, monkeypatch):
+    """The test of ``smart predict`` freezes the child the moment its temporary appears: a Ctrl-C there lands before
+    the writer's own cleanup is in place. ``remove_own_temps`` (run by ``smart`` on an interrupt) removes it, and
+    leaves alone what was renamed into place and other processes' temporaries."""
+    from smartdata import atomic
+
+    done = tmp_path / "done.json"
+    atomic.atomic_write_json(done, {"a": 1})
+    other = tmp_path / ".tmp-x.json.otherhost.1.abcd"
+    other.write_text("another process's")
+    real_open = os.open
+
+    def open_then_ctrl_c(path, flags, mode=0o777):
+        fd = real_open(path, flags, mode)
+        os.close(fd)
+        raise KeyboardInterrupt  # the signal handled right after the file came to exist
+
+    monkeypatch.setattr(atomic.os, "open", open_then_ctrl_c)
+    with pytest.raises(KeyboardInterrupt):
+        JsonMapWriter(tmp_path / "predictions.json")
+    monkeypatch.setattr(atomic.os, "open", real_open)
+    left = [p.name for p in tmp_path.glob(".tmp-predictions.json.*")]
+    assert len(left) == 1  # what a Ctrl-C in that instant used to leave behind
+    assert atomic.remove_own_temps() == 1
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted([done.name, other.name])
+    assert json.loads(done.read_text()) == {"a": 1}

@@ -21,7 +21,7 @@ import sys
 import typer
 
 from smartdata import ctrl_c_latch
-from smartdata.atomic import disk_full_problem
+from smartdata.atomic import disk_full_problem, remove_own_temps
 from smartdata.errors import SmartDataError
 
 from ..errors import SmartModelError
@@ -101,6 +101,7 @@ def main(argv: list[str] | None = None) -> None:
         exc.show()
         sys.exit(exc.exit_code)
     except (KeyboardInterrupt, typer.Abort):
+        remove_own_temps()  # also one made in the instant before its writer's cleanup was in place
         print("interrupted", file=sys.stderr)
         sys.exit(INTERRUPTED)
     except typer.Exit as exc:
@@ -119,5 +120,6 @@ def main(argv: list[str] | None = None) -> None:
         sys.exit(1)
     if isinstance(code, int) and code:  # typer turns Ctrl-C into Exit(130) and returns the code here
         if code == INTERRUPTED:
+            remove_own_temps()
             print("interrupted", file=sys.stderr)
         sys.exit(code)
