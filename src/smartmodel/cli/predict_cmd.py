@@ -111,7 +111,7 @@ def predict_cmd(
         f"{', axis tracing' if run.model.cfg.trace_axis and run.model.cfg.sat_proposals else ''})",
         err=True,
     )
-    note = unregistered_note(run.config, data)
+    note = unregistered_note(run.config, data, ckpt if Path(ckpt).is_dir() else Path(ckpt).parent)
     if note:
         typer.echo(note, err=True)
 

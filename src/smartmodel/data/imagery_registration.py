@@ -19,6 +19,7 @@ folder (``imagery_registration.json``, provenance only).
 
 from __future__ import annotations
 
+import json
 import sys
 from collections.abc import Iterable, Sequence
 from pathlib import Path
@@ -68,18 +69,30 @@ def crop_correction(mcfg: ModelConfig, data_dir: str | Path | None) -> CropCorre
     return CropCorrection()
 
 
-def unregistered_note(mcfg: ModelConfig, data_dir: str | Path) -> str:
+def unregistered_note(mcfg: ModelConfig, data_dir: str | Path, run_dir: str | Path | None = None) -> str:
     """One line for the end of a run that read ``data_dir`` with a model trained on registered crops while the dataset
-    has no ``registration.json`` (its crops were read as stored); "" otherwise. Printed after the work, so that a
-    failure still reads as its one line."""
+    has no ``registration.json`` (its crops were read as stored); "" otherwise, also when the run's own
+    ``imagery_registration.json`` (in ``run_dir``) says its training crops were read as stored too. Printed after the
+    work, so that a failure still reads as its one line."""
     if mcfg.modality == "sd" or not mcfg.register_imagery or mcfg.imagery_offsets_m:
         return ""
-    if read_registration(data_dir) is not None:
+    if read_registration(data_dir) is not None or _trained_on_crops_as_stored(run_dir):
         return ""
     return (
         f"note: {data_dir} has no {REGISTRATION_FILE}, so its crops were read as stored; this model was trained on "
         f"registered crops: if the imagery is off the HD map, run `smart dataset register {data_dir}` and predict again"
     )
+
+
+def _trained_on_crops_as_stored(run_dir: str | Path | None) -> bool:
+    """Whether the run's training corrected no crop (``RUN_FILE`` with no area and no city); False when unknown."""
+    if run_dir is None:
+        return False
+    try:
+        trained = json.loads((Path(run_dir) / RUN_FILE).read_text())
+    except (OSError, ValueError):
+        return False
+    return isinstance(trained, dict) and not trained.get("by_area", True) and not trained.get("by_city", True)
 
 
 def provenance(correction: CropCorrection, data_dir: str | Path) -> dict:

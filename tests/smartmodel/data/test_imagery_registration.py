@@ -23,6 +23,14 @@ def test_the_dataset_registration_applies_and_old_checkpoints_are_honoured_witho
     assert "smart dataset register" in unregistered_note(sat, tmp_path)  # … which predict says at its end
     assert not unregistered_note(get_config("smart_tiny", modality="sd"), tmp_path)
     assert not unregistered_note(old, tmp_path)  # its stored offsets apply, with the note above
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "imagery_registration.json").write_text(
+        '{"origin": "none: crops read as stored", "by_area": [], "by_city": []}'
+    )
+    assert not unregistered_note(sat, tmp_path, run)  # trained on crops as stored as well: nothing to say
+    (run / "imagery_registration.json").write_text('{"by_area": [{"city": "SIM"}], "by_city": []}')
+    assert "smart dataset register" in unregistered_note(sat, tmp_path, run)
     legacy = crop_correction(old, tmp_path)
     assert legacy.by_city == {"SIM": (1.2, -0.8)} and "stored offsets" in capsys.readouterr().err
     areas = (
