@@ -84,6 +84,11 @@ def _command_of(args: list[str]) -> str | None:
     return None
 
 
+def _interrupted() -> None:
+    remove_own_temps()  # also one made in the instant before its writer's cleanup was in place
+    print("interrupted", file=sys.stderr)
+
+
 def main(argv: list[str] | None = None) -> None:
     args = list(sys.argv[1:] if argv is None else argv)
     debug = "--debug" in args
@@ -101,8 +106,7 @@ def main(argv: list[str] | None = None) -> None:
         exc.show()
         sys.exit(exc.exit_code)
     except (KeyboardInterrupt, typer.Abort):
-        remove_own_temps()  # also one made in the instant before its writer's cleanup was in place
-        print("interrupted", file=sys.stderr)
+        _interrupted()
         sys.exit(INTERRUPTED)
     except typer.Exit as exc:
         sys.exit(exc.exit_code)
@@ -120,6 +124,5 @@ def main(argv: list[str] | None = None) -> None:
         sys.exit(1)
     if isinstance(code, int) and code:  # typer turns Ctrl-C into Exit(130) and returns the code here
         if code == INTERRUPTED:
-            remove_own_temps()
-            print("interrupted", file=sys.stderr)
+            _interrupted()
         sys.exit(code)

@@ -73,7 +73,7 @@ def predict_cmd(
     from ..data.imagery_registration import unregistered_note
     from ..evaluation.write import LaneSetWriter, format_of
     from ..inference.topology_calibration import run_threshold
-    from ..train.checkpoint import load_run
+    from ..train.checkpoint import checkpoint_path, load_run
     from ..train.device import check_precision, resolve_device
 
     format_of(out)  # an unknown suffix fails before any work
@@ -111,7 +111,7 @@ def predict_cmd(
         f"{', axis tracing' if run.model.cfg.trace_axis and run.model.cfg.sat_proposals else ''})",
         err=True,
     )
-    note = unregistered_note(run.config, data, ckpt if Path(ckpt).is_dir() else Path(ckpt).parent)
+    note = unregistered_note(run.config, data, checkpoint_path(ckpt).parent)
     if note:
         typer.echo(note, err=True)
 
