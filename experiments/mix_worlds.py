@@ -28,6 +28,10 @@ import pyarrow.parquet as pq
 from smartdata.atomic import atomic_write_text
 
 
+class MixError(Exception):
+    """Worlds that cannot be mixed; the message names the dataset."""
+
+
 def _area_source(source: str, world: str) -> str:
     return f"{source}@{world}"
 
@@ -37,13 +41,16 @@ def mix(out: Path, worlds: list[str], name: str, val_every: int) -> Path:
     (dst / "shards").mkdir(parents=True, exist_ok=True)
     for old in (dst / "shards").iterdir():
         old.unlink()
-    shards, areas, train, val, first = [], [], [], [], None
+    shards, areas, train, val, first, seen = [], [], [], [], None, set()
     for world in worlds:
         src = out / world / "ds"
         manifest = json.loads((src / "manifest.json").read_text())
         first = first or manifest
         splits = json.loads((src / "splits.json").read_text())
         keep = set(splits["train"]) | set(sorted(splits["val"])[::val_every])
+        if seen & keep:
+            raise MixError(f"{src}: frame ids also in an earlier world (e.g. {min(seen & keep)}); mix distinct worlds")
+        seen |= keep
         train += splits["train"]
         val += sorted(splits["val"])[::val_every]
         for entry in manifest["shards"]:
@@ -96,7 +103,11 @@ def main(argv: list[str] | None = None) -> int:
     if missing:
         print(f"error: no registered dataset {', '.join(missing)} in {args.out}", file=sys.stderr)
         return 2
-    mix(args.out, args.worlds, args.name, args.val_every)
+    try:
+        mix(args.out, args.worlds, args.name, args.val_every)
+    except MixError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
     return 0
 
 
