@@ -82,7 +82,7 @@ def mix(out: Path, worlds: list[str], name: str, val_every: int) -> Path:
         },
         "shards": shards,
         "merged_from": worlds,
-        "note": "training frames of several worlds, each crop's sat_source tagged with its world (experiments/mix_worlds.py)",
+        "note": "several worlds' frames, each sat_source tagged with its world (experiments/mix_worlds.py)",
     }
     registration = {**reg, "areas": areas}
     atomic_write_text(dst / "registration.json", json.dumps(registration, indent=1) + "\n")

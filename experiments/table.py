@@ -11,6 +11,9 @@ OUT/run_<row>_s<seed>/metrics.jsonl. Worlds come tuning worlds first (``tune*``)
    DET_l / TOP_ll (AP@1 m), and whether the paper's order SD + satellite > satellite only > SD only > heuristic holds
    on each metric.
 
+``--defaults-suffix _mix4``: table 2 for the rows ``sd_mix4``, ``sat_mix4``, ``both_mix4`` instead (the defaults trained
+on other data, e.g. the mixture of the tuning worlds of ``experiments.mix_worlds``).
+
 ``--real FOLDER``: one line per evaluation in a folder of experiments/eval_real_sample.sh (runs scored on every frame
 of the real sample).
 """
@@ -124,6 +127,13 @@ def defaults_table(scores: dict[str, dict[str, dict]]) -> list[str]:
     return lines
 
 
+def defaults_rows(rows: dict[str, dict], suffix: str = "") -> dict[str, dict]:
+    """The heuristic and the rows sd<suffix>, sat<suffix>, both<suffix> of one world, named sd, sat, both (a row
+    missing stays missing: table 2 prints "—", never another row in its place)."""
+    picked = {m: rows[m + suffix] for m in DEFAULTS if m + suffix in rows}
+    return {**({HEURISTIC: rows[HEURISTIC]} if HEURISTIC in rows else {}), **picked}
+
+
 def real_table(folder: Path) -> list[str]:
     lines = ["| real sample | DET_l | AP@1 / 2 / 3 m | TOP_ll | frames |", "| --- " * 5 + "|"]
     for path in sorted(folder.glob("eval_*.json")):
@@ -139,12 +149,14 @@ def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(prog="python -m experiments.table", description=__doc__.splitlines()[0])
     ap.add_argument("out", nargs="?", type=Path, default=Path("out/heldout"))
     ap.add_argument("--real", type=Path, help="a folder of experiments/eval_real_sample.sh")
+    ap.add_argument("--defaults-suffix", default="", help="table 2 for rows sd<SUFFIX>, sat<SUFFIX>, both<SUFFIX>")
     args = ap.parse_args(argv)
     worlds = sorted((p.parent for p in args.out.glob("*/gt_val.json")), key=lambda p: (p.name[:4] != "tune", p.name))
     scores = {w.name: world_scores(args.out, w) for w in worlds}
     print("\n".join(rows_table(scores)))
-    if any(m in rows for rows in scores.values() for m in DEFAULTS):
-        print("\n" + "\n".join(defaults_table(scores)))
+    defaults = {w: defaults_rows(rows, args.defaults_suffix) for w, rows in scores.items()}
+    if any(m in rows for rows in defaults.values() for m in DEFAULTS):
+        print("\n" + "\n".join(defaults_table(defaults)))
     if args.real:
         print("\n" + "\n".join(real_table(args.real)))
 
