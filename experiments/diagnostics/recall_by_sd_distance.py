@@ -48,7 +48,11 @@ def main(argv: list[str] | None = None) -> None:
     share = " ".join(f"{lo:g}-{hi:g} m {((all_d >= lo) & (all_d < hi)).mean():.1%}" for lo, hi in BANDS_M)
     print(f"{args.world.name}: {len(all_d)} GT lanes in {len(keys)} frames; by distance to SD: {share}")
     for tag in args.tags:
-        pred = load_lane_sets(args.world / f"pred_{tag}.json", is_gt=False)
+        path = args.world / f"pred_{tag}.json"
+        if not path.is_file():
+            print(f"  {tag}: no {path.name}")
+            continue
+        pred = load_lane_sets(path, is_gt=False)
         found = {1.0: [], 2.0: []}
         for k in keys:
             g = np.asarray(gt[k].points, dtype=np.float64)
