@@ -1,0 +1,11 @@
+"""experiments.table's defaults table for rows trained on other data (``--defaults-suffix``): the suffixed rows stand
+in for sd / sat / both, a missing one stays missing (never the shipped row in its place)."""
+
+from experiments.table import HEURISTIC, defaults_rows
+
+
+def test_suffixed_rows_stand_in_for_the_defaults_and_a_missing_one_stays_missing():
+    rows = {HEURISTIC: {"DET_l": 0.01}, "sd": {"DET_l": 0.1}, "sat": {"DET_l": 0.3}, "sat_mix4": {"DET_l": 0.31}}
+    assert defaults_rows(rows) == {HEURISTIC: rows[HEURISTIC], "sd": rows["sd"], "sat": rows["sat"]}
+    assert defaults_rows(rows, "_mix4") == {HEURISTIC: rows[HEURISTIC], "sat": rows["sat_mix4"]}
+    assert defaults_rows({"sat_mix4": {"DET_l": 0.31}}, "_mix4") == {"sat": {"DET_l": 0.31}}
