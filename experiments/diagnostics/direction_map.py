@@ -32,7 +32,7 @@ from smartmodel.train.checkpoint import checkpoint_path, load_model
 FIELDS = ("heat", "ends", "direction", "offset")
 
 
-def captured_fields(run: Path, data: Path, split: str, frames: int):
+def captured_fields(run: Path, data: Path, split: str, frames: int, splits: Path | None = None):
     """(GT, the run's predictions, per-frame dense maps) on the first ``frames`` frames of ``split``."""
     model, mcfg, _ = load_model(checkpoint_path(run), torch.device("cpu"))
     if not mcfg.sat_proposals:
@@ -46,7 +46,7 @@ def captured_fields(run: Path, data: Path, split: str, frames: int):
 
     smart.traced_proposals = keep
     try:
-        loader, _ = inference_loader(data, split, None, mcfg, batch_size=8, workers=0, limit=frames)
+        loader, _ = inference_loader(data, split, splits, mcfg, batch_size=8, workers=0, limit=frames)
         gt, pred, fields = {}, {}, {}
         for batch, outs in batched_outputs(model, loader):
             gt.update(target_lane_sets(batch))
@@ -87,9 +87,10 @@ def main() -> None:
     ap.add_argument("--data", type=Path, required=True)
     ap.add_argument("--split", default="val")
     ap.add_argument("--frames", type=int, default=160)
+    ap.add_argument("--splits", type=Path, help="a splits file other than DATA/splits.json")
     args = ap.parse_args()
     torch.set_num_threads(1)
-    gt, pred, fields = captured_fields(args.run, args.data, args.split, args.frames)
+    gt, pred, fields = captured_fields(args.run, args.data, args.split, args.frames, args.splits)
     exact = {}
     cos = []
     for fid, f in fields.items():

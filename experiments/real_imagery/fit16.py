@@ -1,0 +1,76 @@
+"""Can satellite only's dense maps memorise 16 frames? Real tiles against rendered world 11 (issue 35).
+
+Satellite only (the shipped recipe, ``pipelines/train_small.toml`` with ``modality = "sat"``) trains 400 fixed steps
+(batch 4: 100 passes) on 16 training frames of a dataset (every n/16-th of its sorted training split), one thread
+each, side by side; then ``experiments.diagnostics.direction_map`` scores, on those same 16 frames, the run's
+predictions and the lanes traced in its dense maps alone. A branch that learns the pixels at all fits 16 frames.
+
+    .venv/bin/python -m experiments.real_imagery.fit16 [--steps 400] [--out out/real_train]
+
+Needs ``out/real_train/real/ds`` (``tiles_training.py``) and ``out/heldout/tune11/ds`` (``experiments.run
+--build-worlds``). Writes OUT/fit16_<real|sim>/ (run, splits_fit16.json, direction_map.txt).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tomllib
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+from experiments.toml_writer import toml_text
+
+ROOT = Path(__file__).resolve().parents[2]
+DATASETS = {"real": ROOT / "out/real_train/real/ds", "sim": ROOT / "out/heldout/tune11/ds"}
+FRAMES = 16
+
+
+def pipeline_text(steps: int) -> str:
+    base = tomllib.loads((ROOT / "pipelines/train_small.toml").read_text())
+    base["model"]["overrides"]["modality"] = "sat"
+    base["train"].update(max_steps=steps, max_minutes=0.0, schedule="steps")
+    return toml_text(base, f"experiments/real_imagery/fit16.py: train_small.toml, satellite only, {steps} fixed steps")
+
+
+def run(name: str, ds: Path, out: Path, steps: int) -> str:
+    folder = out / f"fit16_{name}"
+    folder.mkdir(parents=True, exist_ok=True)
+    train = sorted(json.loads((ds / "splits.json").read_text())["train"])
+    splits = folder / "splits_fit16.json"
+    splits.write_text(json.dumps({"train": train[:: len(train) // FRAMES][:FRAMES], "val": [], "test": []}))
+    pipe = folder / "pipeline.toml"
+    pipe.write_text(pipeline_text(steps))
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    smart = [sys.executable, "-m", "smartmodel.cli"]
+    cmd = [*smart, "train", pipe, "--data", ds, "--splits", splits, "--out", folder / "run", "--overwrite"]
+    with (folder / "train.log").open("w") as log:
+        subprocess.run(list(map(str, cmd)), check=True, env=env, stdout=log, stderr=subprocess.STDOUT)
+    diag = [sys.executable, "-m", "experiments.diagnostics.direction_map", folder / "run", "--data", ds]
+    diag += ["--splits", splits, "--split", "train", "--frames", FRAMES]
+    text = subprocess.run(list(map(str, diag)), check=True, env=env, capture_output=True, text=True, cwd=ROOT).stdout
+    (folder / "direction_map.txt").write_text(text)
+    return text
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m experiments.real_imagery.fit16", description=__doc__.splitlines()[0])
+    ap.add_argument("--steps", type=int, default=400)
+    ap.add_argument("--out", type=Path, default=ROOT / "out/real_train")
+    args = ap.parse_args(argv)
+    missing = [str(d) for d in DATASETS.values() if not (d / "splits.json").is_file()]
+    if missing:
+        print(f"error: no dataset {', '.join(missing)} (see the docstring)", file=sys.stderr)
+        return 2
+    with ThreadPoolExecutor(2) as pool:
+        jobs = {n: pool.submit(run, n, d, args.out, args.steps) for n, d in DATASETS.items()}
+        for name, job in jobs.items():
+            print(f"{name}:\n{job.result()}", flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
