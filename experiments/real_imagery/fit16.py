@@ -5,7 +5,8 @@ Satellite only (the shipped recipe, ``pipelines/train_small.toml`` with ``modali
 each, side by side; then ``experiments.diagnostics.direction_map`` scores, on those same 16 frames, the run's
 predictions and the lanes traced in its dense maps alone. A branch that learns the pixels at all fits 16 frames.
 
-    .venv/bin/python -m experiments.real_imagery.fit16 [--steps 400] [--out out/real_train]
+    .venv/bin/python -m experiments.real_imagery.fit16 [--steps 400] [--out out/real_train] \
+        [--datasets real sim] [--image-px 500 250]     # the model's input size (default smart_small's 250 x 125)
 
 Needs ``out/real_train/real/ds`` (``tiles_training.py``) and ``out/heldout/tune11/ds`` (``experiments.run
 --build-worlds``). Writes OUT/fit16_<real|sim>/ (run, splits_fit16.json, direction_map.txt).
@@ -29,21 +30,23 @@ DATASETS = {"real": ROOT / "out/real_train/real/ds", "sim": ROOT / "out/heldout/
 FRAMES = 16
 
 
-def pipeline_text(steps: int) -> str:
+def pipeline_text(steps: int, image_px: tuple[int, int] | None = None) -> str:
     base = tomllib.loads((ROOT / "pipelines/train_small.toml").read_text())
     base["model"]["overrides"]["modality"] = "sat"
+    if image_px:  # 100 m x 50 m at (h, w) pixels: 250 x 125 is 0.4 m a pixel, 500 x 250 is 0.2 m
+        base["model"]["overrides"].update(image_h=image_px[0], image_w=image_px[1])
     base["train"].update(max_steps=steps, max_minutes=0.0, schedule="steps")
     return toml_text(base, f"experiments/real_imagery/fit16.py: train_small.toml, satellite only, {steps} fixed steps")
 
 
-def run(name: str, ds: Path, out: Path, steps: int) -> str:
-    folder = out / f"fit16_{name}"
+def run(name: str, ds: Path, out: Path, steps: int, image_px: tuple[int, int] | None = None) -> str:
+    folder = out / (f"fit16_{name}" + (f"_{image_px[0]}x{image_px[1]}" if image_px else ""))
     folder.mkdir(parents=True, exist_ok=True)
     train = sorted(json.loads((ds / "splits.json").read_text())["train"])
     splits = folder / "splits_fit16.json"
     splits.write_text(json.dumps({"train": train[:: len(train) // FRAMES][:FRAMES], "val": [], "test": []}))
     pipe = folder / "pipeline.toml"
-    pipe.write_text(pipeline_text(steps))
+    pipe.write_text(pipeline_text(steps, image_px))
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
     smart = [sys.executable, "-m", "smartmodel.cli"]
     cmd = [*smart, "train", pipe, "--data", ds, "--splits", splits, "--out", folder / "run", "--overwrite"]
@@ -60,13 +63,17 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m experiments.real_imagery.fit16", description=__doc__.splitlines()[0])
     ap.add_argument("--steps", type=int, default=400)
     ap.add_argument("--out", type=Path, default=ROOT / "out/real_train")
+    ap.add_argument("--datasets", nargs="+", choices=sorted(DATASETS), default=["real", "sim"])
+    ap.add_argument("--image-px", nargs=2, type=int, metavar=("H", "W"), help="the model's input size in pixels")
     args = ap.parse_args(argv)
-    missing = [str(d) for d in DATASETS.values() if not (d / "splits.json").is_file()]
+    chosen = {n: DATASETS[n] for n in args.datasets}
+    image_px = tuple(args.image_px) if args.image_px else None
+    missing = [str(d) for d in chosen.values() if not (d / "splits.json").is_file()]
     if missing:
         print(f"error: no dataset {', '.join(missing)} (see the docstring)", file=sys.stderr)
         return 2
     with ThreadPoolExecutor(2) as pool:
-        jobs = {n: pool.submit(run, n, d, args.out, args.steps) for n, d in DATASETS.items()}
+        jobs = {n: pool.submit(run, n, d, args.out, args.steps, image_px) for n, d in chosen.items()}
         for name, job in jobs.items():
             print(f"{name}:\n{job.result()}", flush=True)
     return 0
