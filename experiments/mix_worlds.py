@@ -27,6 +27,8 @@ import pyarrow.parquet as pq
 
 from smartdata.atomic import atomic_write_text
 
+from .dataset_view import view_manifest
+
 
 class MixError(Exception):
     """Worlds that cannot be mixed; the message names the dataset."""
@@ -47,12 +49,13 @@ def mix(out: Path, worlds: list[str], name: str, val_every: int) -> Path:
         manifest = json.loads((src / "manifest.json").read_text())
         first = first or manifest
         splits = json.loads((src / "splits.json").read_text())
-        keep = set(splits["train"]) | set(sorted(splits["val"])[::val_every])
+        world_val = sorted(splits["val"])[::val_every]
+        keep = set(splits["train"]) | set(world_val)
         if seen & keep:
             raise MixError(f"{src}: frame ids also in an earlier world (e.g. {min(seen & keep)}); mix distinct worlds")
         seen |= keep
         train += splits["train"]
-        val += sorted(splits["val"])[::val_every]
+        val += world_val
         for entry in manifest["shards"]:
             table = pq.read_table(src / entry["path"])
             ids = table.column("frame_id").to_pylist()
@@ -69,21 +72,9 @@ def mix(out: Path, worlds: list[str], name: str, val_every: int) -> Path:
         reg = json.loads((src / "registration.json").read_text())
         areas += [{**a, "sat_source": _area_source(a["sat_source"], world)} for a in reg["areas"]]
     assert first is not None
-    manifest = {
-        **{k: v for k, v in first.items() if k not in ("shards", "counts", "skipped", "build", "name")},
-        "name": name,
-        "counts": {
-            "inputs": len(shards),
-            "inputs_skipped": 0,
-            "frames": sum(s["rows"] for s in shards),
-            "frames_skipped": 0,
-            "bytes": sum(s["bytes"] for s in shards),
-            "shards": len(shards),
-        },
-        "shards": shards,
-        "merged_from": worlds,
-        "note": "several worlds' frames, each sat_source tagged with its world (experiments/mix_worlds.py)",
-    }
+    frames = sum(s["rows"] for s in shards)
+    note = "several worlds' frames, each sat_source tagged with its world (experiments/mix_worlds.py)"
+    manifest = view_manifest(first, name, shards, frames, worlds, note)
     registration = {**reg, "areas": areas}
     atomic_write_text(dst / "registration.json", json.dumps(registration, indent=1) + "\n")
     atomic_write_text(dst / "splits.json", json.dumps({"train": train, "val": val, "test": []}) + "\n")

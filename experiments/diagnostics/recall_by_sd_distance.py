@@ -9,7 +9,6 @@ frame's number of GT lanes (a ranking-aware recall: a lane found only by a low-s
 from __future__ import annotations
 
 import argparse
-import json
 from pathlib import Path
 
 import numpy as np
@@ -53,27 +52,24 @@ def main(argv: list[str] | None = None) -> None:
             print(f"  {tag}: no {path.name}")
             continue
         pred = load_lane_sets(path, is_gt=False)
-        found = {1.0: [], 2.0: []}
+        nearest = []  # per GT lane: the Fréchet distance of the nearest of the frame's k best-scored lanes
         for k in keys:
             g = np.asarray(gt[k].points, dtype=np.float64)
             p = pred[k]
             if len(g) == 0:
                 continue
             if len(p) == 0:
-                for t in found:
-                    found[t].append(np.full(len(g), np.inf))
+                nearest.append(np.full(len(g), np.inf))
                 continue
             top = np.asarray(p.points, dtype=np.float64)[np.argsort(-p.confidence, kind="stable")[: len(g)]]
             d = frechet_batch(np.repeat(g, len(top), 0), np.tile(top, (len(g), 1, 1))).reshape(len(g), len(top))
-            for t in found:
-                found[t].append(d.min(1))
-        best = np.concatenate(found[1.0])
+            nearest.append(d.min(1))
+        best = np.concatenate(nearest)
         cells = []
         for lo, hi in BANDS_M:
             m = (all_d >= lo) & (all_d < hi)
             cells.append(f"{lo:g}-{hi:g} m {(best[m] <= 1).mean():.3f}/{(best[m] <= 2).mean():.3f}")
         print(f"  {tag}: found @1/@2 m  all {(best <= 1).mean():.3f}/{(best <= 2).mean():.3f}  " + "  ".join(cells))
-    print(json.dumps({"bands_m": [list(b) for b in BANDS_M]}))
 
 
 if __name__ == "__main__":

@@ -23,6 +23,7 @@ import tomllib
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
+from experiments.smart_cli import smart
 from experiments.toml_writer import toml_text
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -47,11 +48,13 @@ def run(name: str, ds: Path, out: Path, steps: int, image_px: tuple[int, int] | 
     splits.write_text(json.dumps({"train": train[:: len(train) // FRAMES][:FRAMES], "val": [], "test": []}))
     pipe = folder / "pipeline.toml"
     pipe.write_text(pipeline_text(steps, image_px))
+    (folder / "train.log").unlink(missing_ok=True)
+    smart(
+        ["train", pipe, "--data", ds, "--splits", splits, "--out", folder / "run", "--overwrite"],
+        folder / "train.log",
+        threads=1,
+    )
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
-    smart = [sys.executable, "-m", "smartmodel.cli"]
-    cmd = [*smart, "train", pipe, "--data", ds, "--splits", splits, "--out", folder / "run", "--overwrite"]
-    with (folder / "train.log").open("w") as log:
-        subprocess.run(list(map(str, cmd)), check=True, env=env, stdout=log, stderr=subprocess.STDOUT)
     diag = [sys.executable, "-m", "experiments.diagnostics.direction_map", folder / "run", "--data", ds]
     diag += ["--splits", splits, "--split", "train", "--frames", FRAMES]
     text = subprocess.run(list(map(str, diag)), check=True, env=env, capture_output=True, text=True, cwd=ROOT).stdout

@@ -31,6 +31,7 @@ import json
 import os
 from pathlib import Path
 
+from experiments.dataset_view import view_manifest
 from experiments.run import main as run_main
 from experiments.smart_cli import smart
 from experiments.table import eval_line
@@ -77,21 +78,8 @@ def view(dst: Path, parts: list[tuple[Path, set[str]]], splits: dict[str, list[s
             shards.append({**entry, "path": f"shards/{link.name}"})
     assert first is not None
     frames = sum(len(v) for v in splits.values())
-    manifest = {
-        **{k: v for k, v in first.items() if k not in ("shards", "counts", "skipped", "build", "name")},
-        "name": name,
-        "counts": {
-            "inputs": len(shards),
-            "inputs_skipped": 0,
-            "frames": frames,
-            "frames_skipped": 0,
-            "bytes": sum(int(s.get("bytes", 0)) for s in shards),
-            "shards": len(shards),
-        },
-        "shards": shards,
-        "merged_from": [str(p) for p, _ in parts],
-        "note": "a view over other datasets' shards (experiments/real_imagery/tiles_training.py)",
-    }
+    note = "a view over other datasets' shards (experiments/real_imagery/tiles_training.py)"
+    manifest = view_manifest(first, name, shards, frames, [str(p) for p, _ in parts], note)
     (dst / "manifest.json").write_text(json.dumps(manifest, indent=1) + "\n")
     (dst / "splits.json").write_text(json.dumps({"train": [], "val": [], **splits}) + "\n")
 
