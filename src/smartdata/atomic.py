@@ -18,6 +18,7 @@ import secrets
 import shutil
 import socket
 import tempfile
+import threading
 from collections.abc import Callable
 from pathlib import Path
 from typing import Self
@@ -75,6 +76,7 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> None:
 
 
 _OWN_TEMPS: set[str] = set()  # temporaries this process made (renamed or removed ones are pruned as it goes)
+_OWN_TEMPS_LOCK = threading.Lock()  # writer threads (the tile fetcher's pool) add and prune at the same time
 _PRUNE_AT = 256
 
 
@@ -87,11 +89,13 @@ def make_temp(target: Path) -> tuple[int, str]:
         target.parent.mkdir(parents=True, exist_ok=True)
         while True:
             tmp = str(target.parent / f".tmp-{target.name}.{temp_tag()}.{secrets.token_hex(4)}")
-            _OWN_TEMPS.add(tmp)
+            with _OWN_TEMPS_LOCK:
+                _OWN_TEMPS.add(tmp)
             try:
                 return os.open(tmp, os.O_RDWR | os.O_CREAT | os.O_EXCL, 0o600), _pruned(tmp)
             except FileExistsError:  # pragma: no cover - 32 random bits: another process's name
-                _OWN_TEMPS.discard(tmp)
+                with _OWN_TEMPS_LOCK:
+                    _OWN_TEMPS.discard(tmp)
     except PermissionError:
         from .errors import InputFileError
 
@@ -104,8 +108,9 @@ def make_temp(target: Path) -> tuple[int, str]:
 
 
 def _pruned(tmp: str) -> str:
-    if len(_OWN_TEMPS) > _PRUNE_AT:  # forget the temporaries that were renamed into place or removed
-        _OWN_TEMPS.difference_update([t for t in _OWN_TEMPS if t != tmp and not os.path.lexists(t)])
+    with _OWN_TEMPS_LOCK:
+        if len(_OWN_TEMPS) > _PRUNE_AT:  # forget the temporaries that were renamed into place or removed
+            _OWN_TEMPS.difference_update([t for t in _OWN_TEMPS if t != tmp and not os.path.lexists(t)])
     return tmp
 
 
@@ -113,7 +118,9 @@ def remove_own_temps() -> int:
     """Remove every temporary file this process made that still exists (``smart`` calls it when a command is
     interrupted or fails); returns how many. Files renamed into place no longer carry their temporary name."""
     removed = 0
-    for tmp in list(_OWN_TEMPS):
+    with _OWN_TEMPS_LOCK:
+        own = list(_OWN_TEMPS)
+    for tmp in own:
         try:
             os.unlink(tmp)
             removed += 1
@@ -121,7 +128,8 @@ def remove_own_temps() -> int:
             pass
         except OSError:  # pragma: no cover - an unwritable folder: left for the next run's stale-temp sweep
             continue
-        _OWN_TEMPS.discard(tmp)
+        with _OWN_TEMPS_LOCK:
+            _OWN_TEMPS.discard(tmp)
     return removed
 
 

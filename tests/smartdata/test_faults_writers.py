@@ -206,3 +206,30 @@ def test_the_manifest_is_replaced_whole_or_not_at_all(tmp_path):
     with files_limited_to(64), pytest.raises(OutputWriteError):
         atomic_write_json(target, {"v": 2, "pad": "x" * 500})
     assert json.loads(target.read_text()) == {"v": 1}
+
+
+def test_writer_threads_record_their_temporaries_safely(tmp_path, monkeypatch):
+    """The tile fetcher writes from a thread pool: recording and pruning the process's temporaries must not race
+    (CI once failed with "Set changed size during iteration" while pruning)."""
+    import threading
+
+    from smartdata import atomic
+
+    monkeypatch.setattr(atomic, "_PRUNE_AT", 0)  # prune on every write, the moment the race needs
+    errors: list[BaseException] = []
+
+    def write_many(worker: int) -> None:
+        try:
+            for i in range(150):
+                atomic.atomic_write_bytes(tmp_path / f"w{worker}" / f"{i}.bin", b"x" * 64)
+        except BaseException as exc:  # noqa: BLE001 - handed to the main thread
+            errors.append(exc)
+
+    threads = [threading.Thread(target=write_many, args=(w,)) for w in range(8)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert errors == []
+    assert sum(1 for _ in tmp_path.rglob("*.bin")) == 8 * 150
+    assert not list(tmp_path.rglob(".tmp-*"))
