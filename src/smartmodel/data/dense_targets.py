@@ -12,8 +12,10 @@ centre p and the ground-truth centrelines (polylines in ego metres):
     ends(p)    = exp(−e² / 2σₑ²), e = distance from p to the nearest lane start or end point, σₑ = ``end_sigma_m``
                  (lanes begin and end at junction borders: ``lane_tracing`` cuts its traced paths there)
 
-Computed per frame in the data-loader workers (NumPy: cells × segments distances), so dense supervision costs the
-model nothing but its small heads.
+Computed per sample by the data loader (NumPy: cells × segments distances, x and y apart). With ``num_workers = 0``
+(``pipelines/train_small.toml``) that is the training process's own CPU time: the [cells, segments, 2] broadcast it
+replaced took 16 % of a satellite-only ``smart_small`` step on one thread (cProfile, 100 steps); this one is 2.8 ×
+faster on real AV2 lane graphs, with the same targets bit for bit (``benchmarks/bench_dense_targets.py``).
 """
 
 from __future__ import annotations
@@ -71,13 +73,19 @@ def rasterise_lanes(
     b = pts[:, 1:].reshape(-1, 2)
     ab = b - a
     length2 = np.maximum((ab**2).sum(-1), 1e-12)
-    t = np.clip(((centres[:, None, :] - a[None]) * ab[None]).sum(-1) / length2[None], 0.0, 1.0)  # [N, S]
-    nearest = a[None] + t[..., None] * ab[None]  # [N, S, 2]
-    d2 = ((nearest - centres[:, None, :]) ** 2).sum(-1)
+    # x and y as separate [N, S] planes: the same arithmetic as (nearest − centre) on [N, S, 2] arrays, bit for bit,
+    # without their temporaries and axis sums (4 × faster; benchmarks/bench_dense_targets.py)
+    cx, cy = centres[:, :1], centres[:, 1:]
+    ax, ay, abx, aby = a[None, :, 0], a[None, :, 1], ab[None, :, 0], ab[None, :, 1]
+    t = np.clip(((cx - ax) * abx + (cy - ay) * aby) / length2[None], 0.0, 1.0)  # [N, S]
+    ex = (ax + t * abx) - cx  # nearest point − cell centre, metres
+    ey = (ay + t * aby) - cy
+    d2 = ex * ex + ey * ey
     k = d2.argmin(axis=1)  # [N]
-    d = np.sqrt(d2[np.arange(n), k])
+    rows = np.arange(n)
+    d = np.sqrt(d2[rows, k])
     tangent = ab[k] / np.sqrt(length2[k])[:, None]
-    offset = nearest[np.arange(n), k] - centres
+    offset = np.stack([ex[rows, k], ey[rows, k]], axis=-1)
     band = d <= cfg.band_m
     heat = np.exp(-(d**2) / (2 * cfg.sigma_m**2))
     endpoints = np.concatenate([pts[:, 0], pts[:, -1]])  # [2G, 2]
