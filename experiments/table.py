@@ -12,7 +12,8 @@ OUT/run_<row>_s<seed>/metrics.jsonl. Worlds come tuning worlds first (``tune*``)
    on each metric.
 
 ``--defaults-suffix _mix4``: table 2 for the rows ``sd_mix4``, ``sat_mix4``, ``both_mix4`` instead (the defaults trained
-on other data, e.g. the mixture of the tuning worlds of ``experiments.mix_worlds``).
+on other data, e.g. the mixture of the tuning worlds of ``experiments.mix_worlds``). ``--defaults-rows sat=ROW``:
+table 2 with row ROW for that modality (a change that leaves the other modalities as they were).
 
 ``--real FOLDER``: one line per evaluation in a folder of experiments/eval_real_sample.sh (runs scored on every frame
 of the real sample).
@@ -127,10 +128,12 @@ def defaults_table(scores: dict[str, dict[str, dict]]) -> list[str]:
     return lines
 
 
-def defaults_rows(rows: dict[str, dict], suffix: str = "") -> dict[str, dict]:
-    """The heuristic and the rows sd<suffix>, sat<suffix>, both<suffix> of one world, named sd, sat, both (a row
-    missing stays missing: table 2 prints "—", never another row in its place)."""
-    picked = {m: rows[m + suffix] for m in DEFAULTS if m + suffix in rows}
+def defaults_rows(rows: dict[str, dict], suffix: str = "", named: dict[str, str] | None = None) -> dict[str, dict]:
+    """The heuristic and the rows sd<suffix>, sat<suffix>, both<suffix> of one world, named sd, sat, both, or for a
+    modality in ``named`` the row it names (a row missing stays missing: table 2 prints "—", never another row in
+    its place)."""
+    source = {m: (named or {}).get(m, m + suffix) for m in DEFAULTS}
+    picked = {m: rows[source[m]] for m in DEFAULTS if source[m] in rows}
     return {**({HEURISTIC: rows[HEURISTIC]} if HEURISTIC in rows else {}), **picked}
 
 
@@ -150,11 +153,21 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("out", nargs="?", type=Path, default=Path("out/heldout"))
     ap.add_argument("--real", type=Path, help="a folder of experiments/eval_real_sample.sh")
     ap.add_argument("--defaults-suffix", default="", help="table 2 for rows sd<SUFFIX>, sat<SUFFIX>, both<SUFFIX>")
+    ap.add_argument(
+        "--defaults-rows",
+        nargs="+",
+        default=[],
+        metavar="MODALITY=ROW",
+        help="table 2 with these rows for these modalities (sat=sat_fast_targets)",
+    )
     args = ap.parse_args(argv)
+    named = dict(pair.split("=", 1) for pair in args.defaults_rows if "=" in pair)
+    if len(named) < len(args.defaults_rows) or set(named) - set(DEFAULTS):
+        ap.error(f"--defaults-rows takes MODALITY=ROW pairs, MODALITY one of {', '.join(DEFAULTS)}")
     worlds = sorted((p.parent for p in args.out.glob("*/gt_val.json")), key=lambda p: (p.name[:4] != "tune", p.name))
     scores = {w.name: world_scores(args.out, w) for w in worlds}
     print("\n".join(rows_table(scores)))
-    defaults = {w: defaults_rows(rows, args.defaults_suffix) for w, rows in scores.items()}
+    defaults = {w: defaults_rows(rows, args.defaults_suffix, named) for w, rows in scores.items()}
     if any(m in rows for rows in defaults.values() for m in DEFAULTS):
         print("\n" + "\n".join(defaults_table(defaults)))
     if args.real:

@@ -9,3 +9,9 @@ def test_suffixed_rows_stand_in_for_the_defaults_and_a_missing_one_stays_missing
     assert defaults_rows(rows) == {HEURISTIC: rows[HEURISTIC], "sd": rows["sd"], "sat": rows["sat"]}
     assert defaults_rows(rows, "_mix4") == {HEURISTIC: rows[HEURISTIC], "sat": rows["sat_mix4"]}
     assert defaults_rows({"sat_mix4": {"DET_l": 0.31}}, "_mix4") == {"sat": {"DET_l": 0.31}}
+
+
+def test_named_rows_stand_in_for_their_modality_only():
+    rows = {"sd": {"DET_l": 0.1}, "sat": {"DET_l": 0.3}, "sat_fast": {"DET_l": 0.32}, "both": {"DET_l": 0.35}}
+    picked = defaults_rows(rows, named={"sat": "sat_fast", "both": "both_fast"})
+    assert picked == {"sd": rows["sd"], "sat": rows["sat_fast"]}  # both_fast missing: no shipped both in its place
