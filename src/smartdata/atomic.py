@@ -89,13 +89,14 @@ def make_temp(target: Path) -> tuple[int, str]:
         target.parent.mkdir(parents=True, exist_ok=True)
         while True:
             tmp = str(target.parent / f".tmp-{target.name}.{temp_tag()}.{secrets.token_hex(4)}")
-            with _OWN_TEMPS_LOCK:
+            with _OWN_TEMPS_LOCK:  # recorded and created at once: another thread's pruning never sees it in between
                 _OWN_TEMPS.add(tmp)
-            try:
-                return os.open(tmp, os.O_RDWR | os.O_CREAT | os.O_EXCL, 0o600), _pruned(tmp)
-            except FileExistsError:  # pragma: no cover - 32 random bits: another process's name
-                with _OWN_TEMPS_LOCK:
+                try:
+                    fd = os.open(tmp, os.O_RDWR | os.O_CREAT | os.O_EXCL, 0o600)
+                except FileExistsError:  # pragma: no cover - 32 random bits: another process's name
                     _OWN_TEMPS.discard(tmp)
+                    continue
+            return fd, _pruned(tmp)
     except PermissionError:
         from .errors import InputFileError
 
