@@ -1,8 +1,8 @@
 """Dense lane targets per training sample (``data.dense_targets.rasterise_lanes``, computed for every satellite sample
-in the loader, which runs in the training process's CPU budget with ``num_workers = 0``): x / y planes of
-[cells, segments] (what ships) against the [cells, segments, 2] broadcast it replaced (the baseline, measured in
-the same run), on the real lane graphs of the AV2 SD++ sample's frames, at smart_small's dense grid (62 × 31) and
-smart_paper's (125 × 62).
+in the loader, which runs in the training process's CPU budget with ``num_workers = 0``): its nearest-segment search
+as x / y planes of [cells, segments] (``nearest_segment``, what ships) against the [cells, segments, 2] broadcast it
+replaced (the baseline, swapped into the same function and measured in the same run), on the real lane graphs of
+the AV2 SD++ sample's frames, at smart_small's dense grid (62 × 31) and smart_paper's (125 × 62).
 
     python benchmarks/bench_dense_targets.py [--frames 40] [--repeats 3]
 
@@ -24,39 +24,31 @@ from smartdata.av2.frames import SamplingConfig, sample_frames  # noqa: E402
 from smartdata.av2.hd_map import HDMap  # noqa: E402
 from smartdata.av2.inputs import discover_inputs  # noqa: E402
 from smartdata.av2.lane_graph import lane_graph_for_frame  # noqa: E402
-from smartmodel.data.dense_targets import DenseTargetConfig, cell_centres, rasterise_lanes  # noqa: E402
+from smartmodel.data import dense_targets  # noqa: E402
+from smartmodel.data.dense_targets import rasterise_lanes  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 AV2_SDPP = ROOT.parent / "shared" / "data" / "av2_sdplusplus"
 
 
-def broadcast_baseline(lanes_m: np.ndarray, h: int, w: int, cfg: DenseTargetConfig = DenseTargetConfig()) -> dict:
-    """The replaced implementation: nearest points as one [N, S, 2] array, distances by axis sums."""
-    centres = cell_centres(h, w).reshape(-1, 2)
+def broadcast_nearest(centres: np.ndarray, a: np.ndarray, ab: np.ndarray, length2: np.ndarray):
+    """The replaced ``nearest_segment``: nearest points as one [N, S, 2] array, distances by axis sums."""
     n = len(centres)
-    pts = np.asarray(lanes_m, np.float64)[..., :2]
-    a, b = pts[:, :-1].reshape(-1, 2), pts[:, 1:].reshape(-1, 2)
-    ab = b - a
-    length2 = np.maximum((ab**2).sum(-1), 1e-12)
     t = np.clip(((centres[:, None, :] - a[None]) * ab[None]).sum(-1) / length2[None], 0.0, 1.0)
     nearest = a[None] + t[..., None] * ab[None]
     d2 = ((nearest - centres[:, None, :]) ** 2).sum(-1)
     k = d2.argmin(axis=1)
-    d = np.sqrt(d2[np.arange(n), k])
-    tangent = ab[k] / np.sqrt(length2[k])[:, None]
-    offset = nearest[np.arange(n), k] - centres
-    band = d <= cfg.band_m
-    heat = np.exp(-(d**2) / (2 * cfg.sigma_m**2))
-    endpoints = np.concatenate([pts[:, 0], pts[:, -1]])
-    e2 = ((centres[:, None, :] - endpoints[None]) ** 2).sum(-1).min(axis=1)
-    ends = np.exp(-e2 / (2 * cfg.end_sigma_m**2))
-    return {
-        "heat": heat.reshape(h, w).astype(np.float32),
-        "direction": (tangent * band[:, None]).T.reshape(2, h, w).astype(np.float32),
-        "offset": (offset * band[:, None]).T.reshape(2, h, w).astype(np.float32),
-        "band": band.reshape(h, w),
-        "ends": ends.reshape(h, w).astype(np.float32),
-    }
+    return np.sqrt(d2[np.arange(n), k]), k, nearest[np.arange(n), k] - centres
+
+
+def rasterise_with_baseline(lanes_m: np.ndarray, h: int, w: int) -> dict:
+    """``rasterise_lanes`` as it was: the same function with the replaced nearest-segment search."""
+    shipped = dense_targets.nearest_segment
+    dense_targets.nearest_segment = broadcast_nearest
+    try:
+        return rasterise_lanes(lanes_m, h, w)
+    finally:
+        dense_targets.nearest_segment = shipped
 
 
 def real_lane_sets(frames: int) -> list[np.ndarray]:
@@ -92,12 +84,12 @@ def main() -> None:
     print(f"{len(lane_sets)} real frames of {AV2_SDPP.name}, {lanes_a_frame:.1f} lanes a frame, one thread")
     for name, (h, w) in {"smart_small 62 x 31": (62, 31), "smart_paper 125 x 62": (125, 62)}.items():
         for lanes in lane_sets:
-            new, old = rasterise_lanes(lanes, h, w), broadcast_baseline(lanes, h, w)
+            new, old = rasterise_lanes(lanes, h, w), rasterise_with_baseline(lanes, h, w)
             for key in old:
                 if not np.array_equal(new[key], old[key]):
                     raise SystemExit(f"{name}: {key} differs from the baseline")
         fast = ms_per_sample(rasterise_lanes, lane_sets, h, w, args.repeats)
-        base = ms_per_sample(broadcast_baseline, lane_sets, h, w, args.repeats)
+        base = ms_per_sample(rasterise_with_baseline, lane_sets, h, w, args.repeats)
         print(f"{name}: {fast:.2f} ms a sample (baseline {base:.2f} ms): {base / fast:.2f}x, targets identical")
 
 

@@ -111,7 +111,7 @@ def make_temp(target: Path) -> tuple[int, str]:
 def _pruned(tmp: str) -> str:
     with _OWN_TEMPS_LOCK:
         if len(_OWN_TEMPS) > _PRUNE_AT:  # forget the temporaries that were renamed into place or removed
-            _OWN_TEMPS.difference_update([t for t in _OWN_TEMPS if t != tmp and not os.path.lexists(t)])
+            _OWN_TEMPS.difference_update([t for t in _OWN_TEMPS if not os.path.lexists(t)])  # tmp exists: kept
     return tmp
 
 

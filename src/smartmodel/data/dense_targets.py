@@ -58,7 +58,6 @@ def rasterise_lanes(
     """``lanes_m`` [G, P, ≥2] centrelines in ego metres → ``heat`` [H, W], ``direction`` [2, H, W],
     ``offset`` [2, H, W] (metres), ``band`` [H, W] bool, ``ends`` [H, W]; all float32 but ``band``."""
     centres = cell_centres(h, w, region).reshape(-1, 2)  # [N, 2]
-    n = len(centres)
     if len(lanes_m) == 0:
         zeros = np.zeros((2, h, w), np.float32)
         return {
@@ -70,22 +69,10 @@ def rasterise_lanes(
         }
     pts = np.asarray(lanes_m, np.float64)[..., :2]
     a = pts[:, :-1].reshape(-1, 2)  # [S, 2] segment starts
-    b = pts[:, 1:].reshape(-1, 2)
-    ab = b - a
+    ab = pts[:, 1:].reshape(-1, 2) - a
     length2 = np.maximum((ab**2).sum(-1), 1e-12)
-    # x and y as separate [N, S] planes: the same arithmetic as (nearest − centre) on [N, S, 2] arrays, bit for bit,
-    # without their temporaries and axis sums (4 × faster; benchmarks/bench_dense_targets.py)
-    cx, cy = centres[:, :1], centres[:, 1:]
-    ax, ay, abx, aby = a[None, :, 0], a[None, :, 1], ab[None, :, 0], ab[None, :, 1]
-    t = np.clip(((cx - ax) * abx + (cy - ay) * aby) / length2[None], 0.0, 1.0)  # [N, S]
-    ex = (ax + t * abx) - cx  # nearest point − cell centre, metres
-    ey = (ay + t * aby) - cy
-    d2 = ex * ex + ey * ey
-    k = d2.argmin(axis=1)  # [N]
-    rows = np.arange(n)
-    d = np.sqrt(d2[rows, k])
+    d, k, offset = nearest_segment(centres, a, ab, length2)
     tangent = ab[k] / np.sqrt(length2[k])[:, None]
-    offset = np.stack([ex[rows, k], ey[rows, k]], axis=-1)
     band = d <= cfg.band_m
     heat = np.exp(-(d**2) / (2 * cfg.sigma_m**2))
     endpoints = np.concatenate([pts[:, 0], pts[:, -1]])  # [2G, 2]
@@ -98,6 +85,25 @@ def rasterise_lanes(
         "band": band.reshape(h, w),
         "ends": ends.reshape(h, w).astype(np.float32),
     }
+
+
+def nearest_segment(
+    centres: np.ndarray, a: np.ndarray, ab: np.ndarray, length2: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """For every point ``centres`` [N, 2] the nearest of the segments a → a + ab ([S, 2] each; ``length2`` [S] their
+    squared lengths): distance d [N] (metres), segment index k [N], offset [N, 2] (nearest point − point, metres).
+
+    x and y as separate [N, S] planes: the same arithmetic as on [N, S, 2] arrays, bit for bit, without their
+    temporaries and axis sums (``benchmarks/bench_dense_targets.py`` times both)."""
+    cx, cy = centres[:, :1], centres[:, 1:]
+    ax, ay, abx, aby = a[None, :, 0], a[None, :, 1], ab[None, :, 0], ab[None, :, 1]
+    t = np.clip(((cx - ax) * abx + (cy - ay) * aby) / length2[None], 0.0, 1.0)  # [N, S]
+    ex = (ax + t * abx) - cx
+    ey = (ay + t * aby) - cy
+    d2 = ex * ex + ey * ey
+    k = d2.argmin(axis=1)
+    rows = np.arange(len(centres))
+    return np.sqrt(d2[rows, k]), k, np.stack([ex[rows, k], ey[rows, k]], axis=-1)
 
 
 def rotate_dense_180(dense: DenseTarget) -> DenseTarget:
