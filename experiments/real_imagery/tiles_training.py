@@ -11,7 +11,9 @@ shards with its own manifest and ``splits.json``:
   ``registration.json`` (its area is ``SIM``; the tiles' areas are their own images and stay uncorrected);
 * ``miami/ds``: the Miami tiles (14), ``val`` = every ``--every``-th of their frames in frame-id order (the frames
   are drive frames 10 m apart, both ways: neighbours overlap by 90 m);
-* ``sim_rs``: world 11 rebuilt with the renderer's ``real_stats`` style (experiment 3's levers), (d).
+* ``sim_rs``: world 11 rebuilt with the renderer's ``real_stats`` style (experiment 3's levers), (d);
+* ``ft``: a link to ``real``, for (e): the rows ``sat_ft`` / ``both_ft`` start from the seed-0 world-11 models
+  (``[train] init_weights``) and fine-tune on the real tiles over the steps of (b).
 
 Then, per seed: (d), (b) and (c) train through ``experiments.run`` (rows ``sat_sim_rs``: satellite only, the
 renderer acts on pixels; ``sat_real``, ``both_real``, ``sat_mix``, ``both_mix`` of ``experiments/real_imagery/rows/``:
@@ -21,7 +23,7 @@ with their own ``[predict]`` settings, the SD heuristic predicts them, and one l
 DET_l, TOP_ll and AP@1 m. The SD here is derived from the tiles' lanes (labelled simulated), not OSM.
 
     .venv/bin/python -m experiments.real_imagery.tiles_training [--seeds 0] [--jobs 2] [--every 4] [--skip-train] \
-        [--worlds sim_rs real mix]
+        [--worlds sim_rs real mix ft]
 """
 
 from __future__ import annotations
@@ -97,6 +99,9 @@ def make_worlds(every: int) -> None:
         "tune11_and_real_tiles_train",
     )
     (OUT / "mix" / "ds" / "registration.json").write_text((sim / "registration.json").read_text())
+    ft = OUT / "ft"  # (e): the real tiles again, trained from the world-11 models' weights (rows sat_ft / both_ft)
+    if not ft.is_symlink():
+        ft.symlink_to("real")
     val = miami[::every]
     view(OUT / "miami" / "ds", [(TILES, set(val))], {"val": val}, "real_tiles_miami_val")
     validation_gt(OUT / "miami")

@@ -24,6 +24,11 @@ def train_cmd(
     resume: bool = typer.Option(False, "--resume", help="Continue the run in --out from its last.pt."),
     overwrite: bool = typer.Option(False, "--overwrite", help="Start the run in --out over (deletes only run files)."),
     splits: Optional[str] = typer.Option(None, "--splits"),
+    init_weights: Optional[str] = typer.Option(
+        None,
+        "--init-weights",
+        help="Start from this checkpoint's weights (run folder or .pt; same configuration and modality): fine-tuning.",
+    ),
     modality: Optional[str] = typer.Option(None, "--modality", help="Override the model's modality: both, sd or sat."),
     device: Optional[str] = DEVICE,
     precision: Optional[str] = PRECISION,
@@ -42,6 +47,7 @@ def train_cmd(
         device=device,
         precision=precision,
         num_workers=workers,
+        init_weights=init_weights,
     )
     if modality:
         cfg = replace(cfg, overrides={**cfg.overrides, "modality": modality})

@@ -35,10 +35,11 @@ from ..data.batch_stream import (
 from ..data.imagery_registration import RUN_FILE, provenance
 from ..data.shard_index import RowGroupIndex
 from ..errors import DataError
-from .checkpoint import LAST, load_checkpoint, save_checkpoint
+from .checkpoint import LAST, checkpoint_path, load_checkpoint, save_checkpoint
 from .device import check_precision, grad_scaler, resolve_device
 from .distributed import DistContext, any_rank, barrier, init_distributed
 from .engine import evaluate, train_one_step
+from .init_weights import INIT_FILE, load_init_weights
 from .run_lock import holds_run_lock
 from .schedule import BudgetClock, make_optimizer
 from .tensorboard_log import TB_DIR, TensorBoardLog
@@ -49,7 +50,7 @@ if TYPE_CHECKING:  # rich is imported when a bar is shown
     from rich.progress import Progress, TaskID
 
 METRICS = "metrics.jsonl"
-RUN_FILES = (LAST, METRICS, "topology_calibration.json")
+RUN_FILES = (LAST, METRICS, "topology_calibration.json", INIT_FILE)
 
 
 def prepare_run_folder(out: Path, resume: bool, overwrite: bool, ctx: DistContext) -> None:
@@ -149,6 +150,10 @@ def build_run(tcfg: TrainConfig, device: torch.device, ctx: DistContext, out: Pa
         if state.get("scaler"):
             scaler.load_state_dict(state["scaler"])
         step = int(state["step"])
+    elif tcfg.init_weights:
+        record = load_init_weights(core, tcfg.init_weights, f"{mcfg.name} / {mcfg.modality}")
+        if ctx.is_main:
+            atomic_write_text(out / INIT_FILE, json.dumps(record, indent=1) + "\n")
     model: torch.nn.Module = core
     if ctx.enabled:
         model = torch.nn.parallel.DistributedDataParallel(
@@ -191,6 +196,11 @@ def train(
     device = resolve_device(tcfg.device)
     ctx = init_distributed(device.type)
     out = Path(out)
+    if tcfg.init_weights and not resume and checkpoint_path(tcfg.init_weights).resolve() == (out / LAST).resolve():
+        raise DataError(
+            f"{out}: [train] init_weights names this run's own checkpoint; pass --resume to continue it, or train "
+            "the fine-tuned run into another --out"
+        )
     prepare_run_folder(out, resume, overwrite, ctx)
     run = build_run(tcfg, device, ctx, out, resume)
     enc = EncodeSettings.for_model(run.mcfg, data_dir)  # the dataset's registration.json, if it has one

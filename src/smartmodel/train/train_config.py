@@ -50,6 +50,7 @@ class TrainConfig:
     shuffle_groups: int = 8  # row groups whose rows are shuffled together (block shuffle window)
     cache_samples: int = 0  # encoded samples kept per loader worker (0: none; for runs over a handful of frames)
     tensorboard: bool = True  # also write training, validation and the learning rate to RUN/tb/ (TensorBoard)
+    init_weights: str | None = None  # start from this checkpoint's weights (fine-tuning; fresh optimiser and schedule)
     predict: PredictConfig = field(default_factory=PredictConfig)  # [predict]: applied at validation and later
 
     def __post_init__(self) -> None:

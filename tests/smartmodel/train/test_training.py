@@ -19,6 +19,7 @@ from smartmodel.config import get_config
 from smartmodel.data.batch_plans import SequentialPlan, ShuffledPlan
 from smartmodel.data.batch_stream import BatchStream, EncodeSettings, inference_loader, make_loader
 from smartmodel.data.shard_index import RowGroupIndex
+from smartmodel.errors import DataError
 from smartmodel.train.checkpoint import load_model
 from smartmodel.train.engine import evaluate
 from smartmodel.train.run import TrainConfig, train
@@ -612,3 +613,40 @@ def test_smart_paper_with_its_recipe_learns_on_cpu_before_a_gpu_sees_it(small_ds
     steps = [loss for _, loss in _losses(tmp_path / "run")]
     assert len(steps) == PAPER_STEPS and all(np.isfinite(steps))
     assert min(steps[-3:]) <= 0.5 * steps[0], steps
+
+
+def test_init_weights_starts_a_fresh_run_from_another_runs_weights(small_ds, tmp_path):
+    cfg = TrainConfig(
+        model="smart_tiny",
+        overrides=MICRO,
+        batch_size=2,
+        max_steps=4,
+        warmup_steps=1,
+        log_every=1,
+        ckpt_every=100,
+        split=None,
+        val_split=None,
+        num_workers=0,
+    )
+    train(cfg, small_ds, tmp_path / "base", progress=False)
+    base = torch.load(tmp_path / "base" / "last.pt", weights_only=True)
+    # zero steps of training would be a copy; one step at lr 0 is one too (fresh optimiser, same weights)
+    tuned_cfg = replace(cfg, init_weights=str(tmp_path / "base"), max_steps=1, lr=0.0, warmup_steps=0)
+    train(tuned_cfg, small_ds, tmp_path / "tuned", progress=False)
+    tuned = torch.load(tmp_path / "tuned" / "last.pt", weights_only=True)
+    assert tuned["step"] == 1  # a new run: its own step count, optimiser and schedule
+    for k, v in base["model"].items():
+        if v.dtype.is_floating_point and "running" not in k and "num_batches" not in k:
+            assert torch.equal(v, tuned["model"][k]), k
+    record = json.loads((tmp_path / "tuned" / "init_weights.json").read_text())
+    assert record["step"] == 4 and record["checkpoint"].endswith("last.pt") and len(record["sha256"]) == 64
+    fresh = train(replace(cfg, max_steps=1, lr=0.0, warmup_steps=0), small_ds, tmp_path / "fresh", progress=False)
+    assert fresh["loss"] != pytest.approx(_losses(tmp_path / "tuned")[-1][1])  # the start is what differs
+    # another model (here: a different modality) is refused with one line naming the first tensor that differs
+    other = replace(cfg, overrides={**MICRO, "modality": "sd"}, init_weights=str(tmp_path / "base"))
+    with pytest.raises(DataError, match=r"init_weights holds another model .* tensors differ, first "):
+        train(other, small_ds, tmp_path / "other", progress=False)
+    with pytest.raises(DataError, match="names this run's own checkpoint"):
+        train(replace(cfg, init_weights=str(tmp_path / "base")), small_ds, tmp_path / "base", overwrite=True)
+    r = smart("train", "--help")
+    assert "--init-weights" in r.stdout
