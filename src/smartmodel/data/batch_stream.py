@@ -32,7 +32,7 @@ from ..errors import DataError
 from .contracts import StepBatch
 from .imagery_registration import crop_correction
 from .row_group_reader import RowGroupReader
-from .samples import COLUMNS, collate, encode_row, rotate_180
+from .samples import COLUMNS, collate, drop_sd_polylines, encode_row, rotate_180
 from .shard_index import RowGroupIndex, RowRef
 
 if TYPE_CHECKING:  # the plans are imported where they are made
@@ -60,6 +60,7 @@ class EncodeSettings:
         )
 
 
+DROP_STREAM = 1  # the random stream of sd_polyline_drop, apart from the half turns
 READ_AHEAD_STEPS = 2  # steps of a worker whose row groups are fetched ahead (shards on an object store)
 READ_AHEAD_THREADS = 4
 
@@ -73,6 +74,7 @@ class BatchStream(IterableDataset):
         encode: EncodeSettings,
         *,
         rot180_prob: float = 0.0,
+        sd_polyline_drop: float = 0.0,
         seed: int = 0,
         rank: int = 0,
         cache_groups: int = 16,
@@ -81,6 +83,7 @@ class BatchStream(IterableDataset):
         super().__init__()
         self.index, self.plan, self.steps, self.encode = index, plan, steps, encode
         self.rot180_prob, self.seed, self.rank, self.cache_groups = rot180_prob, seed, rank, cache_groups
+        self.sd_polyline_drop = sd_polyline_drop  # training only: SD polylines removed before encoding
         self.cache_samples = cache_samples  # encoded samples kept per worker (runs that cycle over a few frames)
 
     def __len__(self) -> int:
@@ -100,15 +103,18 @@ class BatchStream(IterableDataset):
         todo = [r for r in refs if r not in encoded]
         rows = dict(zip(todo, self._rows(todo, self.reader() if cache is None else cache)))
         samples = []
-        for ref in refs:
+        for k, ref in enumerate(refs):
             if ref in encoded:
                 encoded.move_to_end(ref)
                 samples.append(encoded[ref])
                 continue
-            enc = self.encode
+            enc, row = self.encode, rows[ref]
+            if self.sd_polyline_drop > 0:
+                rng = np.random.default_rng((self.seed, step, self.rank, k, DROP_STREAM))
+                row = drop_sd_polylines(row, rng.random(len(row["sd_points"])) < self.sd_polyline_drop)
             try:
                 sample = encode_row(
-                    rows[ref],
+                    row,
                     enc.image_hw,
                     enc.max_polylines,
                     enc.num_points,
