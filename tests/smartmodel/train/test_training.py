@@ -667,8 +667,8 @@ def test_sd_polyline_drop_removes_sd_roads_only_and_repeats_by_step(small_ds):
         a, b, c = plain.batch_at(step), dropped.batch_at(step), again.batch_at(step)
         assert torch.equal(b["sd_mask"], c["sd_mask"]) and torch.equal(b["proposals"], c["proposals"])  # seeded
         assert torch.equal(a["image"], b["image"]) and a["frame_ids"] == b["frame_ids"]
-        for ta, tb in zip(a["targets"], b["targets"]):
-            assert torch.equal(ta["points"], tb["points"]) and torch.equal(ta["topology"], tb["topology"])  # the GT stays
+        for ta, tb in zip(a["targets"], b["targets"]):  # the ground truth stays
+            assert torch.equal(ta["points"], tb["points"]) and torch.equal(ta["topology"], tb["topology"])
         kept += int(b["sd_mask"].sum())
         total += int(a["sd_mask"].sum())
         assert int(b["proposal_mask"].sum()) <= int(a["proposal_mask"].sum()) or total == 0
