@@ -9,7 +9,8 @@
     [predict]                          # [predict] settings; optional
 
 A row's pipeline is pipelines/train_small.toml with the row's tables merged in (``pipeline_text``). The runner's
-``--seed`` and ``--minutes`` set ``[train] seed`` and ``max_minutes``, so a row may not. Every key is checked
+``--seed`` and ``--minutes`` set ``[train] seed`` and ``max_minutes``, so a row may not; ``{seed}`` in its
+``[train] init_weights`` becomes the run's seed (each seed fine-tunes the start of the same seed). Every key is checked
 against ModelConfig, TrainConfig and PredictConfig, and every value by smartmodel's own pipeline loader: a row
 that would fail in training fails here, with the row file's name in the message.
 """
@@ -65,9 +66,12 @@ class Row:
         settings (seed, max_minutes), so that the file says how its run was trained."""
         base = tomllib.loads(BASE_PIPELINE.read_text())
         overrides = {**base["model"].get("overrides", {}), "modality": self.modality, **self.model}
+        train = dict(self.train)
+        if "init_weights" in train and "seed" in runner:  # a run of seed S starts from the checkpoint of seed S
+            train["init_weights"] = train["init_weights"].replace("{seed}", str(runner["seed"]))
         return {
             "model": {"config": base["model"]["config"], "overrides": overrides},
-            "train": {**base["train"], **self.train, **runner},
+            "train": {**base["train"], **train, **runner},
             "predict": {**base.get("predict", {}), **self.predict},
         }
 

@@ -83,3 +83,13 @@ def test_a_predict_row_changes_only_predict(tmp_path):
     cfg = load_train_config(pipeline)
     assert not cfg.predict.junction_connectors and cfg.predict.border_snap_m == 0.0
     assert get_config(cfg.model, **cfg.overrides) == get_config("smart_small", modality="both")
+
+
+def test_a_fine_tuning_row_starts_each_seed_from_the_same_seeds_checkpoint(tmp_path):
+    path = write_row(tmp_path, "sat_tuned", '[train]\ninit_weights = "out/runs/run_sat_s{seed}"\n')
+    row = load_row(path)
+    for seed in (0, 3):
+        pipeline = tmp_path / f"pipeline{seed}.toml"
+        pipeline.write_text(row.pipeline_text(seed=seed, max_minutes=20.0))
+        cfg = load_train_config(pipeline)
+        assert cfg.init_weights == f"out/runs/run_sat_s{seed}" and cfg.seed == seed
