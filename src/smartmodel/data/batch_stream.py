@@ -32,7 +32,7 @@ from ..errors import DataError
 from .contracts import StepBatch
 from .imagery_registration import crop_correction
 from .row_group_reader import RowGroupReader
-from .samples import COLUMNS, collate, drop_sd_polylines, encode_row, rotate_180
+from .samples import COLUMNS, collate, encode_row, rotate_180
 from .shard_index import RowGroupIndex, RowRef
 
 if TYPE_CHECKING:  # the plans are imported where they are made
@@ -60,7 +60,6 @@ class EncodeSettings:
         )
 
 
-DROP_STREAM = 1  # the random stream of sd_polyline_drop, apart from the half turns
 READ_AHEAD_STEPS = 2  # steps of a worker whose row groups are fetched ahead (shards on an object store)
 READ_AHEAD_THREADS = 4
 
@@ -74,7 +73,6 @@ class BatchStream(IterableDataset):
         encode: EncodeSettings,
         *,
         rot180_prob: float = 0.0,
-        sd_polyline_drop: float = 0.0,
         seed: int = 0,
         rank: int = 0,
         cache_groups: int = 16,
@@ -83,7 +81,6 @@ class BatchStream(IterableDataset):
         super().__init__()
         self.index, self.plan, self.steps, self.encode = index, plan, steps, encode
         self.rot180_prob, self.seed, self.rank, self.cache_groups = rot180_prob, seed, rank, cache_groups
-        self.sd_polyline_drop = sd_polyline_drop  # training only: SD polylines removed before encoding
         self.cache_samples = cache_samples  # encoded samples kept per worker (runs that cycle over a few frames)
 
     def __len__(self) -> int:
@@ -103,18 +100,15 @@ class BatchStream(IterableDataset):
         todo = [r for r in refs if r not in encoded]
         rows = dict(zip(todo, self._rows(todo, self.reader() if cache is None else cache)))
         samples = []
-        for k, ref in enumerate(refs):
+        for ref in refs:
             if ref in encoded:
                 encoded.move_to_end(ref)
                 samples.append(encoded[ref])
                 continue
-            enc, row = self.encode, rows[ref]
-            if self.sd_polyline_drop > 0:
-                rng = np.random.default_rng((self.seed, step, self.rank, k, DROP_STREAM))
-                row = drop_sd_polylines(row, rng.random(len(row["sd_points"])) < self.sd_polyline_drop)
+            enc = self.encode
             try:
                 sample = encode_row(
-                    row,
+                    rows[ref],
                     enc.image_hw,
                     enc.max_polylines,
                     enc.num_points,

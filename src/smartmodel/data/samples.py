@@ -61,17 +61,6 @@ def _proposals(row: dict, num_points: int) -> ProposalSlots:
     return proposal_slots(guess.points, guess.confidence, guess.topology, MAX_PROPOSALS, num_points)
 
 
-SD_COLUMNS = ("sd_points", "sd_highway", "sd_lanes", "sd_oneway")
-
-
-def drop_sd_polylines(row: dict, drop: np.ndarray) -> dict:
-    """The row without the SD polylines where ``drop`` is true (``[train] sd_polyline_drop``): as if OSM lacked
-    those roads. Everything encoded from the SD map (polyline tokens, the SD field, the SD proposals and their
-    links) loses them; the image and the ground truth are unchanged."""
-    keep = [i for i, d in enumerate(drop) if not d]
-    return {**row, **{c: [row[c][i] for i in keep] for c in SD_COLUMNS}}
-
-
 def encode_row(
     row: dict,
     image_hw: tuple[int, int],

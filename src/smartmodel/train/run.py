@@ -221,7 +221,6 @@ def train(
         steps,
         enc,
         rot180_prob=tcfg.rot180_prob,
-        sd_polyline_drop=tcfg.sd_polyline_drop,
         seed=tcfg.seed,
         rank=ctx.rank,
         cache_samples=tcfg.cache_samples,

@@ -39,7 +39,6 @@ class TrainConfig:
     val_split: str | None = "val"
     max_val_frames: int = 200
     rot180_prob: float = 0.0  # augmentation: each training sample turned half a turn with this probability
-    sd_polyline_drop: float = 0.0  # augmentation: each SD polyline of a training sample removed with this probability
     stop_at: int | None = None  # end this run early (the schedule still spans max_steps); resume later
     max_minutes: float = 0.0  # training-time budget, summed over resumes (0: none); reaching it checkpoints and stops
     schedule: str = "steps"  # steps: cosine over max_steps | budget: cosine over max_minutes (needs max_minutes)
@@ -73,8 +72,6 @@ class TrainConfig:
                 raise ModelConfigError(f"[train] {name} must be ≥ 0, got {getattr(self, name)}")
         if not 0.0 <= self.rot180_prob <= 1.0:
             raise ModelConfigError(f"[train] rot180_prob must lie in [0, 1], got {self.rot180_prob}")
-        if not 0.0 <= self.sd_polyline_drop < 1.0:
-            raise ModelConfigError(f"[train] sd_polyline_drop must lie in [0, 1), got {self.sd_polyline_drop}")
         if self.precision not in PRECISIONS:
             raise ModelConfigError(f"[train] precision {self.precision!r}: use one of {sorted(PRECISIONS)}")
         if self.schedule not in ("steps", "budget") or (self.schedule == "budget" and not self.max_minutes):

@@ -650,28 +650,3 @@ def test_init_weights_starts_a_fresh_run_from_another_runs_weights(small_ds, tmp
         train(replace(cfg, init_weights=str(tmp_path / "base")), small_ds, tmp_path / "base", overwrite=True)
     r = smart("train", "--help")
     assert "--init-weights" in r.stdout
-
-
-def test_sd_polyline_drop_removes_sd_roads_only_and_repeats_by_step(small_ds):
-    mc = get_config("smart_tiny")
-    index = RowGroupIndex.build(small_ds, None)
-    settings = EncodeSettings((mc.image_h, mc.image_w), mc.sd_max_polylines)
-
-    def stream(p):
-        plan = ShuffledPlan(index, 3, 5, 0, 1, mix_groups=2)
-        return BatchStream(index, plan, range(6), settings, sd_polyline_drop=p, seed=5)
-
-    plain, dropped, again = stream(0.0), stream(0.5), stream(0.5)
-    kept, total = 0, 0
-    for step in range(6):
-        a, b, c = plain.batch_at(step), dropped.batch_at(step), again.batch_at(step)
-        assert torch.equal(b["sd_mask"], c["sd_mask"]) and torch.equal(b["proposals"], c["proposals"])  # seeded
-        assert torch.equal(a["image"], b["image"]) and a["frame_ids"] == b["frame_ids"]
-        for ta, tb in zip(a["targets"], b["targets"]):  # the ground truth stays
-            assert torch.equal(ta["points"], tb["points"]) and torch.equal(ta["topology"], tb["topology"])
-        kept += int(b["sd_mask"].sum())
-        total += int(a["sd_mask"].sum())
-        assert int(b["proposal_mask"].sum()) <= int(a["proposal_mask"].sum()) or total == 0
-    assert total > 20 and 0.3 * total < kept < 0.7 * total, (kept, total)
-    with pytest.raises(Exception, match="sd_polyline_drop must lie in"):
-        TrainConfig(sd_polyline_drop=1.0)
