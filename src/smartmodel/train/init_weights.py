@@ -17,11 +17,14 @@ from .checkpoint import checkpoint_path, file_digest, load_checkpoint
 INIT_FILE = "init_weights.json"  # RUN/init_weights.json: where the starting weights came from
 
 
-def load_init_weights(core: torch.nn.Module, ckpt: str | Path, model_name: str) -> dict:
-    """Copy the weights of ``ckpt`` (a checkpoint or run folder) into ``core``; returns the record of
-    ``INIT_FILE`` (the checkpoint's path, its sha256 and the step it was trained to)."""
-    state = load_checkpoint(ckpt)
+def load_init_weights(core: torch.nn.Module, ckpt: str | Path, model_label: str) -> dict:
+    """Copy the weights of ``ckpt`` (a checkpoint or run folder) into ``core`` (the model ``model_label``:
+    configuration / modality); returns the record of ``INIT_FILE`` (the checkpoint's path, its sha256 and the
+    step it was trained to)."""
     path = checkpoint_path(ckpt)
+    if not path.is_file():
+        raise DataError(f"{path}: [train] init_weights names no checkpoint (give a run folder with last.pt, or a .pt)")
+    state = load_checkpoint(path)
     theirs: dict = state["model"]
     ours = core.state_dict()
     there = state["model_config"]
@@ -36,7 +39,7 @@ def load_init_weights(core: torch.nn.Module, ckpt: str | Path, model_name: str) 
         else:
             first = f"{(missing or extra)[0]}: {'absent there' if missing else 'absent here'}"
         raise DataError(
-            f"{path}: [train] init_weights holds another model ({label}) than the one trained ({model_name}): "
+            f"{path}: [train] init_weights holds another model ({label}) than the one trained ({model_label}): "
             f"{len(missing) + len(extra) + len(wrong)} tensors differ, first {first}; start from a checkpoint of the "
             "same configuration and modality"
         )

@@ -646,6 +646,8 @@ def test_init_weights_starts_a_fresh_run_from_another_runs_weights(small_ds, tmp
     other = replace(cfg, overrides={**MICRO, "modality": "sd"}, init_weights=str(tmp_path / "base"))
     with pytest.raises(DataError, match=r"init_weights holds another model .* tensors differ, first "):
         train(other, small_ds, tmp_path / "other", progress=False)
+    with pytest.raises(DataError, match="init_weights names no checkpoint"):
+        train(replace(cfg, init_weights=str(tmp_path / "nowhere")), small_ds, tmp_path / "lost", progress=False)
     with pytest.raises(DataError, match="names this run's own checkpoint"):
         train(replace(cfg, init_weights=str(tmp_path / "base")), small_ds, tmp_path / "base", overwrite=True)
     r = smart("train", "--help")
