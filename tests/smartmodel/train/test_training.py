@@ -49,6 +49,10 @@ MICRO = dict(
     backbone_width=8,
     num_proposals=8,
 )
+# a run of the MICRO model over every frame, logging each step, no validation, no checkpoints but the last
+MICRO_RUN = dict(
+    model="smart_tiny", overrides=MICRO, batch_size=2, log_every=1, ckpt_every=100, split=None, val_split=None
+)
 TINY_TOML = """[model]
 config = "smart_tiny"
 [model.overrides]
@@ -176,20 +180,7 @@ def test_tiny_model_overfits_a_handful_of_frames(small_ds, tmp_path):
 
 
 def test_resume_mid_epoch_with_two_workers_matches_the_uninterrupted_run(small_ds, tmp_path):
-    cfg = TrainConfig(
-        model="smart_tiny",
-        overrides=MICRO,
-        batch_size=2,
-        max_steps=10,
-        warmup_steps=2,
-        log_every=1,
-        ckpt_every=100,
-        split=None,
-        val_split=None,
-        num_workers=2,
-        rot180_prob=0.5,
-        shuffle_groups=2,
-    )
+    cfg = TrainConfig(**MICRO_RUN, max_steps=10, warmup_steps=2, num_workers=2, rot180_prob=0.5, shuffle_groups=2)
     full = train(cfg, small_ds, tmp_path / "a", progress=False)
     train(replace(cfg, stop_at=7), small_ds, tmp_path / "b", progress=False)
     resumed = train(cfg, small_ds, tmp_path / "b", resume=True, progress=False)
@@ -616,18 +607,7 @@ def test_smart_paper_with_its_recipe_learns_on_cpu_before_a_gpu_sees_it(small_ds
 
 
 def test_init_weights_starts_a_fresh_run_from_another_runs_weights(small_ds, tmp_path):
-    cfg = TrainConfig(
-        model="smart_tiny",
-        overrides=MICRO,
-        batch_size=2,
-        max_steps=4,
-        warmup_steps=1,
-        log_every=1,
-        ckpt_every=100,
-        split=None,
-        val_split=None,
-        num_workers=0,
-    )
+    cfg = TrainConfig(**MICRO_RUN, max_steps=4, warmup_steps=1, num_workers=0)
     train(cfg, small_ds, tmp_path / "base", progress=False)
     base = torch.load(tmp_path / "base" / "last.pt", weights_only=True)
     # zero steps of training would be a copy; one step at lr 0 is one too (fresh optimiser, same weights)
