@@ -50,7 +50,8 @@ def pipeline_text(steps: int, image_px: tuple[int, int] | None = None, settings:
 def run(
     name: str, ds: Path, out: Path, steps: int, image_px: tuple[int, int] | None = None, settings: tuple[str, ...] = ()
 ) -> str:
-    tags = ([f"{steps}steps"] if steps != 400 else []) + ([f"{image_px[0]}x{image_px[1]}"] if image_px else []) + [s.split(".", 1)[1] for s in settings]
+    tags = [f"{steps}steps"] if steps != 400 else []
+    tags += ([f"{image_px[0]}x{image_px[1]}"] if image_px else []) + [s.split(".", 1)[1] for s in settings]
     folder = out / "_".join([f"fit16_{name}", *tags])
     folder.mkdir(parents=True, exist_ok=True)
     train = sorted(json.loads((ds / "splits.json").read_text())["train"])

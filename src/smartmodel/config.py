@@ -113,7 +113,8 @@ class ModelConfig:
 
     @property
     def dense_hw(self) -> tuple[int, int] | None:
-        """The grid of the dense targets: stride 4 of the backbone's input (the crop folded by ``image_unshuffle``), else the BEV grid (None: no dense heads)."""
+        """The grid of the dense targets: stride 4 of the backbone's input (the crop folded by ``image_unshuffle``),
+        else the BEV grid (None: no dense heads)."""
         if not self.dense_aux:
             return None
         if self.modality in ("both", "sat"):
