@@ -7,7 +7,7 @@ predictions and the lanes traced in its dense maps alone. A branch that learns t
 
     .venv/bin/python -m experiments.real_imagery.fit16 [--steps 400] [--out out/real_train] \
         [--datasets real sim] [--image-px 500 250]     # the model's input size (default smart_small's 250 x 125)
-        [--set model.image_unshuffle=2 train.lr=2e-3]  # any [model.overrides] / [train] value (TOML syntax)
+        [--set model.w_dense=2 train.lr=2e-3]        # any [model.overrides] / [train] value (TOML syntax)
 
 Needs ``out/real_train/real/ds`` (``tiles_training.py``) and ``out/heldout/tune11/ds`` (``experiments.run
 --build-worlds``). Writes OUT/fit16_<real|sim>[_<size>][_<settings>]/ (run, splits_fit16.json, direction_map.txt).

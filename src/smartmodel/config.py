@@ -51,8 +51,6 @@ class ModelConfig:
     num_points: int = 11
     image_h: int = 500  # satellite crop fed to the backbone (resized from the shard's JPEG)
     image_w: int = 250
-    image_unshuffle: int = 1  # the crop is folded r × r into channels before the stem (pixel unshuffle): its detail
-    # reaches the backbone at the cost of the stem alone; features (and dense maps) sit at strides 4·r … 32·r
     modality: str = "both"  # both | sd | sat  (the paper's ablation)
     ffn_dim: int = 512
     dropout: float = 0.1
@@ -102,24 +100,16 @@ class ModelConfig:
                 raise ModelConfigError(
                     f"imagery_offsets_m entries are (city, east metres, north metres), got {entry!r}"
                 )
-        r = self.image_unshuffle
-        if r < 1 or self.image_h % r or self.image_w % r:
-            raise ModelConfigError(
-                f"image_unshuffle = {r} must be ≥ 1 and divide image_h = {self.image_h} and image_w = {self.image_w}: "
-                "the crop is folded r × r into channels"
-            )
         if self.backbone not in ("resnet18", "resnet34", "resnet50"):
             raise ModelConfigError(f"unknown backbone {self.backbone!r}: use resnet18, resnet34 or resnet50")
 
     @property
     def dense_hw(self) -> tuple[int, int] | None:
-        """The grid of the dense targets: stride 4 of the backbone's input (the crop folded by ``image_unshuffle``),
-        else the BEV grid (None: no dense heads)."""
+        """The grid of the dense targets: stride 4 of the satellite input, else the BEV grid (None: no dense heads)."""
         if not self.dense_aux:
             return None
         if self.modality in ("both", "sat"):
-            stride = 4 * self.image_unshuffle
-            return (self.image_h // stride, self.image_w // stride)
+            return (self.image_h // 4, self.image_w // 4)
         return (self.bev_h, self.bev_w)
 
     def to_json(self) -> dict:
@@ -195,6 +185,7 @@ REMOVED_SETTINGS: dict[str, object] = {
     "field_rescore": 0.0,
     "dense_stride": 4,
     "sd_dropout": None,  # training only (SD input removed from some samples): a model trained with it loads
+    "image_unshuffle": 1,
 }
 # Settings that moved to [predict] (predict_config.PredictConfig); a checkpoint that holds them keeps their values.
 MOVED_TO_PREDICT = ("junction_connectors", "border_snap_m")

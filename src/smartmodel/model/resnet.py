@@ -68,11 +68,11 @@ _LAYOUT: dict[str, tuple[type[BasicBlock] | type[Bottleneck], tuple[int, int, in
 
 
 class ResNet(nn.Module):
-    def __init__(self, name: str = "resnet50", width: int = 64, in_channels: int = 3) -> None:
+    def __init__(self, name: str = "resnet50", width: int = 64) -> None:
         super().__init__()
         block, layers = _LAYOUT[name]
         self.inplanes = width
-        self.conv1 = nn.Conv2d(in_channels, width, 7, 2, 3, bias=False)
+        self.conv1 = nn.Conv2d(3, width, 7, 2, 3, bias=False)
         self.bn1 = nn.BatchNorm2d(width)
         self.relu = nn.ReLU(inplace=True)
         self.maxpool = nn.MaxPool2d(3, 2, 1)

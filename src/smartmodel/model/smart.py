@@ -18,7 +18,6 @@ from collections.abc import Mapping
 from typing import Any, cast
 
 import torch
-import torch.nn.functional as F
 from torch import nn
 
 from smartdata.sd.encoding import NUM_ATTRIBUTES
@@ -59,7 +58,7 @@ class SMART(nn.Module):
             )
             self.sd_field = SDField(d, NUM_ATTRIBUTES) if cfg.sd_field else None
         if self.use_sat:
-            self.backbone = ResNet(cfg.backbone, cfg.backbone_width, 3 * cfg.image_unshuffle**2)
+            self.backbone = ResNet(cfg.backbone, cfg.backbone_width)
             self.input_proj = nn.ModuleList(
                 nn.Sequential(nn.Conv2d(c, d, 1), nn.GroupNorm(min(32, d // 4), d)) for c in self.backbone.out_channels
             )
@@ -88,8 +87,6 @@ class SMART(nn.Module):
                 field = self.sd_field(batch["sd_points"], batch["sd_attrs"], sd_mask, self.fusion.ref)  # [B, H·W, D]
         if self.use_sat:
             img = (batch["image"] - self.mean) / self.std
-            if self.cfg.image_unshuffle > 1:  # [B, 3, H, W] → [B, 3·r², H / r, W / r]
-                img = F.pixel_unshuffle(img, self.cfg.image_unshuffle)
             feats = self.backbone.features(img)
             dense_in = feats[0] if self.cfg.dense_aux else None
             sat = [proj(f) for proj, f in zip(self.input_proj, feats[1:])]  # 3 × [B, D, h, w]

@@ -6,7 +6,6 @@ import socket
 import pytest
 import torch
 import torch.multiprocessing as mp
-import torch.nn.functional as F
 
 from smartmodel.config import get_config
 from smartmodel.errors import ModelConfigError
@@ -81,28 +80,6 @@ def test_resnet_uses_torchvision_parameter_names():
         assert n in names
     # torchvision's resnet50 has 107 weight tensors: 53 conv, 53 bn, 1 fc (the classifier, left out here)
     assert len([n for n in names if n.endswith(".weight")]) == 106 and not any(n.startswith("fc.") for n in names)
-
-
-def test_image_unshuffle_feeds_the_crops_detail_to_the_stem():
-    cfg = get_config("smart_tiny", **{**MICRO, "modality": "sat", "image_unshuffle": 2})
-    assert cfg.dense_hw == (64 // 8, 32 // 8)  # stride 4 of the folded 32 x 16 input
-    model, _, _ = build(cfg)
-    assert model.backbone.conv1.in_channels == 12
-    model.train()
-    out = model(synthetic_batch(cfg=cfg))
-    assert out["dense"]["heat"].shape[-2:] == cfg.dense_hw
-    # two crops alike after a 2 x 2 average (what a half-size input would see) differ in the folded stem's features
-    model.eval()
-    flat = torch.full((1, 3, 64, 32), 0.5)
-    lines = flat.clone()
-    lines[..., ::2, :] += 0.3  # every other row brighter, every other darker: the same 2 x 2 means
-    lines[..., 1::2, :] -= 0.3
-    with torch.no_grad():
-        f_flat, f_lines = (model.backbone.features(F.pixel_unshuffle(x, 2))[0] for x in (flat, lines))
-    assert F.avg_pool2d(lines, 2).sub(0.5).abs().max() < 1e-6
-    assert (f_flat - f_lines).abs().max() > 1e-3
-    with pytest.raises(ModelConfigError, match="image_unshuffle = 3"):
-        get_config("smart_tiny", **{**MICRO, "image_unshuffle": 3})
 
 
 def test_matcher_is_invariant_to_gt_order():
