@@ -11,6 +11,10 @@ shards with its own manifest and ``splits.json``:
   ``registration.json`` (its area is ``SIM``; the tiles' areas are their own images and stay uncorrected);
 * ``miami/ds``: the Miami tiles (14), ``val`` = every ``--every``-th of their frames in frame-id order (the frames
   are drive frames 10 m apart, both ways: neighbours overlap by 90 m);
+* ``miami_reg/ds``: the same frames with a ``registration.json`` estimated on them (``smart dataset register``): the
+  tiles whose marking estimate is confident (6 of 14) have their imagery moved onto their own hand-drawn lanes. The
+  labels' own offset, measured: scored with ``--eval-worlds miami_reg`` (or ``--score-only``), not a held-out figure,
+  since the offsets come from the scored frames' lanes;
 * ``sim_rs``: world 11 rebuilt with the renderer's ``real_stats`` style (experiment 3's levers), (d);
 * ``ft``: a link to ``real``, for (e): the rows ``sat_ft`` / ``both_ft`` start from the seed-0 world-11 models
   (``[train] init_weights``) and fine-tune on the real tiles over the steps of (b).
@@ -105,6 +109,10 @@ def make_worlds(every: int) -> None:
     val = miami[::every]
     view(OUT / "miami" / "ds", [(TILES, set(val))], {"val": val}, "real_tiles_miami_val")
     validation_gt(OUT / "miami")
+    registered = OUT / "miami_reg"  # the labels' offset to their imagery, estimated on the scored frames themselves
+    view(registered / "ds", [(TILES, set(val))], {"val": val}, "real_tiles_miami_val_registered")
+    smart(["dataset", "register", registered / "ds"], registered / "register.log")
+    validation_gt(registered)
     print(
         f"real: {len(real_train)} train frames; mix: {len(sim_train)} simulated + {len(real_train)} real; "
         f"miami: {len(val)} of {len(miami)} val frames (every {every}th)",
