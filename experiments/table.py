@@ -5,7 +5,10 @@
 Reads OUT/<world>/eval_<row>_s<seed>.json, OUT/<world>/eval_sd_heuristic.json (``--build-worlds``) and the steps of
 OUT/run_<row>_s<seed>/metrics.jsonl. Worlds come tuning worlds first (``tune*``), then by name.
 
-1. One line per world and row: the seeds found, and the mean over them of the steps, DET_l, AP@1 / 2 / 3 m, TOP_ll.
+1. One line per world and row: the seeds found, and the mean over them of the steps, DET_l, AP@1 / 2 / 3 m, TOP_ll,
+   and the recall at 1 m (GT lanes matched within 1 m / GT lanes). Below 10 % recall at a threshold, the 11-point AP
+   there is its first point alone (the best precision / 11, at most 0.091): it says whether the top-scored lanes are
+   right, not how many lanes a model finds; the recall does.
 2. Where the defaults rows ``sd``, ``sat``, ``both`` were run: one line per world, then the means of the tuning worlds
    (``tune*``, where choices are made) and of the test worlds (``test*``): the SD heuristic and each modality's
    DET_l / TOP_ll (AP@1 m), and whether the paper's order SD + satellite > satellite only > SD only > heuristic holds
@@ -46,7 +49,16 @@ def eval_line(path: Path) -> str:
     """One evaluation's figures on one line."""
     d = json.loads(path.read_text())
     aps = "/".join(f"{d['DET_l_per_threshold'][t]:.3f}" for t in THRESHOLDS_M)
-    return f"DET_l {d['DET_l']:.4f}  TOP_ll {d['TOP_ll']:.4f}  (AP@1/2/3 m {aps}, {d['n_frames']} frames)"
+    return (
+        f"DET_l {d['DET_l']:.4f}  TOP_ll {d['TOP_ll']:.4f}  (AP@1/2/3 m {aps}, recall@1 m {recall_1m(d):.3f}, "
+        f"{d['n_frames']} frames)"
+    )
+
+
+def recall_1m(d: dict) -> float:
+    """GT lanes matched within 1 m / GT lanes (NaN for an evaluation without its true-positive counts)."""
+    tp = d.get("tp_per_threshold", {}).get("1.0")
+    return tp / d["n_gt"] if tp is not None and d.get("n_gt") else float("nan")
 
 
 def world_scores(out: Path, world: Path) -> dict[str, dict]:
@@ -68,18 +80,20 @@ def mean_scores(found: list[tuple[dict, int | None]]) -> dict:
     steps = [s for _, s in found if s is not None]
     mean = {k: sum(d[k] for d in evals) / len(evals) for k in ("DET_l", "TOP_ll")}
     mean.update({t: sum(d["DET_l_per_threshold"][t] for d in evals) / len(evals) for t in THRESHOLDS_M})
+    mean["recall_1m"] = sum(recall_1m(d) for d in evals) / len(evals)
     mean.update(seeds=len(evals), frames=evals[0]["n_frames"], steps=sum(steps) / len(steps) if steps else None)
     return mean
 
 
 def rows_table(scores: dict[str, dict[str, dict]]) -> list[str]:
-    lines = ["| world | row | seeds | steps | DET_l | AP@1 / 2 / 3 m | TOP_ll | val frames |", "| --- " * 8 + "|"]
+    head = "| world | row | seeds | steps | DET_l | AP@1 / 2 / 3 m | TOP_ll | recall@1 m | val frames |"
+    lines = [head, "| --- " * 9 + "|"]
     for world, rows in scores.items():
         for row, s in sorted(rows.items(), key=lambda kv: (kv[0] != HEURISTIC, kv[0])):
             name, seeds = (LABEL[row], "—") if row == HEURISTIC else (row, s["seeds"])
             steps = "—" if s["steps"] is None else f"{s['steps']:,.0f}"
             aps = " / ".join(f"{s[t]:.3f}" for t in THRESHOLDS_M)
-            scored = f"{s['DET_l']:.4f} | {aps} | {s['TOP_ll']:.4f}"
+            scored = f"{s['DET_l']:.4f} | {aps} | {s['TOP_ll']:.4f} | {s['recall_1m']:.3f}"
             lines.append(f"| {world} | {name} | {seeds} | {steps} | {scored} | {s['frames']} |")
     return lines
 

@@ -1,7 +1,9 @@
 """experiments.table's defaults table for rows trained on other data (``--defaults-suffix``): the suffixed rows stand
 in for sd / sat / both, a missing one stays missing (never the shipped row in its place)."""
 
-from experiments.table import HEURISTIC, defaults_rows
+import math
+
+from experiments.table import HEURISTIC, defaults_rows, recall_1m
 
 
 def test_suffixed_rows_stand_in_for_the_defaults_and_a_missing_one_stays_missing():
@@ -15,3 +17,8 @@ def test_named_rows_stand_in_for_their_modality_only():
     rows = {"sd": {"DET_l": 0.1}, "sat": {"DET_l": 0.3}, "sat_fast": {"DET_l": 0.32}, "both": {"DET_l": 0.35}}
     picked = defaults_rows(rows, named={"sat": "sat_fast", "both": "both_fast"})
     assert picked == {"sd": rows["sd"], "sat": rows["sat_fast"]}  # both_fast missing: no shipped both in its place
+
+
+def test_recall_at_1m_counts_gt_lanes_matched_and_is_nan_without_the_counts():
+    assert recall_1m({"tp_per_threshold": {"1.0": 174, "2.0": 1179}, "n_gt": 38949}) == 174 / 38949
+    assert math.isnan(recall_1m({"n_gt": 10})) and math.isnan(recall_1m({"tp_per_threshold": {"1.0": 0}, "n_gt": 0}))
