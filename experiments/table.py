@@ -6,9 +6,9 @@ Reads OUT/<world>/eval_<row>_s<seed>.json, OUT/<world>/eval_sd_heuristic.json (`
 OUT/run_<row>_s<seed>/metrics.jsonl. Worlds come tuning worlds first (``tune*``), then by name.
 
 1. One line per world and row: the seeds found, and the mean over them of the steps, DET_l, AP@1 / 2 / 3 m, TOP_ll,
-   and the recall at 1 m (GT lanes matched within 1 m / GT lanes). Below 10 % recall at a threshold, the 11-point AP
-   there is its first point alone (the best precision / 11, at most 0.091): it says whether the top-scored lanes are
-   right, not how many lanes a model finds; the recall does.
+   and the recall at 1 / 2 / 3 m (GT lanes matched within each / GT lanes). Below 10 % recall at a threshold, the
+   11-point AP there is its first point alone (the best precision / 11, at most 0.091): it says whether the
+   top-scored lanes are right, not how many lanes a model finds; the recall does.
 2. Where the defaults rows ``sd``, ``sat``, ``both`` were run: one line per world, then the means of the tuning worlds
    (``tune*``, where choices are made) and of the test worlds (``test*``): the SD heuristic and each modality's
    DET_l / TOP_ll (AP@1 m), and whether the paper's order SD + satellite > satellite only > SD only > heuristic holds
@@ -57,7 +57,12 @@ def eval_line(path: Path) -> str:
 
 def recall_1m(d: dict) -> float:
     """GT lanes matched within 1 m / GT lanes (NaN for an evaluation without its true-positive counts)."""
-    tp = d.get("tp_per_threshold", {}).get("1.0")
+    return recall_at(d, "1.0")
+
+
+def recall_at(d: dict, threshold: str) -> float:
+    """GT lanes matched within ``threshold`` metres ("1.0", "2.0", "3.0") / GT lanes (NaN without the counts)."""
+    tp = d.get("tp_per_threshold", {}).get(threshold)
     return tp / d["n_gt"] if tp is not None and d.get("n_gt") else float("nan")
 
 
@@ -80,20 +85,21 @@ def mean_scores(found: list[tuple[dict, int | None]]) -> dict:
     steps = [s for _, s in found if s is not None]
     mean = {k: sum(d[k] for d in evals) / len(evals) for k in ("DET_l", "TOP_ll")}
     mean.update({t: sum(d["DET_l_per_threshold"][t] for d in evals) / len(evals) for t in THRESHOLDS_M})
-    mean["recall_1m"] = sum(recall_1m(d) for d in evals) / len(evals)
+    mean.update({f"recall_{t}": sum(recall_at(d, t) for d in evals) / len(evals) for t in THRESHOLDS_M})
     mean.update(seeds=len(evals), frames=evals[0]["n_frames"], steps=sum(steps) / len(steps) if steps else None)
     return mean
 
 
 def rows_table(scores: dict[str, dict[str, dict]]) -> list[str]:
-    head = "| world | row | seeds | steps | DET_l | AP@1 / 2 / 3 m | TOP_ll | recall@1 m | val frames |"
+    head = "| world | row | seeds | steps | DET_l | AP@1 / 2 / 3 m | TOP_ll | recall@1 / 2 / 3 m | val frames |"
     lines = [head, "| --- " * 9 + "|"]
     for world, rows in scores.items():
         for row, s in sorted(rows.items(), key=lambda kv: (kv[0] != HEURISTIC, kv[0])):
             name, seeds = (LABEL[row], "—") if row == HEURISTIC else (row, s["seeds"])
             steps = "—" if s["steps"] is None else f"{s['steps']:,.0f}"
             aps = " / ".join(f"{s[t]:.3f}" for t in THRESHOLDS_M)
-            scored = f"{s['DET_l']:.4f} | {aps} | {s['TOP_ll']:.4f} | {s['recall_1m']:.3f}"
+            recalls = " / ".join(f"{s[f'recall_{t}']:.3f}" for t in THRESHOLDS_M)
+            scored = f"{s['DET_l']:.4f} | {aps} | {s['TOP_ll']:.4f} | {recalls}"
             lines.append(f"| {world} | {name} | {seeds} | {steps} | {scored} | {s['frames']} |")
     return lines
 
