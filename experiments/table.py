@@ -50,14 +50,9 @@ def eval_line(path: Path) -> str:
     d = json.loads(path.read_text())
     aps = "/".join(f"{d['DET_l_per_threshold'][t]:.3f}" for t in THRESHOLDS_M)
     return (
-        f"DET_l {d['DET_l']:.4f}  TOP_ll {d['TOP_ll']:.4f}  (AP@1/2/3 m {aps}, recall@1 m {recall_1m(d):.3f}, "
+        f"DET_l {d['DET_l']:.4f}  TOP_ll {d['TOP_ll']:.4f}  (AP@1/2/3 m {aps}, recall@1 m {recall_at(d, '1.0'):.3f}, "
         f"{d['n_frames']} frames)"
     )
-
-
-def recall_1m(d: dict) -> float:
-    """GT lanes matched within 1 m / GT lanes (NaN for an evaluation without its true-positive counts)."""
-    return recall_at(d, "1.0")
 
 
 def recall_at(d: dict, threshold: str) -> float:

@@ -3,7 +3,7 @@ in for sd / sat / both, a missing one stays missing (never the shipped row in it
 
 import math
 
-from experiments.table import HEURISTIC, defaults_rows, recall_1m
+from experiments.table import HEURISTIC, defaults_rows, recall_at
 
 
 def test_suffixed_rows_stand_in_for_the_defaults_and_a_missing_one_stays_missing():
@@ -19,6 +19,8 @@ def test_named_rows_stand_in_for_their_modality_only():
     assert picked == {"sd": rows["sd"], "sat": rows["sat_fast"]}  # both_fast missing: no shipped both in its place
 
 
-def test_recall_at_1m_counts_gt_lanes_matched_and_is_nan_without_the_counts():
-    assert recall_1m({"tp_per_threshold": {"1.0": 174, "2.0": 1179}, "n_gt": 38949}) == 174 / 38949
-    assert math.isnan(recall_1m({"n_gt": 10})) and math.isnan(recall_1m({"tp_per_threshold": {"1.0": 0}, "n_gt": 0}))
+def test_recall_counts_gt_lanes_matched_within_a_threshold_and_is_nan_without_the_counts():
+    d = {"tp_per_threshold": {"1.0": 174, "2.0": 1179}, "n_gt": 38949}
+    assert recall_at(d, "1.0") == 174 / 38949 and recall_at(d, "2.0") == 1179 / 38949
+    assert math.isnan(recall_at(d, "3.0")) and math.isnan(recall_at({"n_gt": 10}, "1.0"))
+    assert math.isnan(recall_at({"tp_per_threshold": {"1.0": 0}, "n_gt": 0}, "1.0"))
