@@ -1,5 +1,6 @@
 """experiments.table's defaults table for rows trained on other data (``--defaults-suffix``): the suffixed rows stand
-in for sd / sat / both, a missing one stays missing (never the shipped row in its place)."""
+in for sd / sat / both, a missing one stays missing (never the shipped row in its place); and the recall it prints
+beside the APs."""
 
 import math
 
