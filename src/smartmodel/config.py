@@ -13,10 +13,11 @@ each BEV cell (``sd_field``), 64 decoder slots seeded with the SD baseline's lan
 direct look of the decoder at the two finest satellite levels (``decoder_sat_levels``); then ``MODALITY_RECIPE``
 adds what was measured best for each modality (docs/experiments.md: the on/off rows and their commits):
 
-| modality | dense heads | traced satellite proposals | axis tracing | imagery registration | score loss gain |
-| --- | --- | --- | --- | --- | --- |
-| sat, both | yes | 48 | yes | yes | 4 |
-| sd | no | 0 | no | no | 1 |
+| modality | dense heads | dense loss × | traced satellite proposals | axis tracing | imagery registration | score × |
+| --- | --- | --- | --- | --- | --- | --- |
+| both | yes | 2 | 48 | yes | yes | 4 |
+| sat | yes | 1 | 48 | yes | yes | 4 |
+| sd | no | — | 0 | no | no | 1 |
 
 Overrides apply after the recipe, so an ablation row switches one piece off by naming it. Prediction-time
 settings (junction connectors, border snap, the topology threshold) live in ``predict_config.PredictConfig``.
@@ -170,7 +171,9 @@ REGISTRY: dict[str, ModelConfig] = {
 # What each modality adds to a configuration's base (measured: docs/experiments.md). A configuration whose name is
 # in PLAIN_CONFIGS keeps its base as it is (the paper's architecture as published).
 _SAT_RECIPE = dict(dense_aux=True, sat_proposals=48, trace_axis=True, register_imagery=True, score_loss_gain=4.0)
-MODALITY_RECIPE: dict[str, dict] = {"sat": _SAT_RECIPE, "both": _SAT_RECIPE, "sd": {}}
+# SD + satellite's dense loss × 2: beside SD its image branch traces fewer lanes within 1 m than satellite only's
+# (row both_dense2, docs/experiments.md "The dense loss doubled for SD + satellite")
+MODALITY_RECIPE: dict[str, dict] = {"sat": _SAT_RECIPE, "both": {**_SAT_RECIPE, "w_dense": 2.0}, "sd": {}}
 PLAIN_CONFIGS = frozenset({"smart_paper_plain"})
 
 # Settings removed after they were measured not to help (docs/experiments.md names the commit of each
