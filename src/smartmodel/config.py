@@ -15,8 +15,7 @@ adds what was measured best for each modality (docs/experiments.md: the on/off r
 
 | modality | dense heads | dense loss × | traced satellite proposals | axis tracing | imagery registration | score × |
 | --- | --- | --- | --- | --- | --- | --- |
-| both | yes | 2 | 48 | yes | yes | 4 |
-| sat | yes | 1 | 48 | yes | yes | 4 |
+| sat, both | yes | 2 | 48 | yes | yes | 4 |
 | sd | no | — | 0 | no | no | 1 |
 
 Overrides apply after the recipe, so an ablation row switches one piece off by naming it. Prediction-time
@@ -170,10 +169,11 @@ REGISTRY: dict[str, ModelConfig] = {
 
 # What each modality adds to a configuration's base (measured: docs/experiments.md). A configuration whose name is
 # in PLAIN_CONFIGS keeps its base as it is (the paper's architecture as published).
-_SAT_RECIPE = dict(dense_aux=True, sat_proposals=48, trace_axis=True, register_imagery=True, score_loss_gain=4.0)
-# SD + satellite's dense loss × 2: beside SD its image branch traces fewer lanes within 1 m than satellite only's
-# (row both_dense2, docs/experiments.md "The dense loss doubled for SD + satellite")
-MODALITY_RECIPE: dict[str, dict] = {"sat": _SAT_RECIPE, "both": {**_SAT_RECIPE, "w_dense": 2.0}, "sd": {}}
+# The dense loss × 2: rows both_dense2 / sat_dense2, docs/experiments.md "The dense loss doubled"
+_SAT_RECIPE = dict(
+    dense_aux=True, sat_proposals=48, trace_axis=True, register_imagery=True, score_loss_gain=4.0, w_dense=2.0
+)
+MODALITY_RECIPE: dict[str, dict] = {"sat": _SAT_RECIPE, "both": _SAT_RECIPE, "sd": {}}
 PLAIN_CONFIGS = frozenset({"smart_paper_plain"})
 
 # Settings removed after they were measured not to help (docs/experiments.md names the commit of each

@@ -24,7 +24,9 @@ from smartmodel.model.build import build
 from smartmodel.train.checkpoint import load_run, save_checkpoint
 from smartmodel.train.train_config import TrainConfig, load_train_config
 
-SAT_PIECES = dict(dense_aux=True, sat_proposals=48, trace_axis=True, register_imagery=True, score_loss_gain=4.0)
+SAT_PIECES = dict(
+    dense_aux=True, sat_proposals=48, trace_axis=True, register_imagery=True, score_loss_gain=4.0, w_dense=2.0
+)
 TINY = dict(d_model=32, n_heads=4, bev_h=20, bev_w=10, num_queries=12, image_h=64, image_w=32, ffn_dim=64)
 
 
@@ -33,8 +35,7 @@ def test_every_shipped_configuration_carries_the_measured_pieces_of_its_modality
     for modality in ("sat", "both"):
         cfg = get_config(name, modality=modality)
         assert {k: getattr(cfg, k) for k in SAT_PIECES} == SAT_PIECES, (name, modality)
-    assert get_config(name, modality="both").w_dense == 2.0  # SD + satellite's image branch, row both_dense2
-    assert get_config(name, modality="sat").w_dense == 1.0
+    assert get_config(name, modality="sd").w_dense == 1.0  # no dense heads
     sd = get_config(name, modality="sd")
     assert not sd.dense_aux and sd.sat_proposals == 0 and sd.score_loss_gain == 1.0 and not sd.register_imagery
     for modality in ("sat", "both", "sd"):  # the SD field and SD proposals in every recipe configuration
