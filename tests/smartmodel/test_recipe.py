@@ -35,9 +35,9 @@ def test_every_shipped_configuration_carries_the_measured_pieces_of_its_modality
     for modality in ("sat", "both"):
         cfg = get_config(name, modality=modality)
         assert {k: getattr(cfg, k) for k in SAT_PIECES} == SAT_PIECES, (name, modality)
-    assert get_config(name, modality="sd").w_dense == 1.0  # no dense heads
     sd = get_config(name, modality="sd")
     assert not sd.dense_aux and sd.sat_proposals == 0 and sd.score_loss_gain == 1.0 and not sd.register_imagery
+    assert sd.w_dense == 1.0  # no dense heads
     for modality in ("sat", "both", "sd"):  # the SD field and SD proposals in every recipe configuration
         cfg = get_config(name, modality=modality)
         assert cfg.sd_field and cfg.num_proposals > 0 and cfg.decoder_sat_levels == 2
