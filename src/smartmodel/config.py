@@ -13,10 +13,11 @@ each BEV cell (``sd_field``), 64 decoder slots seeded with the SD baseline's lan
 direct look of the decoder at the two finest satellite levels (``decoder_sat_levels``); then ``MODALITY_RECIPE``
 adds what was measured best for each modality (docs/experiments.md: the on/off rows and their commits):
 
-| modality | dense heads | dense loss × | traced satellite proposals | axis tracing | imagery registration | score × |
-| --- | --- | --- | --- | --- | --- | --- |
-| sat, both | yes | 2 | 48 | yes | yes | 4 |
-| sd | no | — | 0 | no | no | 1 |
+| modality | dense heads | dense loss × | traced satellite proposals | axis tracing | imagery registration | score × | point loss × |
+| --- | --- | --- | --- | --- | --- | --- | --- |
+| both | yes | 2 | 48 | yes | yes | 4 | 2 |
+| sat | yes | 2 | 48 | yes | yes | 4 | 1 |
+| sd | no | — | 0 | no | no | 1 | 1 |
 
 Overrides apply after the recipe, so an ablation row switches one piece off by naming it. Prediction-time
 settings (junction connectors, border snap, the topology threshold) live in ``predict_config.PredictConfig``.
@@ -169,11 +170,12 @@ REGISTRY: dict[str, ModelConfig] = {
 
 # What each modality adds to a configuration's base (measured: docs/experiments.md). A configuration whose name is
 # in PLAIN_CONFIGS keeps its base as it is (the paper's architecture as published).
-# The dense loss × 2: rows both_dense2 / sat_dense2, docs/experiments.md "The dense loss doubled"
+# The dense loss × 2: rows both_dense2 / sat_dense2, docs/experiments.md "The dense loss doubled"; the point loss
+# × 2 for SD + satellite only: rows both_pts2 / sat_pts2, "The point loss doubled for SD + satellite"
 _SAT_RECIPE = dict(
     dense_aux=True, sat_proposals=48, trace_axis=True, register_imagery=True, score_loss_gain=4.0, w_dense=2.0
 )
-MODALITY_RECIPE: dict[str, dict] = {"sat": _SAT_RECIPE, "both": _SAT_RECIPE, "sd": {}}
+MODALITY_RECIPE: dict[str, dict] = {"sat": _SAT_RECIPE, "both": {**_SAT_RECIPE, "w_pts": 10.0}, "sd": {}}
 PLAIN_CONFIGS = frozenset({"smart_paper_plain"})
 
 # Settings removed after they were measured not to help (docs/experiments.md names the commit of each

@@ -35,9 +35,11 @@ def test_every_shipped_configuration_carries_the_measured_pieces_of_its_modality
     for modality in ("sat", "both"):
         cfg = get_config(name, modality=modality)
         assert {k: getattr(cfg, k) for k in SAT_PIECES} == SAT_PIECES, (name, modality)
+    # the point loss x 2 for SD + satellite only (satellite only was level with it: rows both_pts2 / sat_pts2)
+    assert get_config(name, modality="both").w_pts == 10.0 and get_config(name, modality="sat").w_pts == 5.0
     sd = get_config(name, modality="sd")
     assert not sd.dense_aux and sd.sat_proposals == 0 and sd.score_loss_gain == 1.0 and not sd.register_imagery
-    assert sd.w_dense == 1.0  # no dense heads
+    assert sd.w_dense == 1.0 and sd.w_pts == 5.0  # no dense heads; the point loss as it was measured
     for modality in ("sat", "both", "sd"):  # the SD field and SD proposals in every recipe configuration
         cfg = get_config(name, modality=modality)
         assert cfg.sd_field and cfg.num_proposals > 0 and cfg.decoder_sat_levels == 2
