@@ -13,7 +13,7 @@ each BEV cell (``sd_field``), 64 decoder slots seeded with the SD baseline's lan
 direct look of the decoder at the two finest satellite levels (``decoder_sat_levels``); then ``MODALITY_RECIPE``
 adds what was measured best for each modality (docs/experiments.md: the on/off rows and their commits):
 
-| modality | dense heads | dense loss × | traced satellite proposals | axis tracing | imagery registration | score × | point loss × |
+| modality | dense heads | dense loss × | traced proposals | axis tracing | imagery registration | score × | points × |
 | --- | --- | --- | --- | --- | --- | --- | --- |
 | both | yes | 2 | 48 | yes | yes | 4 | 2 |
 | sat | yes | 2 | 48 | yes | yes | 4 | 1 |
