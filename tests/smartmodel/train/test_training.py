@@ -601,7 +601,6 @@ def test_smart_paper_with_its_recipe_learns_on_cpu_before_a_gpu_sees_it(small_ds
         tensorboard=False,
     )
     train(tcfg, small_ds, tmp_path / "run", frame_ids=set(ids), progress=False)
-    (tmp_path / "run" / "last.pt").unlink()  # 400 MB of ResNet-50 weights and Adam state, never read here
     steps = [loss for _, loss in _losses(tmp_path / "run")]
     assert len(steps) == PAPER_STEPS and all(np.isfinite(steps))
     assert min(steps[-3:]) <= 0.5 * steps[0], steps
