@@ -1,0 +1,38 @@
+"""The ground-truth statistics of experiments/diagnostics/gt_statistics.py (issue 29: why test101 ranks differently)."""
+
+import json
+
+import numpy as np
+import pytest
+
+from experiments.diagnostics.gt_statistics import chord_deviation_m, gt_statistics
+
+
+def test_chord_deviation_of_a_straight_and_a_bent_lane():
+    straight = np.array([[0.0, 0.0], [5.0, 0.0], [10.0, 0.0]])
+    bent = np.array([[0.0, 0.0], [5.0, 2.0], [10.0, 0.0]])
+    assert chord_deviation_m(straight) == pytest.approx(0.0)
+    assert chord_deviation_m(bent) == pytest.approx(2.0)
+
+
+def test_statistics_of_two_frames(tmp_path):
+    def lane(i, points):
+        return {"id": i, "points": [[x, y, 0.0] for x, y in points]}
+
+    gt = {
+        "a": {  # a 20 m straight lane followed by a 5 m curved one
+            "lane_centerline": [lane(0, [(0, 0), (10, 0), (20, 0)]), lane(1, [(20, 0), (22.5, 1.5), (25, 0)])],
+            "topology_lclc": [[0, 1], [0, 0]],
+        },
+        "b": {"lane_centerline": [lane(0, [(0, 0), (15, 0), (30, 0)])], "topology_lclc": [[0]]},
+    }
+    path = tmp_path / "gt_val.json"
+    path.write_text(json.dumps(gt))
+    s = gt_statistics(path)
+    assert s.frames == 2
+    assert s.lanes_per_frame == pytest.approx(1.5)
+    assert s.curved == pytest.approx(1 / 3)
+    assert s.short == pytest.approx(1 / 3)
+    assert s.edges_per_lane == pytest.approx(1 / 3)
+    bent_length_m = 2 * np.hypot(2.5, 1.5)
+    assert s.lane_length_m == pytest.approx((20 + bent_length_m + 30) / 3, rel=1e-5)
