@@ -36,3 +36,28 @@ def test_statistics_of_two_frames(tmp_path):
     assert s.edges_per_lane == pytest.approx(1 / 3)
     bent_length_m = 2 * np.hypot(2.5, 1.5)
     assert s.lane_length_m == pytest.approx((20 + bent_length_m + 30) / 3, rel=1e-5)
+
+
+def test_precision_at_gt_count_ranks_by_score(tmp_path):
+    from experiments.diagnostics.precision_at_gt_count import ranking_figures
+
+    def lane(i, y, conf=None):
+        d = {"id": i, "points": [[x, y, 0.0] for x in np.linspace(0, 30, 11)]}
+        if conf is not None:
+            d["confidence"] = conf
+        return d
+
+    gt = {"a": {"lane_centerline": [lane(0, 0.0), lane(1, 10.0)], "topology_lclc": [[0, 0], [0, 0]]}}
+    # the top-scored prediction is wrong (20 m off any lane), the next two are right
+    pred = {
+        "a": {
+            "lane_centerline": [lane(0, 30.0, 0.9), lane(1, 0.0, 0.8), lane(2, 10.0, 0.7)],
+            "topology_lclc": [[0.0] * 3] * 3,
+        }
+    }
+    (tmp_path / "gt.json").write_text(json.dumps(gt))
+    (tmp_path / "pred.json").write_text(json.dumps(pred))
+    cells = [c.strip() for c in ranking_figures(tmp_path / "gt.json", tmp_path / "pred.json").split("|")]
+    assert cells[:2] == ["2", "1.5"]  # GT lanes, predictions per GT lane
+    recall_1m, p_half_1m, p_all_1m = cells[3:6]
+    assert (recall_1m, p_half_1m, p_all_1m) == ("1.000", "0.000", "0.500")
