@@ -61,3 +61,22 @@ def test_precision_at_gt_count_ranks_by_score(tmp_path):
     assert cells[:2] == ["2", "1.5"]  # GT lanes, predictions per GT lane
     recall_1m, p_half_1m, p_all_1m = cells[3:6]
     assert (recall_1m, p_half_1m, p_all_1m) == ("1.000", "0.000", "0.500")
+    assert cells[10] == "0.00"  # the top-ranked miss lies 20 m off the road
+
+
+def test_a_lane_predicted_backwards_counts_as_reversed(tmp_path):
+    from experiments.diagnostics.precision_at_gt_count import ranking_figures
+
+    xs = np.linspace(0, 30, 11)
+    gt = {
+        "a": {
+            "lane_centerline": [{"id": i, "points": [[x, 5.0 * i, 0.0] for x in xs]} for i in range(2)],
+            "topology_lclc": [[0, 0], [0, 0]],
+        }
+    }
+    backwards = {"id": 0, "confidence": 0.9, "points": [[x, 0.0, 0.0] for x in xs[::-1]]}
+    pred = {"a": {"lane_centerline": [backwards], "topology_lclc": [[0.0]]}}
+    (tmp_path / "gt.json").write_text(json.dumps(gt))
+    (tmp_path / "pred.json").write_text(json.dumps(pred))
+    cells = [c.strip() for c in ranking_figures(tmp_path / "gt.json", tmp_path / "pred.json").split("|")]
+    assert cells[10:12] == ["1.00", "1.00"]  # on the road, and reversed
