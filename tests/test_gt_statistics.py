@@ -57,11 +57,11 @@ def test_precision_at_gt_count_ranks_by_score(tmp_path):
     }
     (tmp_path / "gt.json").write_text(json.dumps(gt))
     (tmp_path / "pred.json").write_text(json.dumps(pred))
-    cells = [c.strip() for c in ranking_figures(tmp_path / "gt.json", tmp_path / "pred.json").split("|")]
-    assert cells[:2] == ["2", "1.5"]  # GT lanes, predictions per GT lane
-    recall_1m, p_half_1m, p_all_1m = cells[3:6]
-    assert (recall_1m, p_half_1m, p_all_1m) == ("1.000", "0.000", "0.500")
-    assert cells[10] == "0.00"  # the top-ranked miss lies 20 m off the road
+    f = ranking_figures(tmp_path / "gt.json", tmp_path / "pred.json")
+    assert (f.gt_lanes, f.predictions_per_gt_lane) == (2, 1.5)
+    at_1m = f.by_threshold["1.0"]
+    assert (at_1m.recall, at_1m.precision_half_n, at_1m.precision_n) == (1.0, 0.0, 0.5)
+    assert f.misses_on_road == 0.0  # the top-ranked miss lies 20 m off the road
 
 
 def test_a_lane_predicted_backwards_counts_as_reversed(tmp_path):
@@ -78,5 +78,5 @@ def test_a_lane_predicted_backwards_counts_as_reversed(tmp_path):
     pred = {"a": {"lane_centerline": [backwards], "topology_lclc": [[0.0]]}}
     (tmp_path / "gt.json").write_text(json.dumps(gt))
     (tmp_path / "pred.json").write_text(json.dumps(pred))
-    cells = [c.strip() for c in ranking_figures(tmp_path / "gt.json", tmp_path / "pred.json").split("|")]
-    assert cells[10:12] == ["1.00", "1.00"]  # on the road, and reversed
+    f = ranking_figures(tmp_path / "gt.json", tmp_path / "pred.json")
+    assert (f.misses_on_road, f.on_road_reversed) == (1.0, 1.0)  # on the road, and reversed

@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
+from smartdata.geometry.polyline import length_m
 from smartmodel.evaluation.io import load_lane_sets
 
 CURVED_M = 1.0
@@ -54,7 +55,7 @@ def gt_statistics(path: Path) -> GtStatistics:
     for lane_set in lane_sets.values():
         for lane in lane_set.points:
             xy = np.asarray(lane)[:, :2].astype(np.float64)
-            lengths_m.append(float(np.linalg.norm(np.diff(xy, axis=0), axis=1).sum()))
+            lengths_m.append(length_m(xy))
             deviations_m.append(chord_deviation_m(xy))
         edges += int(np.asarray(lane_set.topology_lclc).sum())
     n_lanes = max(len(lengths_m), 1)

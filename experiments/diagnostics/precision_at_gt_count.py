@@ -14,11 +14,13 @@ reads OUT/<world>/gt_val.json and OUT/<world>/pred_<ROW_SEED>.json (e.g. ``sat_s
 from __future__ import annotations
 
 import argparse
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from smartmodel.evaluation.evaluate import evaluate
+from smartmodel.evaluation.frame_data import LaneSet
 from smartmodel.evaluation.io import load_lane_sets
 
 THRESHOLDS_M = ("1.0", "3.0")
@@ -27,17 +29,36 @@ REVERSED_MARGIN_M = 0.5
 LANE_BANDS = ((0, 12), (13, 20), (21, 10_000))  # GT lanes a frame
 
 
-def lane_points_xy(lane_set) -> np.ndarray:
+@dataclass(frozen=True)
+class ThresholdFigures:
+    ap: float
+    recall: float  # GT lanes matched by any prediction / GT lanes
+    precision_half_n: float  # of the N/2 best-scored predictions
+    precision_n: float  # of the N best-scored
+
+
+@dataclass(frozen=True)
+class RankingFigures:
+    gt_lanes: int
+    predictions_per_gt_lane: float
+    by_threshold: dict[str, ThresholdFigures]  # "1.0", "3.0"
+    misses_on_road: float  # share of the N/2 best-scored that miss at 3 m lying on the road
+    on_road_reversed: float  # share of those on-road misses that run backwards
+    det_by_lane_band: tuple[tuple[float, int], ...]  # (DET_l, frames) per LANE_BANDS band
+
+
+def lane_points_xy(lane_set: LaneSet) -> np.ndarray:
     return np.asarray(lane_set.points, np.float32).reshape(len(lane_set), -1, 3)[..., :2]
 
 
-def false_positive_kinds(gt: dict, pred: dict, keys: list[str], matches_3m: list, top: set) -> tuple[float, float]:
-    """Of the top-ranked unmatched predictions (``top``: (frame index, prediction index)): on the road, reversed."""
+def false_positive_kinds(gt: dict, pred: dict, keys: list[str], matches_3m: list, in_top: np.ndarray) -> tuple:
+    """Of the unmatched predictions flagged in ``in_top`` (flat, in the frames' order): on the road, reversed."""
     on_road = reversed_ = total = 0
+    offset = 0
     for fi, key in enumerate(keys):
         g, p = lane_points_xy(gt[key]), lane_points_xy(pred[key])
         for pi, match in enumerate(matches_3m[fi]):
-            if match is not None or (fi, pi) not in top:
+            if match is not None or not in_top[offset + pi]:
                 continue
             total += 1
             if not len(g):
@@ -49,19 +70,20 @@ def false_positive_kinds(gt: dict, pred: dict, keys: list[str], matches_3m: list
             forward_m = np.linalg.norm(p[pi][None] - g, axis=-1).mean(-1).min()
             backward_m = np.linalg.norm(p[pi][None, ::-1] - g, axis=-1).mean(-1).min()
             reversed_ += backward_m + REVERSED_MARGIN_M < forward_m
+        offset += len(p)
     return on_road / max(total, 1), reversed_ / max(on_road, 1)
 
 
-def det_by_lane_band(gt: dict, pred: dict) -> str:
-    cells = []
+def det_by_lane_band(gt: dict, pred: dict) -> tuple[tuple[float, int], ...]:
+    bands = []
     for lo, hi in LANE_BANDS:
         keys = [k for k in gt if lo <= len(gt[k]) <= hi]
         det = evaluate({k: gt[k] for k in keys}, {k: pred[k] for k in keys}).DET_l if keys else float("nan")
-        cells.append(f"{det:.3f} ({len(keys)})")
-    return " | ".join(cells)
+        bands.append((det, len(keys)))
+    return tuple(bands)
 
 
-def ranking_figures(gt_path: Path, pred_path: Path) -> str:
+def ranking_figures(gt_path: Path, pred_path: Path) -> RankingFigures:
     gt = load_lane_sets(gt_path, is_gt=True)
     pred = load_lane_sets(pred_path, is_gt=False)
     keys = list(gt)
@@ -69,25 +91,32 @@ def ranking_figures(gt_path: Path, pred_path: Path) -> str:
     result = evaluate(gt, pred, thresholds_m=(1.0, 3.0))  # matches in the order of gt's frames
     conf = np.concatenate([pred[k].confidence for k in keys])
     order = np.argsort(-conf, kind="stable")
-    cells = [f"{n_gt} | {len(conf) / max(n_gt, 1):.1f}"]
-    frame_of = np.concatenate([np.full(len(pred[k]), i) for i, k in enumerate(keys)])
-    index_in_frame = np.concatenate([np.arange(len(pred[k])) for k in keys])
+    by_threshold = {}
     for key in THRESHOLDS_M:
         tp = np.concatenate([np.array([m is not None for m in frame], dtype=bool) for frame in result.matches[key]])
         hits = np.cumsum(tp[order])
 
-        def precision(n: int) -> str:
+        def precision(n: int) -> float:
             n = min(n, len(hits))
-            return f"{hits[n - 1] / n:.3f}" if n else "—"
+            return float(hits[n - 1] / n) if n else float("nan")
 
-        recall = hits[-1] / n_gt if len(hits) and n_gt else 0.0
-        cells.append(
-            f"{result.DET_l_per_threshold[key]:.3f} | {recall:.3f} | {precision(n_gt // 2)} | {precision(n_gt)}"
+        recall = float(hits[-1] / n_gt) if len(hits) and n_gt else 0.0
+        by_threshold[key] = ThresholdFigures(
+            result.DET_l_per_threshold[key], recall, precision(n_gt // 2), precision(n_gt)
         )
-    top = {(int(frame_of[i]), int(index_in_frame[i])) for i in order[: n_gt // 2]}
-    on_road, reversed_ = false_positive_kinds(gt, pred, keys, result.matches["3.0"], top)
-    cells.append(f"{on_road:.2f} | {reversed_:.2f} | {det_by_lane_band(gt, pred)}")
-    return " | ".join(cells)
+    in_top = np.zeros(len(conf), dtype=bool)
+    in_top[order[: n_gt // 2]] = True
+    on_road, reversed_ = false_positive_kinds(gt, pred, keys, result.matches["3.0"], in_top)
+    return RankingFigures(n_gt, len(conf) / max(n_gt, 1), by_threshold, on_road, reversed_, det_by_lane_band(gt, pred))
+
+
+def table_row(world: str, f: RankingFigures) -> str:
+    cells = [world, str(f.gt_lanes), f"{f.predictions_per_gt_lane:.1f}"]
+    for t in f.by_threshold.values():
+        cells += [f"{t.ap:.3f}", f"{t.recall:.3f}", f"{t.precision_half_n:.3f}", f"{t.precision_n:.3f}"]
+    cells += [f"{f.misses_on_road:.2f}", f"{f.on_road_reversed:.2f}"]
+    cells += [f"{det:.3f} ({frames})" for det, frames in f.det_by_lane_band]
+    return "| " + " | ".join(cells) + " |"
 
 
 def main() -> None:
@@ -104,7 +133,7 @@ def main() -> None:
     print("| --- " * 16 + "|")
     for world in args.worlds:
         folder = args.out / world
-        print(f"| {world} | {ranking_figures(folder / 'gt_val.json', folder / f'pred_{args.run}.json')} |", flush=True)
+        print(table_row(world, ranking_figures(folder / "gt_val.json", folder / f"pred_{args.run}.json")), flush=True)
 
 
 if __name__ == "__main__":
