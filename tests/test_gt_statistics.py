@@ -80,3 +80,50 @@ def test_a_lane_predicted_backwards_counts_as_reversed(tmp_path):
     (tmp_path / "pred.json").write_text(json.dumps(pred))
     f = ranking_figures(tmp_path / "gt.json", tmp_path / "pred.json")
     assert (f.misses_on_road, f.on_road_reversed) == (1.0, 1.0)  # on the road, and reversed
+
+
+def test_oneway_precision_kinds_and_ranks(tmp_path):
+    from experiments.diagnostics.oneway_precision import gt_lane_kinds, oneway_figures
+
+    xs = np.linspace(0, 30, 11)
+
+    def pts(y, backwards=False, bend=0.0):
+        x = xs[::-1] if backwards else xs
+        return [[float(a), float(y + bend * (a / 30) ** 2 * 30), 0.0] for a in x]
+
+    def lane(i, points, conf=None):
+        d = {"id": i, "points": points}
+        if conf is not None:
+            d["confidence"] = conf
+        return d
+
+    # a two-way road (y = 0 forward, y = 3.5 backward), a turn beside it, and a one-way road of two lanes
+    two_way = [pts(0.0), pts(3.5, backwards=True)]
+    turn = pts(-10.0, bend=1.0)
+    kinds = gt_lane_kinds(np.asarray([*two_way, turn])[..., :2])
+    assert kinds == ["two_way", "two_way", "turn"]
+    assert gt_lane_kinds(np.asarray([pts(0.0), pts(3.5)])[..., :2]) == ["one_way", "one_way"]
+    gt = {
+        "a": {"lane_centerline": [lane(0, two_way[0]), lane(1, two_way[1])], "topology_lclc": [[0, 0], [0, 0]]},
+        "b": {"lane_centerline": [lane(0, pts(0.0))], "topology_lclc": [[0]]},
+    }
+    pred = {  # the two-way lanes found; on the one-way road a phantom opposite lane outranks the right one
+        "a": {
+            "lane_centerline": [lane(0, two_way[0], 0.9), lane(1, two_way[1], 0.8)],
+            "topology_lclc": [[0.0] * 2] * 2,
+        },
+        "b": {
+            "lane_centerline": [lane(0, pts(3.5, backwards=True), 0.95), lane(1, pts(0.0), 0.1)],
+            "topology_lclc": [[0.0] * 2] * 2,
+        },
+    }
+    (tmp_path / "gt.json").write_text(json.dumps(gt))
+    (tmp_path / "pred.json").write_text(json.dumps(pred))
+    f = oneway_figures(tmp_path / "gt.json", tmp_path / "pred.json")
+    # N = 3 GT lanes: the N/2 = 1 best is the phantom (0.95), near the one-way lane, a miss
+    assert f.by_kind["one_way"].gt_share == pytest.approx(1 / 3)
+    assert f.by_kind["one_way"].top_share == pytest.approx(1.0)
+    assert f.by_kind["one_way"].precision_3m == pytest.approx(0.0)
+    assert f.det_without_one_way[1] == 1 and f.det_with_one_way[1] == 1
+    assert f.det_without_one_way[0] == pytest.approx(1.0)
+    assert f.det_with_one_way[0] < 1.0
