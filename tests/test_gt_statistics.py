@@ -124,6 +124,7 @@ def test_oneway_precision_kinds_and_ranks(tmp_path):
     assert f.by_kind["one_way"].gt_share == pytest.approx(1 / 3)
     assert f.by_kind["one_way"].top_share == pytest.approx(1.0)
     assert f.by_kind["one_way"].precision_3m == pytest.approx(0.0)
+    assert (f.one_way_misses_beside, f.one_way_misses_reversed) == (1, 0)  # drawn as if the road were two-way
     assert f.det_without_one_way[1] == 1 and f.det_with_one_way[1] == 1
     assert f.det_without_one_way[0] == pytest.approx(1.0)
     assert f.det_with_one_way[0] < 1.0

@@ -7,8 +7,10 @@ about 32 m wide, and parallel streets lie 90 m or more apart); else ``one_way`` 
 outside the crop counts here too). Of the N/2 best-scored predictions of the world (all frames pooled, as DET_l's AP
 ranks them; N the GT lanes), each hit at 3 m takes the kind of the GT lane it matched and each miss the kind of the GT
 lane nearest to it (mean point distance, either direction) if within NEAR_M, else ``off``. Per kind: the share of the GT
-lanes, the share of the N/2 best predictions, and their precision at 3 m; then DET_l of the frames with a one-way lane
-and of those without, each set evaluated alone.
+lanes, the share of the N/2 best predictions, and their precision at 3 m; the misses near a one-way lane that run along
+it backwards (REVERSED_M) and those beside it (the road drawn as two-way); then DET_l of the frames with a one-way lane
+and of those without, each set evaluated alone. ``--worlds-facts`` prints instead, per world, what its road network
+(``smartdata.sim.road_network``, rebuilt from world.json's seed and size) and its training split hold.
 
     python -m experiments.diagnostics.oneway_precision out/heldout sat_s0 tune11 test101 ...
 
@@ -18,6 +20,7 @@ reads OUT/<world>/gt_val.json and OUT/<world>/pred_<ROW_SEED>.json (issue 29: wh
 from __future__ import annotations
 
 import argparse
+import json
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -33,6 +36,7 @@ TURN_DEG = 30.0
 OPPOSITE_M = (1.5, 35.0)
 OPPOSITE_COS = 0.8
 NEAR_M = 5.0
+REVERSED_M = 1.5  # a miss whose mean distance to the lane walked backwards is below this (and below forwards - 0.5 m)
 
 
 @dataclass(frozen=True)
@@ -84,6 +88,8 @@ def nearest_lane(pred_xy: np.ndarray, gt_xy: np.ndarray) -> tuple[int, float]:
 @dataclass(frozen=True)
 class OnewayFigures:
     by_kind: dict[str, KindFigures]  # KINDS
+    one_way_misses_reversed: int  # N/2-best misses near a one-way lane, along it backwards
+    one_way_misses_beside: int  # … 1.5 m or more aside (an opposite lane invented)
     det_with_one_way: tuple[float, int]  # (DET_l, frames) of the frames with a one-way GT lane
     det_without_one_way: tuple[float, int]
 
@@ -103,6 +109,7 @@ def oneway_figures(gt_path: Path, pred_path: Path) -> OnewayFigures:
     threshold = np.sort(conf)[::-1][max(n_gt // 2 - 1, 0)] if len(conf) else np.inf
     top_kind: list[str] = []
     top_hit: list[bool] = []
+    reversed_ = beside = 0
     for fi, key in enumerate(keys):
         p_xy, g_xy = lane_points_xy(pred[key]), lane_points_xy(gt[key])
         for pi, match in enumerate(result.matches["3.0"][fi]):
@@ -115,6 +122,11 @@ def oneway_figures(gt_path: Path, pred_path: Path) -> OnewayFigures:
             j, dist_m = nearest_lane(p_xy[pi], g_xy) if len(g_xy) else (-1, np.inf)
             top_kind.append(gt_kinds[key][j] if dist_m < NEAR_M else "off")
             top_hit.append(False)
+            if top_kind[-1] == "one_way":
+                forward_m = float(np.linalg.norm(p_xy[pi] - g_xy[j], axis=-1).mean())
+                backward_m = float(np.linalg.norm(p_xy[pi][::-1] - g_xy[j], axis=-1).mean())
+                reversed_ += backward_m < REVERSED_M and backward_m + 0.5 < forward_m
+                beside += dist_m >= REVERSED_M
     all_gt = [kind for v in gt_kinds.values() for kind in v]
     kinds_arr, hits = np.array(top_kind), np.array(top_hit, dtype=bool)
     by_kind = {}
@@ -127,7 +139,52 @@ def oneway_figures(gt_path: Path, pred_path: Path) -> OnewayFigures:
         )
     with_one_way = [k for k in keys if "one_way" in gt_kinds[k]]
     without = [k for k in keys if "one_way" not in gt_kinds[k]]
-    return OnewayFigures(by_kind, det_of(gt, pred, with_one_way), det_of(gt, pred, without))
+    return OnewayFigures(by_kind, reversed_, beside, det_of(gt, pred, with_one_way), det_of(gt, pred, without))
+
+
+@dataclass(frozen=True)
+class WorldFacts:
+    major_street_share: float  # of the network's street length
+    one_way_lane_metre_share: float  # of its lane-metres
+    train_one_way_lanes: float  # share of the training split's lanes that are one-way (gt_lane_kinds)
+    train_frames_with_one_way: float
+
+
+def resampled(points: np.ndarray, n: int = 11) -> np.ndarray:
+    """A polyline [P, 2] resampled to ``n`` points evenly along its length (as the evaluation's lanes are)."""
+    s = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))]
+    t = np.linspace(0.0, s[-1], n)
+    return np.stack([np.interp(t, s, points[:, 0]), np.interp(t, s, points[:, 1])], axis=1)
+
+
+def world_facts(folder: Path) -> WorldFacts:
+    """The road network and training-split figures of a runner world OUT/<world>/ (world/world.json, ds/)."""
+    from smartdata.geometry.polyline import length_m
+    from smartdata.shards.reader import DatasetReader
+    from smartdata.sim.road_network import generate_network
+
+    params = json.loads((folder / "world" / "world.json").read_text())["parameters"]
+    net = generate_network(int(params["seed"]), float(params["size_m"]))
+    length = np.array([length_m(s.polyline) for s in net.streets])
+    lanes = np.array([s.lanes_fwd + s.lanes_bwd for s in net.streets])
+    major = np.array([s.major for s in net.streets])
+    one_way = np.array([s.oneway for s in net.streets])
+    train = set(json.loads((folder / "ds" / "splits.json").read_text())["train"])
+    n_lanes = n_one_way = frames = frames_with = 0
+    columns = ["frame_id", "lane_points"]
+    for row in DatasetReader(folder / "ds").iter_rows(columns=columns, frame_ids=train):
+        frame_lanes = [np.asarray(p, np.float64)[:, :2] for p in row["lane_points"]]  # every type, as gt_val.json
+        kinds = gt_lane_kinds(np.asarray([resampled(p) for p in frame_lanes])) if frame_lanes else []
+        n_lanes += len(kinds)
+        n_one_way += kinds.count("one_way")
+        frames += 1
+        frames_with += "one_way" in kinds
+    return WorldFacts(
+        float(length[major].sum() / length.sum()),
+        float((length * lanes)[one_way].sum() / (length * lanes).sum()),
+        n_one_way / max(n_lanes, 1),
+        frames_with / max(frames, 1),
+    )
 
 
 def main() -> None:
@@ -135,9 +192,26 @@ def main() -> None:
     ap.add_argument("out", type=Path, help="the runner's worlds folder (e.g. out/heldout)")
     ap.add_argument("run", help="ROW_sSEED, as in pred_<ROW_sSEED>.json")
     ap.add_argument("worlds", nargs="+")
+    ap.add_argument("--worlds-facts", action="store_true", help="the worlds' road networks and training splits instead")
     args = ap.parse_args()
+    if args.worlds_facts:
+        print(
+            "| world | major streets (of street length) | one-way lane-metres "
+            "| training lanes one-way | training frames with one |"
+        )
+        print("| --- " * 5 + "|")
+        for world in args.worlds:
+            f = world_facts(args.out / world)
+            cells = (
+                f.major_street_share,
+                f.one_way_lane_metre_share,
+                f.train_one_way_lanes,
+                f.train_frames_with_one_way,
+            )
+            print(f"| {world} | " + " | ".join(f"{v:.3f}" for v in cells) + " |", flush=True)
+        return
     head = ["world"] + [f"{k}: GT share / top-N/2 share / precision@3 m" for k in KINDS]
-    head += ["DET_l of frames with a one-way lane (frames)", "without (frames)"]
+    head += ["one-way misses: reversed / beside", "DET_l of frames with a one-way lane (frames)", "without (frames)"]
     print("| " + " | ".join(head) + " |")
     print("| --- " * len(head) + "|")
     for world in args.worlds:
@@ -147,6 +221,7 @@ def main() -> None:
             f"{f.gt_share:.2f} / {f.top_share:.2f} / {f.precision_3m:.3f}".replace("nan", "—")
             for f in figures.by_kind.values()
         ]
+        cells.append(f"{figures.one_way_misses_reversed} / {figures.one_way_misses_beside}")
         cells += [f"{det:.3f} ({n})" for det, n in (figures.det_with_one_way, figures.det_without_one_way)]
         print("| " + " | ".join(cells) + " |", flush=True)
 
