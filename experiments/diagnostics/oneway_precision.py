@@ -29,14 +29,15 @@ import numpy as np
 from smartmodel.evaluation.evaluate import evaluate
 from smartmodel.evaluation.io import load_lane_sets
 
-from .precision_at_gt_count import lane_points_xy
+from .precision_at_gt_count import REVERSED_MARGIN_M, det_of_frames, lane_points_xy, top_ranked
 
 KINDS = ("one_way", "two_way", "turn", "off")
 TURN_DEG = 30.0
 OPPOSITE_M = (1.5, 35.0)
 OPPOSITE_COS = 0.8
 NEAR_M = 5.0
-REVERSED_M = 1.5  # a miss whose mean distance to the lane walked backwards is below this (and below forwards - 0.5 m)
+REVERSED_M = 1.5  # a miss whose mean distance to the lane walked backwards is below this (and REVERSED_MARGIN_M
+# below its distance forwards)
 
 
 @dataclass(frozen=True)
@@ -76,13 +77,13 @@ def gt_lane_kinds(lanes_xy: np.ndarray) -> list[str]:
     return kinds
 
 
-def nearest_lane(pred_xy: np.ndarray, gt_xy: np.ndarray) -> tuple[int, float]:
-    """Index of the GT lane [N, P, 2] nearest the predicted lane [P, 2] (mean point distance, either way), and it."""
+def nearest_lane(pred_xy: np.ndarray, gt_xy: np.ndarray) -> tuple[int, float, float]:
+    """The GT lane [N, P, 2] nearest the predicted lane [P, 2] by mean point distance, either way: its index and the
+    mean distances to it walked forwards and backwards."""
     forward = np.linalg.norm(pred_xy[None] - gt_xy, axis=-1).mean(-1)
     backward = np.linalg.norm(pred_xy[None, ::-1] - gt_xy, axis=-1).mean(-1)
-    both = np.minimum(forward, backward)
-    j = int(both.argmin())
-    return j, float(both[j])
+    j = int(np.minimum(forward, backward).argmin())
+    return j, float(forward[j]), float(backward[j])
 
 
 @dataclass(frozen=True)
@@ -94,10 +95,6 @@ class OnewayFigures:
     det_without_one_way: tuple[float, int]
 
 
-def det_of(gt: dict, pred: dict, keys: list[str]) -> tuple[float, int]:
-    return (evaluate({k: gt[k] for k in keys}, {k: pred[k] for k in keys}).DET_l if keys else float("nan")), len(keys)
-
-
 def oneway_figures(gt_path: Path, pred_path: Path) -> OnewayFigures:
     gt = load_lane_sets(gt_path, is_gt=True)
     pred = load_lane_sets(pred_path, is_gt=False)
@@ -105,28 +102,27 @@ def oneway_figures(gt_path: Path, pred_path: Path) -> OnewayFigures:
     result = evaluate(gt, pred, thresholds_m=(3.0,))
     gt_kinds = {k: gt_lane_kinds(lane_points_xy(gt[k])) if len(gt[k]) else [] for k in keys}
     n_gt = sum(len(v) for v in gt_kinds.values())
-    conf = np.concatenate([pred[k].confidence for k in keys])
-    threshold = np.sort(conf)[::-1][max(n_gt // 2 - 1, 0)] if len(conf) else np.inf
+    in_top = top_ranked(np.concatenate([pred[k].confidence for k in keys]), n_gt // 2)
     top_kind: list[str] = []
     top_hit: list[bool] = []
-    reversed_ = beside = 0
+    reversed_ = beside = offset = 0
     for fi, key in enumerate(keys):
         p_xy, g_xy = lane_points_xy(pred[key]), lane_points_xy(gt[key])
         for pi, match in enumerate(result.matches["3.0"][fi]):
-            if pred[key].confidence[pi] < threshold:
+            if not in_top[offset + pi]:
                 continue
             if match is not None:
                 top_kind.append(gt_kinds[key][int(match)])
                 top_hit.append(True)
                 continue
-            j, dist_m = nearest_lane(p_xy[pi], g_xy) if len(g_xy) else (-1, np.inf)
+            j, forward_m, backward_m = nearest_lane(p_xy[pi], g_xy) if len(g_xy) else (-1, np.inf, np.inf)
+            dist_m = min(forward_m, backward_m)
             top_kind.append(gt_kinds[key][j] if dist_m < NEAR_M else "off")
             top_hit.append(False)
             if top_kind[-1] == "one_way":
-                forward_m = float(np.linalg.norm(p_xy[pi] - g_xy[j], axis=-1).mean())
-                backward_m = float(np.linalg.norm(p_xy[pi][::-1] - g_xy[j], axis=-1).mean())
-                reversed_ += backward_m < REVERSED_M and backward_m + 0.5 < forward_m
+                reversed_ += backward_m < REVERSED_M and backward_m + REVERSED_MARGIN_M < forward_m
                 beside += dist_m >= REVERSED_M
+        offset += len(p_xy)
     all_gt = [kind for v in gt_kinds.values() for kind in v]
     kinds_arr, hits = np.array(top_kind), np.array(top_hit, dtype=bool)
     by_kind = {}
@@ -139,7 +135,9 @@ def oneway_figures(gt_path: Path, pred_path: Path) -> OnewayFigures:
         )
     with_one_way = [k for k in keys if "one_way" in gt_kinds[k]]
     without = [k for k in keys if "one_way" not in gt_kinds[k]]
-    return OnewayFigures(by_kind, reversed_, beside, det_of(gt, pred, with_one_way), det_of(gt, pred, without))
+    return OnewayFigures(
+        by_kind, reversed_, beside, det_of_frames(gt, pred, with_one_way), det_of_frames(gt, pred, without)
+    )
 
 
 @dataclass(frozen=True)
@@ -150,16 +148,9 @@ class WorldFacts:
     train_frames_with_one_way: float
 
 
-def resampled(points: np.ndarray, n: int = 11) -> np.ndarray:
-    """A polyline [P, 2] resampled to ``n`` points evenly along its length (as the evaluation's lanes are)."""
-    s = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))]
-    t = np.linspace(0.0, s[-1], n)
-    return np.stack([np.interp(t, s, points[:, 0]), np.interp(t, s, points[:, 1])], axis=1)
-
-
 def world_facts(folder: Path) -> WorldFacts:
     """The road network and training-split figures of a runner world OUT/<world>/ (world/world.json, ds/)."""
-    from smartdata.geometry.polyline import length_m
+    from smartdata.geometry.polyline import length_m, resample_by_arc_length
     from smartdata.shards.reader import DatasetReader
     from smartdata.sim.road_network import generate_network
 
@@ -174,7 +165,7 @@ def world_facts(folder: Path) -> WorldFacts:
     columns = ["frame_id", "lane_points"]
     for row in DatasetReader(folder / "ds").iter_rows(columns=columns, frame_ids=train):
         frame_lanes = [np.asarray(p, np.float64)[:, :2] for p in row["lane_points"]]  # every type, as gt_val.json
-        kinds = gt_lane_kinds(np.asarray([resampled(p) for p in frame_lanes])) if frame_lanes else []
+        kinds = gt_lane_kinds(np.asarray([resample_by_arc_length(p, 11) for p in frame_lanes])) if frame_lanes else []
         n_lanes += len(kinds)
         n_one_way += kinds.count("one_way")
         frames += 1

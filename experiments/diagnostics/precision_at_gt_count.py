@@ -74,13 +74,20 @@ def false_positive_kinds(gt: dict, pred: dict, keys: list[str], matches_3m: list
     return on_road / max(total, 1), reversed_ / max(on_road, 1)
 
 
+def det_of_frames(gt: dict, pred: dict, keys: list[str]) -> tuple[float, int]:
+    """(DET_l, frames) of the frames ``keys`` evaluated alone (nan for none)."""
+    return (evaluate({k: gt[k] for k in keys}, {k: pred[k] for k in keys}).DET_l if keys else float("nan")), len(keys)
+
+
+def top_ranked(confidence: np.ndarray, n: int) -> np.ndarray:
+    """Flat mask of the ``n`` best-scored predictions (ties in the frames' order), as DET_l's AP ranks them."""
+    mask = np.zeros(len(confidence), dtype=bool)
+    mask[np.argsort(-confidence, kind="stable")[:n]] = True
+    return mask
+
+
 def det_by_lane_band(gt: dict, pred: dict) -> tuple[tuple[float, int], ...]:
-    bands = []
-    for lo, hi in LANE_BANDS:
-        keys = [k for k in gt if lo <= len(gt[k]) <= hi]
-        det = evaluate({k: gt[k] for k in keys}, {k: pred[k] for k in keys}).DET_l if keys else float("nan")
-        bands.append((det, len(keys)))
-    return tuple(bands)
+    return tuple(det_of_frames(gt, pred, [k for k in gt if lo <= len(gt[k]) <= hi]) for lo, hi in LANE_BANDS)
 
 
 def ranking_figures(gt_path: Path, pred_path: Path) -> RankingFigures:
@@ -104,8 +111,7 @@ def ranking_figures(gt_path: Path, pred_path: Path) -> RankingFigures:
         by_threshold[key] = ThresholdFigures(
             result.DET_l_per_threshold[key], recall, precision(n_gt // 2), precision(n_gt)
         )
-    in_top = np.zeros(len(conf), dtype=bool)
-    in_top[order[: n_gt // 2]] = True
+    in_top = top_ranked(conf, n_gt // 2)
     on_road, reversed_ = false_positive_kinds(gt, pred, keys, result.matches["3.0"], in_top)
     return RankingFigures(n_gt, len(conf) / max(n_gt, 1), by_threshold, on_road, reversed_, det_by_lane_band(gt, pred))
 
